@@ -1,0 +1,1 @@
+"""nseca.actuator layer (see DESIGN.md)."""

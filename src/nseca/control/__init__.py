@@ -1,0 +1,1 @@
+"""nseca.control layer (see DESIGN.md)."""

@@ -1,0 +1,1 @@
+"""nseca.design layer (see DESIGN.md)."""

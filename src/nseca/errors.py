@@ -1,0 +1,43 @@
+"""Error types shared by every layer.
+
+Every user-facing value is validated where it enters; a failure raises a subclass of
+:class:`NsecaError` whose message names the field, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+
+class NsecaError(Exception):
+    """Base class of every error nseca raises on purpose."""
+
+
+class ParameterError(NsecaError, ValueError):
+    """A parameter value is outside its allowed range.
+
+    The message names the field, the offending value and the allowed range.
+    """
+
+    def __init__(self, field: str, value: object, allowed: str, owner: str | None = None):
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        where = f"{owner}.{field}" if owner else field
+        super().__init__(f"{where} = {value!r} is not allowed: must be {allowed}")
+
+
+class FileFormatError(NsecaError, ValueError):
+    """A file is malformed or unsupported; the message names the file and the element."""
+
+    def __init__(self, path: object, element: str, problem: str):
+        self.path = path
+        self.element = element
+        self.problem = problem
+        super().__init__(f"{path}: {element}: {problem}")
+
+
+class DomainError(NsecaError, ValueError):
+    """An input is outside the domain of a model function (e.g. beyond the stroke)."""
+
+
+class ConvergenceError(NsecaError, RuntimeError):
+    """A solver did not converge; the message names the state where it failed."""

@@ -1,0 +1,1 @@
+"""nseca.identify layer (see DESIGN.md)."""

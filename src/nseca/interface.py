@@ -1,0 +1,91 @@
+"""The one seam between a controller and an actuator (DESIGN.md, "The seam that matters").
+
+A controller sees an actuator only through :class:`Actuator`: read the latest sensor
+sample, send a motor command, read the time. The simulated plant implements it, and a
+hardware backend (serial link to the motor driver and sensor board) implements the same
+interface. A controller never reads plant state that a real sensor would not give it.
+
+Units are SI. Sign conventions follow ../shared/SPEC.md: tension positive, a cable cannot
+push; actuator length grows when the cable is pulled out.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+
+@dataclass(frozen=True, slots=True)
+class SensorSample:
+    """One sample of every sensor, as the controller receives it.
+
+    Attributes
+    ----------
+    t:
+        Time stamp of the sample [s].
+    spring_deflection:
+        Displacement-sensor (KSF50) reading of the spring's compression ``b − ξ`` [m]
+        (0 when the mechanism is unloaded). NaN when the sensor gives no valid reading.
+    motor_angle:
+        Motor-shaft encoder angle θ_m [rad] (before the reducer), quantized.
+    motor_current:
+        Driver's measured armature current i [A].
+    tension:
+        Tension-sensor (BSLS-1) reading of the cable tension [N]. Used for validation and
+        friction identification only, never inside the force loop. NaN when absent.
+    """
+
+    t: float
+    spring_deflection: float
+    motor_angle: float
+    motor_current: float
+    tension: float = math.nan
+
+
+@dataclass(frozen=True, slots=True)
+class MotorCommand:
+    """A command to the motor driver.
+
+    Attributes
+    ----------
+    current:
+        Armature current reference for the driver's current loop [A]; the driver clamps it
+        to its limit.
+    enabled:
+        False puts the driver in its released state (zero current, motor free), the
+        "release" safe state.
+    """
+
+    current: float
+    enabled: bool = True
+
+
+@runtime_checkable
+class Actuator(Protocol):
+    """What a controller may touch: sensors in, a motor command out, the clock."""
+
+    def read(self) -> SensorSample:
+        """Latest sensor sample."""
+        ...
+
+    def command(self, cmd: MotorCommand) -> None:
+        """Send a motor command; it holds until the next one."""
+        ...
+
+    def time(self) -> float:
+        """Current time [s]."""
+        ...
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """A discrete controller: one call per control period, sensors in, command out."""
+
+    def reset(self, sample: SensorSample) -> None:
+        """Initialise internal state from a first sample (bumpless start)."""
+        ...
+
+    def step(self, sample: SensorSample) -> MotorCommand:
+        """Compute the command for this control period from the latest sample."""
+        ...

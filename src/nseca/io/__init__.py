@@ -1,0 +1,1 @@
+"""File formats: OpenSim ``.sto``/``.mot``, run logs, design and hardware-profile files."""

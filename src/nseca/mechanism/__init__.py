@@ -1,0 +1,1 @@
+"""nseca.mechanism layer (see DESIGN.md)."""

@@ -1,0 +1,1 @@
+"""nseca.muscle layer (see DESIGN.md)."""

@@ -1,0 +1,1 @@
+"""nseca.report layer (see DESIGN.md)."""

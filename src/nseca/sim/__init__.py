@@ -1,0 +1,1 @@
+"""nseca.sim layer (see DESIGN.md)."""
