@@ -1,0 +1,107 @@
+"""The reproduction pipeline: named stages run in order, each isolated from the others.
+
+A stage is a function ``stage(ctx, outdir) -> StageOutput``. It may read what earlier
+stages left in ``ctx.shared`` (the design, the identified friction fit, …) and put its own
+results there. A stage that raises is recorded as failed with its error; the stages after
+it still run, falling back to built-in defaults for whatever the failed stage would have
+provided.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from nseca.report.figures import FigureFiles
+
+
+@dataclass
+class StageOutput:
+    """What a stage produced: metrics (JSON-able) and figures."""
+
+    metrics: dict[str, Any] = field(default_factory=dict)
+    figures: list[FigureFiles] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class StageResult:
+    """A stage's outcome as the report and ``summary.json`` show it."""
+
+    name: str
+    title: str
+    paper_ref: str
+    status: str
+    seconds: float
+    metrics: dict[str, Any] = field(default_factory=dict)
+    figures: list[FigureFiles] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    error: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "title": self.title,
+            "paper_ref": self.paper_ref,
+            "status": self.status,
+            "seconds": self.seconds,
+            "metrics": self.metrics,
+            "figures": [f.to_dict() for f in self.figures],
+            "notes": self.notes,
+            "error": self.error,
+        }
+
+
+@dataclass
+class Context:
+    """Inputs of a reproduction run and what stages share with the ones after them."""
+
+    muscle: str = "BIClong"
+    osim: Path | None = None
+    profile: Path | None = None
+    seed: int = 0
+    shared: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One step of the pipeline."""
+
+    name: str
+    title: str
+    paper_ref: str
+    run: Callable[[Context, Path], StageOutput]
+
+
+def run_stages(
+    stages: Sequence[Stage],
+    ctx: Context,
+    outdir: Path,
+    *,
+    on_done: Callable[[StageResult], None] | None = None,
+) -> list[StageResult]:
+    """Run ``stages`` in order into ``outdir``; never lets a stage's exception escape."""
+    results: list[StageResult] = []
+    for stage in stages:
+        t0 = time.perf_counter()
+        try:
+            out = stage.run(ctx, outdir)
+            res = StageResult(
+                stage.name, stage.title, stage.paper_ref, "ok",
+                time.perf_counter() - t0, out.metrics, out.figures, out.notes,
+            )
+        except Exception as exc:  # a failed stage is reported, the others still run
+            res = StageResult(
+                stage.name, stage.title, stage.paper_ref, "failed",
+                time.perf_counter() - t0,
+                error=f"{type(exc).__name__}: {exc}",
+                notes=[traceback.format_exc(limit=6)],
+            )
+        results.append(res)
+        if on_done is not None:
+            on_done(res)
+    return results

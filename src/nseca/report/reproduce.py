@@ -1,0 +1,105 @@
+"""``nseca reproduce``: rebuild the paper's results as a report.
+
+Runs the stages of :mod:`nseca.report.stages` into a temporary folder, writes
+``index.html`` (every figure with its caption and CSV data), ``summary.json`` (every
+metric, every stage's status) and moves the folder into place only at the end, so an
+interrupted run never leaves a half-written report.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from nseca import __version__
+from nseca.io.atomic import atomic_directory, atomic_write
+from nseca.io.jsonout import to_jsonable
+from nseca.report.html import build_index
+from nseca.report.pipeline import Context, Stage, StageResult, run_stages
+
+
+@dataclass
+class ReproduceResult:
+    """Outcome of a reproduction: where it went, every stage, the paper table."""
+
+    out: Path
+    stages: list[StageResult]
+    table: list[dict[str, Any]]
+    seconds: float
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def failed(self) -> list[str]:
+        return [s.name for s in self.stages if s.status != "ok"]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "nseca_version": __version__,
+            "out": str(self.out),
+            "seconds": self.seconds,
+            "settings": self.settings,
+            "failed_stages": self.failed,
+            "paper_table": self.table,
+            "stages": {s.name: s.to_dict() for s in self.stages},
+        }
+
+
+def _relative(summary: Any, root: Path) -> Any:
+    """Make the file paths in a summary relative to the report folder."""
+    if isinstance(summary, dict):
+        return {k: _relative(v, root) for k, v in summary.items()}
+    if isinstance(summary, list):
+        return [_relative(v, root) for v in summary]
+    if isinstance(summary, str) and summary.startswith(str(root)):
+        return str(Path(summary).relative_to(root))
+    return summary
+
+
+def reproduce(
+    out: str | Path = "nseca-report",
+    *,
+    muscle: str = "BIClong",
+    osim: str | Path | None = None,
+    profile: str | Path | None = None,
+    seed: int = 0,
+    stages: Sequence[Stage] | None = None,
+    on_stage: Callable[[StageResult], None] | None = None,
+) -> ReproduceResult:
+    """Run every stage and write the report to ``out`` (replaced whole at the end)."""
+    from nseca.report.stages import STAGES, paper_table
+
+    stages = list(STAGES if stages is None else stages)
+    ctx = Context(muscle=muscle, osim=Path(osim) if osim else None,
+                  profile=Path(profile) if profile else None, seed=seed)
+    settings = {"muscle": muscle, "osim": str(osim) if osim else None,
+                "profile": str(profile) if profile else None, "seed": seed}
+    out = Path(out)
+    t0 = time.perf_counter()
+    with atomic_directory(out) as tmp:
+        results = run_stages(stages, ctx, tmp, on_done=on_stage)
+        table = paper_table(results)
+        seconds = time.perf_counter() - t0
+        result = ReproduceResult(tmp, results, table, seconds, settings)
+        summary = _relative(to_jsonable(result.to_dict()), tmp)
+        summary["out"] = str(out)
+        with atomic_write(tmp / "summary.json") as fh:
+            json.dump(summary, fh, indent=2, allow_nan=False)
+        page = build_index(
+            results, table, tmp,
+            title=f"nseca {__version__} — reproduction of the NSECA paper ({muscle})",
+            header_notes=[
+                "Every number below was computed by this run on the simulated, imperfect "
+                "plant (true friction = the paper's fit plus unmodelled Coulomb friction, "
+                "noisy quantized sensors, controller model off the truth). See summary.json "
+                "for every metric and each figure's CSV for its data.",
+            ],
+        )
+        with atomic_write(tmp / "index.html") as fh:
+            fh.write(page)
+    result.out = out
+    result.stages = results
+    return result
