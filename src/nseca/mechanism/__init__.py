@@ -1,1 +1,7 @@
-"""nseca.mechanism layer (see DESIGN.md)."""
+"""nseca.mechanism layer (see DESIGN.md): the triangular pulley–spring mechanism
+(paper §3.2, Eq. 9–16) and the load-dependent pulley friction (Eq. 19–21)."""
+
+from nseca.mechanism.friction import PulleyFriction
+from nseca.mechanism.triangular import DEFAULT_MECHANISM, TriangularSpringMechanism
+
+__all__ = ["DEFAULT_MECHANISM", "PulleyFriction", "TriangularSpringMechanism"]
