@@ -1,0 +1,281 @@
+"""``nseca design``: match the triangular spring mechanism to a muscle's passive curve.
+
+Methods: ``optimize`` (default; continuous constrained optimization), ``l9`` (the paper's
+L9(3⁴) orthogonal test of Table 1) and ``tradeoff`` (best RMSE against the envelope size).
+Every input is validated before any work starts, and no file is written unless the whole
+command succeeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from nseca.cli.common import print_json, progress
+from nseca.errors import DomainError, ParameterError
+
+METHODS = ("optimize", "l9", "tradeoff")
+
+_EPILOG = """\
+examples:
+  nseca design BIClong                          # optimize, default range and envelope
+  nseca design BIClong --method l9 --json       # the paper's L9 test
+  nseca design BIClong --envelope table1 --out design.toml --plot figs/
+  nseca design BIClong --range 0:0.03 --envelope k_max=10000,a_max=0.03,height_max=0.05
+  nseca design BIClong --tradeoff --plot figs/
+  nseca design --all --osim arm26.osim --out designs/
+
+--envelope is [realistic|table1][,KEY=VALUE...] in SI units, KEY one of k_min k_max a_min
+a_max b_min b_max c_min c_max c height_max max_deflection capacity. The size envelope is
+a <= a_max (width) and b + c <= height_max (height); a >= a_min is the minimum pulley
+spacing; max_deflection bounds the spring compression over the fit range and capacity the
+peak tension (default 196.1 N, the BSLS-1 sensor's 20 kgf).
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "design", help="design the spring mechanism for a muscle's passive curve",
+        description="Design the triangular pulley-spring mechanism (k, a, b, c) so that its "
+                    "passive force-extension curve matches a muscle's passive curve (paper "
+                    "§3.3): L9 orthogonal test, continuous optimization, size trade-off.",
+        epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("name", nargs="?", metavar="NAME",
+                   help="muscle name (built-in arm26 muscle, or one in --osim)")
+    p.add_argument("--all", action="store_true", help="design every muscle of the model")
+    p.add_argument("--osim", metavar="FILE", help="read the muscle(s) from this OpenSim model")
+    p.add_argument("--range", dest="fit_range", metavar="LO:HI",
+                   help="fit range of actuator extension in m (default: the arm26 motion, or "
+                        "the documented fallback)")
+    p.add_argument("--target", choices=("fiber", "musculotendon"), default="fiber",
+                   help="fiber-only passive force (paper, default) or the passive "
+                        "compliant musculotendon")
+    p.add_argument("--method", choices=METHODS, default="optimize",
+                   help="optimize (default), l9 or tradeoff")
+    p.add_argument("--tradeoff", action="store_true", help="same as --method tradeoff")
+    p.add_argument("--envelope", metavar="SPEC",
+                   help="design bounds for optimize/tradeoff, see below (l9 uses Table 1)")
+    p.add_argument("--free-c", action="store_true",
+                   help="also optimize c within [c_min, c_max] (default 0.005-0.02 m)")
+    p.add_argument("--sizes", metavar="S1,S2,...",
+                   help="envelope sizes in m for the trade-off (default 0.030-0.080 m)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the multi-start (default 0)")
+    p.add_argument("--starts", type=int, default=4, help="SLSQP starts (default 4)")
+    p.add_argument("--out", metavar="PATH",
+                   help="write the design TOML here (with --all: a directory of NAME.toml)")
+    p.add_argument("--plot", metavar="DIR", help="write the figures (PNG, SVG, CSV) here")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=run)
+
+
+# -- input -------------------------------------------------------------------------------
+
+def _muscles(args) -> dict:
+    from nseca import muscle as mus
+
+    if args.osim:
+        model = mus.load_osim(args.osim)
+    else:
+        model = {n: mus.get_muscle(n) for n in mus.ARM26_MUSCLES}
+    if args.all:
+        if args.name:
+            raise ParameterError("NAME", args.name, "omitted with --all")
+        return dict(model)
+    if not args.name:
+        raise ParameterError("NAME", None, "a muscle name (or --all)")
+    if args.osim:
+        if args.name not in model:
+            raise ParameterError("NAME", args.name,
+                                 f"one of the muscles in {args.osim}: {', '.join(model)}")
+        return {args.name: model[args.name]}
+    return {args.name: mus.get_muscle(args.name)}
+
+
+def _bounds(args):
+    from nseca.design import parse_envelope
+
+    bounds = parse_envelope(args.envelope)
+    if args.free_c and bounds.c_fixed:
+        keys = {item.partition("=")[0].strip() for item in (args.envelope or "").split(",")}
+        if keys & {"c", "c_min", "c_max"}:
+            raise ParameterError("--free-c", True,
+                                 f"used with an interval of c in --envelope (c_min < c_max), "
+                                 f"not with a fixed c = {bounds.c_min!r} m")
+        bounds = bounds.replace(c_min=0.005, c_max=0.02)
+    return bounds
+
+
+def _sizes(text: str | None):
+    from nseca.design import DEFAULT_SIZES
+
+    if text is None:
+        return DEFAULT_SIZES
+    try:
+        sizes = [float(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise ParameterError("sizes", text, "comma-separated lengths in m") from None
+    if not sizes or any(not math.isfinite(s) or s <= 0 for s in sizes):
+        raise ParameterError("sizes", text, "comma-separated positive lengths in m")
+    return tuple(sorted(sizes))
+
+
+def _check_int(name: str, value: int, lo: int) -> None:
+    if value < lo:
+        raise ParameterError(name, value, f"an integer >= {lo}")
+
+
+# -- output ------------------------------------------------------------------------------
+
+def _mm(x: float) -> str:
+    return f"{x * 1e3:.2f} mm"
+
+
+def _range_text(fr) -> str:
+    return f"fit range {_mm(fr.lo)} to {_mm(fr.hi)} ({fr.source})"
+
+
+def _print_design(d) -> None:
+    m = d.mechanism
+    print(f"{d.muscle}: {d.method} (target: {d.target})")
+    print(f"  {_range_text(d.fit_range)}")
+    print(f"  k = {m.k:.2f} N/m   a = {_mm(m.a)}   b = {_mm(m.b)}   c = {_mm(m.c)}")
+    print(f"  RMSE {d.rmse:.4g} N   max error {d.max_error:.4g} N   R² {d.r_squared:.6f}")
+    print(f"  stroke {_mm(d.stroke)}   peak tension over the range {d.peak_force:.2f} N")
+    print(f"  active constraints: {', '.join(d.active_constraints) or 'none'}")
+    for note in d.notes:
+        print(f"  note: {note}")
+
+
+def _print_l9(r) -> None:
+    print(f"{r.muscle}: L9(3^4) orthogonal test of Table 1 (target: {r.target})")
+    print(f"  {_range_text(r.fit_range)}")
+    print(f"  {'group':>5} {'k/(N/m)':>8} {'a/mm':>6} {'b/mm':>6} {'c/mm':>6} {'stroke/mm':>9}"
+          f" {'covers':>6} {'rmse/N':>8} {'max/N':>8} {'rmse_covered/N':>14}")
+    for g in (*r.groups, r.paper_stated):
+        m, x = g.mechanism, g.metrics
+        label = str(g.group) if g.group else "paper"
+        print(f"  {label:>5} {m.k:8.0f} {m.a * 1e3:6.1f} {m.b * 1e3:6.1f} {m.c * 1e3:6.1f} "
+              f"{x.stroke * 1e3:9.2f} {'yes' if x.covers_range else 'NO':>6} {x.rmse:8.3f} "
+              f"{x.max_error:8.3f} {x.rmse_covered:14.3f}")
+    print(f"  best: group {r.best}" + ("" if r.best_covers_range else
+                                      " (no group covers the range: best over covered part)"))
+    ra = r.range_analysis()
+    print("  range analysis (mean rmse_covered per level 1/2/3, range R, best level):")
+    for f in ra["order"]:
+        means = "/".join(f"{v:.3f}" for v in ra[f]["level_means"])
+        print(f"    {f}: {means} N   R {ra[f]['range']:.3f} N   best level {ra[f]['best_level']}")
+    print("  'paper' = the paper's stated set (4250 N/m, 0.025, 0.025, 0.01 m); rmse inf = the "
+          "stroke ends before the range does")
+
+
+def _result_for(muscle, args, fr, bounds):
+    from nseca.design import l9_test, optimize_design, size_tradeoff
+
+    if args.method == "l9":
+        return l9_test(muscle, fr, args.target)
+    if args.method == "tradeoff":
+        return size_tradeoff(muscle, _sizes(args.sizes), fr, args.target, base=bounds,
+                             seed=args.seed, n_starts=args.starts)
+    return optimize_design(muscle, fr, args.target, bounds=bounds, seed=args.seed,
+                           n_starts=args.starts)
+
+
+def _write_outputs(name: str, muscle, result, args, out_path: Path | None,
+                   plot_dir: Path | None) -> dict:
+    from nseca.design import DesignResult, L9Result, TradeoffResult
+    from nseca.report import fig_design
+
+    written: dict[str, object] = {}
+    design = result.to_design() if isinstance(result, L9Result) else result
+    if out_path is not None and isinstance(design, DesignResult):
+        written["design_file"] = str(design.save(out_path))
+    if plot_dir is not None:
+        figs = []
+        if isinstance(result, L9Result):
+            figs.append(fig_design.plot_l9(result, plot_dir, f"fig6_l9_curves_{name}", muscle))
+        if isinstance(design, DesignResult):
+            figs.append(fig_design.plot_design(design, muscle, plot_dir,
+                                               f"fig13_passive_design_{name}"))
+        if isinstance(result, TradeoffResult):
+            figs.append(fig_design.plot_tradeoff(result, plot_dir, f"design_tradeoff_{name}"))
+        written["figures"] = [f.to_dict() for f in figs]
+    return written
+
+
+def run(args) -> int:
+    from nseca.design import (
+        DesignResult,
+        L9Result,
+        TradeoffResult,
+        check_reachable,
+        default_fit_range,
+        parse_range,
+    )
+
+    if args.tradeoff:
+        if args.method not in ("optimize", "tradeoff"):
+            raise ParameterError("--tradeoff", True, f"not combined with --method {args.method}")
+        args.method = "tradeoff"
+    _check_int("starts", args.starts, 1)
+    _check_int("seed", args.seed, 0)
+    user_range = parse_range(args.fit_range) if args.fit_range is not None else None
+    bounds = _bounds(args)
+    if args.method == "tradeoff":
+        _sizes(args.sizes)
+        if args.out is not None:
+            raise ParameterError("--out", args.out, "not used with --method tradeoff "
+                                                    "(use --plot for the table's CSV)")
+    if args.out is not None:
+        out = Path(args.out)
+        if args.all and out.exists() and not out.is_dir():
+            raise ParameterError("--out", args.out, "a directory with --all (NAME.toml inside)")
+        if not args.all and out.is_dir():
+            raise ParameterError("--out", args.out, "a file path for the design TOML")
+    if args.plot is not None and Path(args.plot).exists() and not Path(args.plot).is_dir():
+        raise ParameterError("--plot", args.plot, "a directory for the figures")
+    muscles = _muscles(args)
+    ranges = {n: user_range or default_fit_range(m, args.target) for n, m in muscles.items()}
+    if args.method == "optimize":  # detect an unreachable range before any work
+        for n, fr in ranges.items():
+            try:
+                check_reachable(fr, bounds)
+            except DomainError as exc:
+                raise DomainError(f"{n}: {exc}") from None
+    results = {}
+    items = list(muscles.items())
+    for n, m in progress(items, total=len(items), desc="designing", quiet=args.json):
+        results[n] = _result_for(m, args, ranges[n], bounds)
+    # every result computed: only now write files
+    outputs = {}
+    for n, r in results.items():
+        out = None
+        if args.out is not None:
+            out = Path(args.out) / f"{n}.toml" if args.all else Path(args.out)
+        plot = Path(args.plot) if args.plot is not None else None
+        outputs[n] = _write_outputs(n, muscles[n], r, args, out, plot)
+    if args.json:
+        docs = []
+        for n, r in results.items():
+            doc = r.to_dict()
+            doc.update(outputs[n])
+            docs.append(doc)
+        print_json({"muscles": docs} if args.all else docs[0])
+        return 0
+    for n, r in results.items():
+        if isinstance(r, L9Result):
+            _print_l9(r)
+        elif isinstance(r, TradeoffResult):
+            print(f"{n}: size-accuracy trade-off (target: {r.target}), envelope a <= s, "
+                  f"b + c <= s")
+            print(f"  {_range_text(r.fit_range)}")
+            print("\n".join("  " + line for line in r.table().splitlines()))
+        elif isinstance(r, DesignResult):
+            _print_design(r)
+        for key, value in outputs[n].items():
+            if key == "design_file":
+                print(f"  wrote {value}")
+            else:
+                for f in value:
+                    print("  wrote " + ", ".join(f["files"].values()))
+    return 0

@@ -1,0 +1,91 @@
+"""``nseca muscle NAME``: a muscle's parameters and its Fig. 2 force composition."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+
+from nseca.cli.common import print_json
+from nseca.errors import ParameterError
+
+
+def register(subparsers) -> None:
+    """Add the ``muscle`` subcommand."""
+    p = subparsers.add_parser(
+        "muscle", help="show a muscle's parameters and its force composition (Fig. 2)",
+        description="Print a Hill-type muscle's parameters and the force composition of "
+        "paper Fig. 2 (activation 1, v_n = -0.01, fiber length 0.5-1.8 l_opt): "
+        "l/l_opt, f_l, f_v, F_CE, F_PE and total force in N.")
+    p.add_argument("name", metavar="NAME",
+                   help="muscle name: built-in arm26 (BIClong, BICshort, BRA, TRIlong, TRIlat, "
+                   "TRImed) or one in --osim")
+    p.add_argument("--osim", metavar="FILE", help="read the muscle from this OpenSim .osim model")
+    p.add_argument("--points", type=int, default=27,
+                   help="number of fiber lengths in the table (default 27: step 0.05 l_opt)")
+    p.add_argument("--json", action="store_true", help="print the same fields as JSON")
+    p.add_argument("--plot", metavar="FILE.png", help="write the Fig. 2 plot to this PNG file")
+    p.set_defaults(func=run)
+
+
+def _muscle(args: argparse.Namespace):
+    from nseca.muscle import get_muscle, load_osim
+
+    if args.osim is None:
+        return get_muscle(args.name)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        muscles = load_osim(args.osim)
+    if not args.json:
+        for w in caught:
+            print(f"nseca muscle: warning: {w.message}", file=sys.stderr)
+    if args.name not in muscles:
+        raise ParameterError("NAME", args.name, f"one of the muscles in {args.osim}: "
+                             f"{', '.join(muscles)}")
+    return muscles[args.name]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the table (or JSON) and optionally write the plot."""
+    from nseca.muscle.composition import force_composition
+
+    if args.points < 2:
+        raise ParameterError("--points", args.points, "an integer ≥ 2")
+    m = _muscle(args)
+    comp = force_composition(m, points=args.points)
+    plot = None
+    if args.plot:
+        from nseca.report.fig_muscle import plot_force_composition
+
+        plot = str(plot_force_composition(m, args.plot))
+    if args.json:
+        print_json({"muscle": m.params.to_dict(), "notes": list(m.notes), "source": m.source,
+                    "force_composition": {
+                        "activation": comp.activation,
+                        "normalized_velocity": comp.normalized_velocity,
+                        "columns": ["l/l_opt", "f_l", "f_v", "F_CE_N", "F_PE_N", "total_N"],
+                        "l_norm": comp.normalized_length, "f_l": comp.force_length,
+                        "f_v": comp.force_velocity, "F_CE_N": comp.active_force,
+                        "F_PE_N": comp.passive_force, "total_N": comp.total_force},
+                    "plot": plot})
+        return 0
+    p = m.params
+    print(f"muscle {p.name}  ({m.source})")
+    units = {"max_isometric_force": "N", "optimal_fiber_length": "m",
+             "tendon_slack_length": "m", "pennation_angle_at_optimal": "rad",
+             "max_contraction_velocity": "l_opt/s", "activation_time_constant": "s",
+             "deactivation_time_constant": "s", "maximum_pennation_angle": "rad"}
+    for k, v in p.to_dict().items():
+        if k != "name":
+            print(f"  {k:28s} {v:<12.6g} {units.get(k, '')}")
+    for n in m.notes:
+        print(f"  note: {n}")
+    print(f"\nforce composition (Fig. 2): activation {comp.activation:g}, "
+          f"v_n = {comp.normalized_velocity:g}")
+    print(f"{'l/l_opt':>8} {'f_l':>8} {'f_v':>8} {'F_CE [N]':>10} {'F_PE [N]':>10} "
+          f"{'total [N]':>10}")
+    for row in comp.rows():
+        print("{:8.3f} {:8.4f} {:8.4f} {:10.2f} {:10.2f} {:10.2f}".format(*row))
+    if plot:
+        print(f"\nwrote {plot}")
+    return 0

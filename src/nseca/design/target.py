@@ -1,0 +1,66 @@
+"""The design target: a muscle's passive force against actuator extension.
+
+Two targets, both in N against the extension Δl [m] beyond the actuator's rest length:
+
+- ``"fiber"`` (the paper's §3.3 and Fig. 13, the default): the actuator's rest length is the
+  muscle's optimal fiber length l_opt (the paper's "resting length 0.116 m" for BIClong) and
+  ``F(Δl) = F0·f_PE((l_opt + Δl)/l_opt)`` with Thelen's passive curve (SPEC.md's Eq. 8
+  erratum). The fiber's pennation is ignored, as in the paper.
+- ``"musculotendon"``: the passive musculotendon unit (activation 0, compliant tendon, fiber
+  and tendon in series, :meth:`Muscle.equilibrium`); the rest length is the slack state
+  ``l_s = l_opt·cos φ0 + l_ts`` (fiber at l_opt, tendon at its slack length, zero force) and
+  ``F(Δl)`` is the tendon force at musculotendon length ``l_s + Δl``. Passive means
+  activation exactly 0: the muscle's activation floor ``minimum_activation`` (which
+  OpenSim 4.6 requires to be ≥ 0.01, and which :class:`Muscle` clamps to) is set to 0 for
+  this target, since a 1 % activation would add ≈ 1 % of F0 of active force at rest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from nseca.errors import ParameterError
+
+#: The targets a design can fit.
+TARGETS: tuple[str, ...] = ("fiber", "musculotendon")
+
+
+def validate_target(target: str) -> str:
+    """Return ``target`` if it is one of :data:`TARGETS`, else raise ParameterError."""
+    if target not in TARGETS:
+        raise ParameterError("target", target, f"one of {', '.join(TARGETS)}")
+    return target
+
+
+def rest_length(muscle, target: str = "fiber") -> float:
+    """The actuator's rest length [m]: l_opt (fiber) or l_opt·cos φ0 + l_ts (musculotendon)."""
+    validate_target(target)
+    p = muscle.params
+    if target == "fiber":
+        return float(p.optimal_fiber_length)
+    return float(p.optimal_fiber_length * math.cos(p.pennation_angle_at_optimal)
+                 + p.tendon_slack_length)
+
+
+def passive_force(muscle, extension, target: str = "fiber") -> np.ndarray:
+    """Passive force [N] of ``muscle`` at actuator extension(s) ``extension`` [m], ≥ 0.
+
+    Fiber: ``F0·f_PE((l_opt + Δl)/l_opt)`` (Thelen's passive curve, the corrected Eq. 8).
+    Musculotendon: tendon force of the passive (activation 0) compliant-tendon
+    equilibrium at ``l_opt·cos φ0 + l_ts + Δl``. Vectorized over ``extension``.
+    """
+    validate_target(target)
+    dl = np.asarray(extension, dtype=float)
+    p = muscle.params
+    if target == "fiber":
+        l_opt = float(p.optimal_fiber_length)
+        return p.max_isometric_force * np.asarray(
+            muscle.passive_force_length((l_opt + dl) / l_opt), dtype=float)
+    if p.minimum_activation > 0.0:  # truly passive: no activation floor (module docstring)
+        muscle = dataclasses.replace(
+            muscle, params=dataclasses.replace(p, minimum_activation=0.0))
+    eq = muscle.equilibrium(rest_length(muscle, target) + dl, 0.0, tendon="compliant")
+    return np.asarray(eq.tendon_force, dtype=float).reshape(dl.shape)

@@ -1,0 +1,47 @@
+"""Paper Fig. 2: the force composition of a Hill-type muscle (F_CE, F_PE, total vs l_m/l_opt)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from nseca.io.atomic import atomic_write
+from nseca.muscle.composition import ForceComposition, force_composition
+from nseca.muscle.model import Muscle
+
+
+def plot_force_composition(muscle: Muscle | ForceComposition, path: str | os.PathLike[str], *,
+                           points: int = 261, dpi: int = 150) -> Path:
+    """Write the Fig. 2 plot of ``muscle`` (activation 1, v_n = −0.01) as a PNG at ``path``.
+
+    Curves of the active force F_CE (Eq. 3), the passive force F_PE (Eq. 7, Thelen's
+    corrected Eq. 8) and their sum, in N, over l_m/l_opt ∈ [0.5, 1.8]. A
+    :class:`ForceComposition` can be passed instead of a muscle. Matplotlib's Agg canvas is
+    used directly (no pyplot state); the file is written atomically. Returns the path.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    comp = muscle if isinstance(muscle, ForceComposition) else force_composition(
+        muscle, points=points)
+    fig = Figure(figsize=(6.4, 4.4))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    x = comp.normalized_length
+    ax.plot(x, comp.active_force, label="active $F_{CE}$", color="tab:red")
+    ax.plot(x, comp.passive_force, label="passive $F_{PE}$", color="tab:blue")
+    ax.plot(x, comp.total_force, label="total $F_{CE}+F_{PE}$", color="black", lw=2)
+    ax.axvline(1.0, color="0.7", lw=0.8, ls="--")
+    ax.set_xlabel("normalized fiber length $l_m/l_{opt}$")
+    ax.set_ylabel("force [N]")
+    ax.set_title(f"{comp.muscle}: force composition (a = {comp.activation:g}, "
+                 f"$v_n$ = {comp.normalized_velocity:g})")
+    ax.set_xlim(float(x.min()), float(x.max()))
+    ax.set_ylim(bottom=0.0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    target = Path(path)
+    with atomic_write(target, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=dpi)
+    return target

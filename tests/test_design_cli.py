@@ -1,0 +1,164 @@
+"""``nseca design`` end to end (in process), and the design figures' data."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nseca.cli import main
+from nseca.design import (
+    DesignBounds,
+    l9_test,
+    load_design,
+    mechanism_force,
+    optimize_design,
+    passive_force,
+    size_tradeoff,
+)
+from nseca.muscle import ARM26_MUSCLES, get_muscle
+from nseca.report import fig_design
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "opensim"
+
+
+def run(capsys, *argv):
+    code = main(["design", *argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_optimize_json_and_file(capsys, tmp_path):
+    out_file = tmp_path / "design.toml"
+    code, out, _ = run(capsys, "BIClong", "--json", "--out", str(out_file))
+    assert code == 0
+    doc = json.loads(out)
+    for key in ("k", "a", "b", "c", "rmse", "max_error", "range"):
+        assert key in doc
+    direct = optimize_design(get_muscle("BIClong"))
+    assert (doc["k"], doc["a"], doc["b"], doc["c"]) == (direct.k, direct.a, direct.b, direct.c)
+    assert doc["rmse"] == direct.rmse and doc["range"] == list(direct.fit_range.as_tuple())
+    assert load_design(out_file).mechanism == direct.mechanism
+    assert doc["design_file"] == str(out_file)
+
+
+def test_l9_json(capsys):
+    code, out, _ = run(capsys, "BIClong", "--method", "l9", "--json")
+    assert code == 0
+    doc = json.loads(out)
+    ref = l9_test(get_muscle("BIClong"))
+    assert doc["best"] == ref.best
+    assert len(doc["groups"]) == 9
+    for g, r in zip(doc["groups"], ref.groups, strict=True):
+        assert {k: g[k] for k in "kabc"} == r.mechanism.to_dict()
+        assert g["covers_range"] == r.metrics.covers_range
+        # non-covering groups have an infinite RMSE, printed as null (strict JSON)
+        assert g["rmse"] == (r.metrics.rmse if r.metrics.covers_range else None)
+    assert doc["paper_stated"]["a"] == 0.025 and doc["paper_stated"]["covers_range"] is False
+
+
+def test_text_output(capsys):
+    code, out, _ = run(capsys, "BIClong", "--envelope", "table1")
+    assert code == 0 and "BIClong: optimize" in out and "k_min" in out
+    code, out, _ = run(capsys, "BIClong", "--method", "l9")
+    assert code == 0 and re.search(r"best: group \d", out) and "paper" in out
+
+
+@pytest.mark.parametrize("argv", [
+    ["--range", "0.03"],
+    ["--range", "0:abc"],
+    ["--range", "0.05:0.01"],
+    ["--envelope", "a_min=-0.01"],               # impossible geometry
+    ["--envelope", "table1", "--range", "0:0.06"],  # beyond every stroke the bounds allow
+    ["--envelope", "bogus=1"],
+])
+def test_bad_input_is_an_error_and_writes_nothing(capsys, tmp_path, argv):
+    out_file = tmp_path / "d.toml"
+    plots = tmp_path / "plots"
+    code, out, err = run(capsys, "BIClong", *argv, "--out", str(out_file),
+                         "--plot", str(plots))
+    assert code == 2 and out == ""
+    assert err.startswith("nseca design: error:")
+    named = {"--range": "range", "--envelope": "envelope"}[argv[0]]
+    if "0:0.06" in argv:
+        assert "beyond every stroke" in err and "0.0487" in err
+    elif "a_min=-0.01" in argv:
+        assert "a_min = -0.01" in err
+    else:
+        assert named in err
+    assert not out_file.exists() and not plots.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unknown_muscle(capsys):
+    code, _, err = run(capsys, "NotAMuscle")
+    assert code == 2 and "NotAMuscle" in err
+
+
+def test_all_with_osim(capsys, tmp_path):
+    if not DATA.exists():
+        pytest.skip(f"OpenSim test data folder {DATA} is absent (see its NOTICE.md)")
+    out_dir = tmp_path / "designs"
+    with pytest.warns(Warning):  # the old file's minimum_activation/min_control
+        code, out, _ = run(capsys, "--all", "--osim", str(DATA / "arm26.osim"), "--json",
+                           "--out", str(out_dir))
+    assert code == 0
+    docs = json.loads(out)["muscles"]
+    assert sorted(d["muscle"] for d in docs) == sorted(ARM26_MUSCLES)
+    assert sorted(p.name for p in out_dir.iterdir()) == sorted(f"{n}.toml"
+                                                               for n in ARM26_MUSCLES)
+    for d in docs:
+        assert d["covers_range"] and d["rmse"] >= 0
+        assert load_design(out_dir / f"{d['muscle']}.toml").rmse == d["rmse"]
+    fallback = [d["muscle"] for d in docs if d["range_source"].startswith("fallback")]
+    assert sorted(fallback) == ["TRIlat", "TRImed"]
+
+
+def test_tradeoff_cli(capsys, tmp_path):
+    code, out, _ = run(capsys, "BIClong", "--tradeoff", "--sizes", "0.03,0.05", "--json",
+                       "--plot", str(tmp_path))
+    assert code == 0
+    doc = json.loads(out)
+    assert [r["size"] for r in doc["rows"]] == [0.03, 0.05]
+    assert doc["rows"][0]["feasible"] is False and doc["rows"][1]["rmse"] > 0
+    assert (tmp_path / "design_tradeoff_BIClong.png").stat().st_size > 0
+
+
+def _csv(path):
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def test_figures_write_what_they_plot(tmp_path):
+    bic = get_muscle("BIClong")
+    l9 = l9_test(bic)
+    f6 = fig_design.plot_l9(l9, tmp_path, muscle=bic)
+    for ext in ("png", "svg", "csv"):
+        assert f6.files[ext].exists() and f6.files[ext].stat().st_size > 0
+    data = _csv(f6.files["csv"])
+    dl = data["extension_m"]
+    np.testing.assert_array_equal(data["muscle_N"], passive_force(bic, dl))
+    for g in l9.groups:
+        np.testing.assert_array_equal(data[f"group{g.group}_N"],
+                                      mechanism_force(g.mechanism, dl))
+        beyond = dl > g.metrics.stroke
+        assert np.all(np.isnan(data[f"group{g.group}_N"][beyond]))  # hard stop: no force
+    d = optimize_design(bic, bounds=DesignBounds.table1())
+    f13 = fig_design.plot_design(d, bic, tmp_path)
+    data = _csv(f13.files["csv"])
+    # length = l_opt + Δl, to rounding of the sum (1e-15 m)
+    np.testing.assert_allclose(data["length_m"] - 0.1157, data["extension_m"], atol=1e-15)
+    assert np.all(data["mechanism_N"][data["extension_m"] < 0] == 0)  # slack cable
+    inside = (data["extension_m"] >= 0) & (data["extension_m"] <= d.stroke)
+    np.testing.assert_array_equal(
+        data["mechanism_N"][inside],
+        d.mechanism.tension_from_extension(data["extension_m"][inside]))
+    tr = size_tradeoff(bic, sizes=(0.03, 0.05), fit_range=d.fit_range)
+    ft = fig_design.plot_tradeoff(tr, tmp_path)
+    data = _csv(ft.files["csv"])
+    assert np.isnan(data["rmse_N"][0]) and data["rmse_N"][1] == tr.rows[1].rmse
