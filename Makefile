@@ -24,7 +24,7 @@ setup: $(STAMP)
 setup-test: $(TEST_STAMP)
 
 demo: $(STAMP)
-	$(BIN)/nseca muscle BIClong --plot nseca-report/fig2_force_composition.png
+	$(BIN)/nseca reproduce --out nseca-report
 
 test: $(TEST_STAMP)
 	$(BIN)/ruff check src tests benchmarks scripts

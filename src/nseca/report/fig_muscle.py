@@ -8,6 +8,28 @@ from pathlib import Path
 from nseca.io.atomic import atomic_write
 from nseca.muscle.composition import ForceComposition, force_composition
 from nseca.muscle.model import Muscle
+from nseca.report.figures import FigureFiles, save_figure
+
+
+def _composition(muscle: Muscle | ForceComposition, points: int) -> ForceComposition:
+    if isinstance(muscle, ForceComposition):
+        return muscle
+    return force_composition(muscle, points=points)
+
+
+def save_force_composition(muscle: Muscle | ForceComposition, directory: str | os.PathLike[str],
+                           stem: str = "fig2_force_composition", *,
+                           points: int = 261) -> FigureFiles:
+    """Fig. 2 as PNG + SVG with its data as CSV in ``directory`` (for the report)."""
+    comp = _composition(muscle, points)
+    data = {"normalized_length": comp.normalized_length, "f_l": comp.force_length,
+            "f_v": comp.force_velocity, "active_force_N": comp.active_force,
+            "passive_force_N": comp.passive_force, "total_force_N": comp.total_force}
+    return save_figure(_draw(comp), directory, stem, paper_figure="Fig. 2", data=data,
+                       caption=f"{comp.muscle}'s force composition at activation "
+                               f"{comp.activation:g} and v_n = {comp.normalized_velocity:g}: "
+                               "active F_CE (Eq. 3), passive F_PE (Eq. 7 with Thelen's "
+                               "corrected Eq. 8) and their sum.")
 
 
 def plot_force_composition(muscle: Muscle | ForceComposition, path: str | os.PathLike[str], *,
@@ -19,11 +41,18 @@ def plot_force_composition(muscle: Muscle | ForceComposition, path: str | os.Pat
     :class:`ForceComposition` can be passed instead of a muscle. Matplotlib's Agg canvas is
     used directly (no pyplot state); the file is written atomically. Returns the path.
     """
+    fig = _draw(_composition(muscle, points))
+    target = Path(path)
+    with atomic_write(target, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=dpi)
+    return target
+
+
+def _draw(comp: ForceComposition):
+    """The Fig. 2 figure (a Matplotlib Figure on an Agg canvas, no pyplot state)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    comp = muscle if isinstance(muscle, ForceComposition) else force_composition(
-        muscle, points=points)
     fig = Figure(figsize=(6.4, 4.4))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
@@ -41,7 +70,4 @@ def plot_force_composition(muscle: Muscle | ForceComposition, path: str | os.Pat
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left")
     fig.tight_layout()
-    target = Path(path)
-    with atomic_write(target, "wb") as fh:
-        fig.savefig(fh, format="png", dpi=dpi)
-    return target
+    return fig

@@ -31,6 +31,7 @@ class ReproduceResult:
     table: list[dict[str, Any]]
     seconds: float
     settings: dict[str, Any] = field(default_factory=dict)
+    summary: dict[str, Any] = field(default_factory=dict)
 
     @property
     def failed(self) -> list[str]:
@@ -101,5 +102,5 @@ def reproduce(
         with atomic_write(tmp / "index.html") as fh:
             fh.write(page)
     result.out = out
-    result.stages = results
+    result.summary = summary
     return result

@@ -1,0 +1,76 @@
+"""``nseca reproduce``: rebuild the paper's results as an HTML report (the main job)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from nseca.cli.common import print_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "reproduce",
+        help="rebuild the paper's results as a report (figures, data, paper-vs-nseca table)",
+        description="Run every stage of the paper on built-in defaults — muscle (Fig. 2), "
+        "design (Fig. 6, 13), friction (Fig. 9–10), step (Fig. 11), sine (Fig. 12), passive "
+        "(Fig. 13), contraction (Fig. 14–15), isometric and quick-release — and write "
+        "DIR/index.html, DIR/summary.json and every figure as PNG, SVG and CSV. The report "
+        "is built in a temporary folder and moved into place at the end.",
+    )
+    p.add_argument("--out", default="nseca-report", metavar="DIR",
+                   help="report folder (replaced whole at the end; default nseca-report)")
+    p.add_argument("--muscle", default="BIClong", help="muscle name (default BIClong)")
+    p.add_argument("--osim", metavar="FILE", help="read the muscle from this OpenSim model")
+    p.add_argument("--profile", metavar="FILE", help="hardware profile TOML (default: paper's)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--json", action="store_true", help="print summary.json's content")
+    p.set_defaults(func=run)
+
+
+def _print_table(table: list[dict]) -> None:
+    def fmt(v: object) -> str:
+        if v is None:
+            return "—"
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    cols = ("quantity", "paper", "nseca_paper", "nseca_improved", "bound", "unit")
+    heads = ("quantity", "paper", "nseca (paper ctl)", "nseca (improved)", "bound", "unit")
+    rows = [[fmt(r.get(c)) for c in cols] for r in table]
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h)
+              for i, h in enumerate(heads)]
+    print("  ".join(h.ljust(w) for h, w in zip(heads, widths, strict=True)))
+    for r in rows:
+        print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
+
+
+def run(args: argparse.Namespace) -> int:
+    from nseca.report.reproduce import reproduce
+    from nseca.report.stages import STAGES
+
+    bar = None
+    if not args.json and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(STAGES), desc="reproduce", file=sys.stderr, leave=False)
+
+    def on_stage(res) -> None:
+        if bar is not None:
+            bar.set_postfix_str(f"{res.name}: {res.status}")
+            bar.update(1)
+        elif not args.json:
+            print(f"[{res.status:>6}] {res.title} ({res.seconds:.1f} s)", file=sys.stderr)
+
+    result = reproduce(args.out, muscle=args.muscle, osim=args.osim, profile=args.profile,
+                       seed=args.seed, on_stage=on_stage)
+    if bar is not None:
+        bar.close()
+    if args.json:
+        print_json(result.summary)
+    else:
+        _print_table(result.table)
+        print(f"\nreport: {args.out}/index.html  ({result.seconds:.1f} s)")
+        for s in result.stages:
+            if s.status != "ok":
+                print(f"stage {s.name} FAILED: {s.error}")
+    return 1 if result.failed else 0

@@ -1,0 +1,127 @@
+"""The stages of ``nseca reproduce``, in the paper's order, and the paper-versus-nseca table.
+
+Each stage answers one part of the paper (section and figure in its ``paper_ref``) and
+leaves in ``ctx.shared`` what later stages need: the muscle, the designs, the identified
+friction fit. A stage whose inputs are missing (an earlier stage failed) falls back to
+the built-in defaults and says so in its notes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from nseca.report.pipeline import Context, Stage, StageOutput, StageResult
+
+
+def _muscle(ctx: Context):
+    """The muscle of the run: from ``--osim`` when given, else the built-in library."""
+    if "muscle" not in ctx.shared:
+        from nseca.muscle import get_muscle, load_osim
+
+        if ctx.osim is not None:
+            muscles = load_osim(ctx.osim)
+            if ctx.muscle not in muscles:
+                from nseca.errors import ParameterError
+
+                raise ParameterError("muscle", ctx.muscle, f"one of {sorted(muscles)}")
+            ctx.shared["muscle"] = muscles[ctx.muscle]
+        else:
+            ctx.shared["muscle"] = get_muscle(ctx.muscle)
+    return ctx.shared["muscle"]
+
+
+def stage_muscle(ctx: Context, out: Path) -> StageOutput:
+    """§2, Fig. 2: the Hill model's force composition."""
+    from nseca.muscle.composition import force_composition
+    from nseca.report.fig_muscle import save_force_composition
+
+    m = _muscle(ctx)
+    comp = force_composition(m, points=261)
+    p = m.params
+    i = int(comp.total_force.argmax())
+    metrics = {
+        "max_isometric_force_n": p.max_isometric_force,
+        "optimal_fiber_length_m": p.optimal_fiber_length,
+        "tendon_slack_length_m": p.tendon_slack_length,
+        "peak_active_force_n": float(comp.active_force.max()),
+        "passive_force_at_1_5_lopt_n": float(m.passive_force_length(1.5) * p.max_isometric_force),
+        "peak_total_force_n": float(comp.total_force[i]),
+        "peak_total_at_l_norm": float(comp.normalized_length[i]),
+    }
+    return StageOutput(metrics, [save_force_composition(comp, out / "figures")])
+
+
+def stage_design(ctx: Context, out: Path) -> StageOutput:
+    """§3.3, Table 1, Fig. 6 and 13: the L9 orthogonal test and the constrained optimizer."""
+    from nseca.design import DesignBounds, l9_test, optimize_design, size_tradeoff
+    from nseca.report.fig_design import plot_design, plot_l9, plot_tradeoff
+
+    m = _muscle(ctx)
+    l9 = l9_test(m)
+    table1 = optimize_design(m, bounds=DesignBounds.table1(), seed=ctx.seed)
+    best = optimize_design(m, seed=ctx.seed)
+    trade = size_tradeoff(m, seed=ctx.seed)
+    best_l9 = l9.groups[l9.best - 1]
+    ctx.shared["design_optimized"] = best
+    figs = [
+        plot_l9(l9, out / "figures", muscle=m),
+        plot_design(best, m, out / "figures", stem="fig13_passive_design_optimized"),
+        plot_tradeoff(trade, out / "figures"),
+    ]
+    best.save(out / "data" / "design_optimized.toml")
+    g7 = l9.groups[6]
+    metrics = {
+        "fit_range_m": list(l9.fit_range.as_tuple()),
+        "l9_rmse_n": [g.metrics.rmse for g in l9.groups],
+        "l9_best_group": l9.best,
+        "l9_best_rmse_n": best_l9.metrics.rmse,
+        "group7_rmse_n": g7.metrics.rmse,
+        "paper_stated_covers_range": l9.paper_stated.metrics.covers_range,
+        "paper_stated_rmse_covered_n": l9.paper_stated.metrics.rmse_covered,
+        "optimized_table1_bounds": table1.to_dict(),
+        "optimized": best.to_dict(),
+        "improvement_vs_best_l9": best_l9.metrics.rmse / best.rmse,
+        "tradeoff": trade.to_dict(),
+    }
+    notes = [
+        f"Best L9 group: {l9.best}; the standard array's group 7 (4250 N/m, 0.01 m, 0.03 m) "
+        f"has RMSE {g7.metrics.rmse:.3g} N. The paper's stated set (4250 N/m, 0.025 m, "
+        f"0.025 m) has a stroke of {l9.paper_stated.metrics.stroke * 1e3:.1f} mm, "
+        + ("which covers" if l9.paper_stated.metrics.covers_range else "short of")
+        + f" the fit range ({l9.fit_range.hi * 1e3:.1f} mm).",
+    ]
+    return StageOutput(metrics, figs, notes)
+
+
+STAGES: tuple[Stage, ...] = (
+    Stage("muscle", "Hill muscle model: force composition", "§2, Eq. 1–8, Fig. 2",
+          stage_muscle),
+    Stage("design", "Spring mechanism design: L9 test and optimizer",
+          "§3.2–3.3, Eq. 9–16, Table 1, Fig. 6, Fig. 13", stage_design),
+)
+
+
+def _metric(results: Sequence[StageResult], stage: str, *path: str) -> Any:
+    for r in results:
+        if r.name == stage and r.status == "ok":
+            value: Any = r.metrics
+            for key in path:
+                if not isinstance(value, dict) or key not in value:
+                    return None
+                value = value[key]
+            return value
+    return None
+
+
+def paper_table(results: Sequence[StageResult]) -> list[dict[str, Any]]:
+    """The paper's reported numbers beside nseca's (``None`` where a stage failed)."""
+    m = lambda *p: _metric(results, *p)  # noqa: E731
+    rows = [
+        {"quantity": "Design: RMSE of the chosen mechanism vs the muscle's passive curve",
+         "paper": None, "nseca_paper": m("design", "l9_best_rmse_n"),
+         "nseca_improved": m("design", "optimized", "rmse"), "unit": "N",
+         "section": "§3.3, Fig. 6 (paper: L9 best group; improved: optimizer)"},
+    ]
+    return rows

@@ -1,0 +1,89 @@
+"""``nseca reproduce`` end to end: the report folder, summary.json, and the page in Chromium."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from browser import dump_dom, screenshot
+from nseca.cli import main
+from nseca.report.pipeline import Context, Stage, StageOutput, run_stages
+from nseca.report.reproduce import reproduce
+from nseca.report.stages import STAGES
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("rep") / "nseca-report"
+    code = main(["reproduce", "--out", str(out)])
+    summary = json.loads((out / "summary.json").read_text())
+    return out, {"code": code, **summary}
+
+
+def test_every_stage_runs_and_is_summarized(report):
+    out, summary = report
+    assert summary["failed_stages"] == []
+    assert summary["code"] == 0
+    assert list(summary["stages"]) == [s.name for s in STAGES]
+    for st in summary["stages"].values():
+        assert st["status"] == "ok"
+        for fig in st["figures"]:
+            for ext in ("png", "svg", "csv"):
+                path = out / fig["files"][ext]
+                assert path.is_file() and path.stat().st_size > 100, path
+            assert fig["caption"]
+
+
+def test_paper_table_has_numbers(report):
+    _, summary = report
+    rows = summary["paper_table"]
+    assert rows
+    for row in rows:
+        # every row has at least one nseca number computed by this run
+        assert row["nseca_paper"] is not None or row["nseca_improved"] is not None, row
+
+
+def test_report_renders_in_chromium(report):
+    out, summary = report
+    dom = dump_dom(out / "index.html")
+    n_fig = sum(len(s["figures"]) for s in summary["stages"].values())
+    assert f'data-images-total="{n_fig}"' in dom
+    assert f'data-images-loaded="{n_fig}"' in dom
+    assert 'id="paper-table"' in dom and 'id="stages"' in dom
+    for name in summary["stages"]:
+        assert f'id="metrics-{name}"' in dom
+    shot = screenshot(out / "index.html", out / "screenshot.png")
+    assert shot.stat().st_size > 10_000
+
+
+def test_failed_stage_is_reported_and_others_still_run(tmp_path):
+    def boom(ctx: Context, out: Path) -> StageOutput:
+        raise RuntimeError("sensor cable cut")
+
+    def fine(ctx: Context, out: Path) -> StageOutput:
+        return StageOutput({"x": 1.0})
+
+    stages = [Stage("a", "A", "§0", boom), Stage("b", "B", "§0", fine)]
+    res = run_stages(stages, Context(), tmp_path)
+    assert [r.status for r in res] == ["failed", "ok"]
+    assert "sensor cable cut" in res[0].error
+    result = reproduce(tmp_path / "rep", stages=stages)
+    summary = json.loads((tmp_path / "rep" / "summary.json").read_text())
+    assert summary["failed_stages"] == ["a"] == result.failed
+    assert "sensor cable cut" in (tmp_path / "rep" / "index.html").read_text()
+
+
+def test_interrupted_run_leaves_previous_report(tmp_path):
+    target = tmp_path / "rep"
+    reproduce(target, stages=[Stage("b", "B", "§0", lambda c, o: StageOutput({"x": 1.0}))])
+    before = (target / "summary.json").read_text()
+
+    def interrupt(ctx: Context, out: Path) -> StageOutput:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(target, stages=[Stage("k", "K", "§0", interrupt)])
+    assert (target / "summary.json").read_text() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
