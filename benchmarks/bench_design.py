@@ -79,15 +79,19 @@ def main() -> None:
     bic = get_muscle("BIClong")
     muscles = {n: get_muscle(n) for n in ARM26_MUSCLES}
     bounds = DesignBounds.realistic()
+    t0 = time.perf_counter()
     optimize_design(bic)  # warm-up (imports, caches)
+    t_first = time.perf_counter() - t0
     t_one, one = timed(lambda: optimize_design(bic, bounds=bounds), 5)
     t_all, all_ = timed(lambda: design_all(muscles, bounds=bounds), 2)
     t_l9, l9 = timed(lambda: l9_test(bic), 5)
     t_naive, naive_rmse = timed(lambda: naive_exact_slsqp(bic, bounds), 1)
     print(json.dumps({
         "optimize_one": {"muscle": "BIClong", "seconds": t_one, "target_seconds": 1.0,
+                         "first_call_seconds": t_first, "met": t_one <= 1.0,
                          "rmse_N": one.rmse, "k": one.k, "a": one.a, "b": one.b, "c": one.c},
         "optimize_all_arm26": {"muscles": len(all_), "seconds": t_all, "target_seconds": 10.0,
+                               "met": t_all <= 10.0,
                                "rmse_N": {d.muscle: d.rmse for d in all_}},
         "baseline_l9": {"seconds": t_l9, "best_group": l9.best,
                         "best_rmse_N": l9.best_group.metrics.rmse,

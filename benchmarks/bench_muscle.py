@@ -26,6 +26,9 @@ import numpy as np
 
 from nseca.muscle import get_muscle
 
+#: The issue's target: at least this many times OpenSim's throughput, for both computations.
+TARGET_RATIO = 100.0
+
 
 def best_of(fn, repeat: int = 3) -> float:
     times = []
@@ -161,6 +164,17 @@ def main() -> int:
                         "ratio": ours_eq / rate(n_os_eq, t_os_eq)},
             "max_relative_fiber_length_difference_vs_opensim": max_rel_fiber,
         },
+    }
+    ff_ratio = result["fiber_force"]["opensim_state_path"]["ratio"]
+    eq_ratio = result["equilibrium"]["opensim"]["ratio"]
+    result["target"] = {
+        "ratio_at_least": TARGET_RATIO,
+        "fiber_force_ratio": ff_ratio,
+        "equilibrium_ratio": eq_ratio,
+        "met": bool(ff_ratio >= TARGET_RATIO and eq_ratio >= TARGET_RATIO),
+        "note": "fiber force compared with OpenSim's state path (the same quantities: "
+                "active, passive and total fiber force); the direct active-only call is "
+                "reported beside it for context",
     }
     json.dump(result, sys.stdout, indent=2)
     sys.stdout.write("\n")

@@ -47,8 +47,7 @@ def _opensim_quiet():
 
 @pytest.fixture(scope="module")
 def data_dir() -> Path:
-    if not DATA.is_dir():
-        pytest.skip(f"OpenSim test data folder {DATA} is absent (see its NOTICE.md)")
+    assert DATA.is_dir(), f"OpenSim test data missing: {DATA} (see its NOTICE.md)"
     return DATA
 
 

@@ -118,8 +118,7 @@ def test_save_is_atomic_and_checks_suffix(tmp_path):
 
 
 def test_loads_opensim_static_optimization_file():
-    if not DATA.is_dir():
-        pytest.skip(f"OpenSim test data folder {DATA} is absent (see its NOTICE.md)")
+    assert DATA.is_dir(), f"OpenSim test data missing: {DATA} (see its NOTICE.md)"
     p = load_profile(REF_ACT, muscle="BIClong")
     assert p.muscle == "BIClong" and p.fiber_length is None
     assert p.n_samples == 121
@@ -300,8 +299,7 @@ def test_cli_default_json_and_out(tmp_path, capsys):
 
 
 def test_cli_reads_sto_and_refuses_motion_options_without_osim(capsys):
-    if not DATA.is_dir():
-        pytest.skip(f"OpenSim test data folder {DATA} is absent (see its NOTICE.md)")
+    assert DATA.is_dir(), f"OpenSim test data missing: {DATA} (see its NOTICE.md)"
     assert main(["activation", "--input", str(REF_ACT), "--muscle", "BRA", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["summary"]["muscle"] == "BRA"
     assert main(["activation", "--to", "45"]) == 2

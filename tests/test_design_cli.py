@@ -94,14 +94,23 @@ def test_bad_input_is_an_error_and_writes_nothing(capsys, tmp_path, argv):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize(("argv", "flag"), [
+    (["--method", "l9", "--envelope", "k_max=9000"], "--envelope"),
+    (["--method", "l9", "--free-c"], "--free-c"),
+    (["--sizes", "0.04,0.05"], "--sizes"),
+])
+def test_options_that_would_be_ignored_are_errors(capsys, argv, flag):
+    code, out, err = run(capsys, "BIClong", *argv)
+    assert code == 2 and out == "" and f"{flag} = " in err and "omitted" in err
+
+
 def test_unknown_muscle(capsys):
     code, _, err = run(capsys, "NotAMuscle")
     assert code == 2 and "NotAMuscle" in err
 
 
 def test_all_with_osim(capsys, tmp_path):
-    if not DATA.exists():
-        pytest.skip(f"OpenSim test data folder {DATA} is absent (see its NOTICE.md)")
+    assert (DATA / "arm26.osim").exists(), f"OpenSim test data missing: {DATA}"
     out_dir = tmp_path / "designs"
     with pytest.warns(Warning):  # the old file's minimum_activation/min_control
         code, out, _ = run(capsys, "--all", "--osim", str(DATA / "arm26.osim"), "--json",
@@ -162,3 +171,36 @@ def test_figures_write_what_they_plot(tmp_path):
     ft = fig_design.plot_tradeoff(tr, tmp_path)
     data = _csv(ft.files["csv"])
     assert np.isnan(data["rmse_N"][0]) and data["rmse_N"][1] == tr.rows[1].rmse
+
+
+def test_a_failure_while_writing_leaves_no_partial_output(capsys, tmp_path, monkeypatch):
+    """--all --out DIR --plot DIR: if writing fails half-way (here: the third figure), the
+    new directories do not appear at all (they are built aside and moved in whole)."""
+    calls = []
+    real = fig_design.plot_design
+
+    def flaky(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise OSError(28, "No space left on device")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(fig_design, "plot_design", flaky)
+    with pytest.raises(OSError, match="No space"):
+        main(["design", "--all", "--json", "--out", str(tmp_path / "designs"),
+              "--plot", str(tmp_path / "figs")])
+    capsys.readouterr()
+    assert len(calls) == 3
+    assert list(tmp_path.iterdir()) == []  # no designs/, no figs/, no temporary leftovers
+
+
+def test_a_failing_figure_writes_no_design_file(capsys, tmp_path, monkeypatch):
+    def broken(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(fig_design, "plot_design", broken)
+    with pytest.raises(OSError, match="No space"):
+        main(["design", "BIClong", "--out", str(tmp_path / "d.toml"),
+              "--plot", str(tmp_path / "figs")])
+    capsys.readouterr()
+    assert list(tmp_path.iterdir()) == []

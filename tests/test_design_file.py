@@ -71,6 +71,9 @@ def _edit(design, tmp_path, old, new):
     ('format = "nseca-design-1"', 'format = "other"', "design.format"),
     ("[design]", "[extra]\n[design]", "[extra]"),
     ("range = [", "range = [0.02, ", "design.range"),
+    ("k = 4250.0", "k = nan", "mechanism.k"),          # non-finite spring rate
+    ("rmse = ", "rmse = nan #", "design.rmse"),        # a number, but not a metric
+    ("stroke = ", "stroke = -1.0 #", "design.stroke"),
 ])
 def test_bad_file(design, tmp_path, old, new, field):
     path = _edit(design, tmp_path, old, new)

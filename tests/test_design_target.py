@@ -76,8 +76,7 @@ def test_musculotendon_target_solves_series_equilibrium(biclong):
 
 
 def test_arm26_table_against_opensim(tmp_path):
-    if not OSIM.exists():
-        pytest.skip(f"OpenSim test data folder {DATA} is absent (see its NOTICE.md)")
+    assert OSIM.exists(), f"OpenSim test data missing: {DATA} (see its NOTICE.md)"
     import opensim
 
     opensim.Logger.setLevelString("error")
@@ -90,6 +89,8 @@ def test_arm26_table_against_opensim(tmp_path):
     state = model.initSystem()
     coords = model.getCoordinateSet()
     muscles = model.getMuscles()
+    mt_lengths: dict[str, list[float]] = {}
+    fiber_lengths: dict[str, list[float]] = {}
     for deg, key in ((0, "fiber_length_at_0deg"), (90, "fiber_length_at_90deg")):
         coords.get("r_shoulder_elev").setValue(state, 0.0)
         coords.get("r_elbow_flex").setValue(state, math.radians(deg))
@@ -101,6 +102,14 @@ def test_arm26_table_against_opensim(tmp_path):
             # same OpenSim computation as the script: equal to OpenSim's tolerance, 1e-9
             assert ARM26_LENGTHS[m.getName()][key] == pytest.approx(m.getFiberLength(state),
                                                                    rel=1e-9)
+            mt_lengths.setdefault(m.getName(), []).append(m.getLength(state))
+            fiber_lengths.setdefault(m.getName(), []).append(m.getFiberLength(state))
+    # the range ends the design uses (the sweep's maxima) are the motion's ends: each
+    # muscle's length is monotone in the elbow angle over 0–90° in arm26
+    for name, row in ARM26_LENGTHS.items():
+        assert row["mt_length_max"] == pytest.approx(max(mt_lengths[name]), rel=1e-9)
+        assert row["mt_length_min"] == pytest.approx(min(mt_lengths[name]), rel=1e-9)
+        assert row["fiber_length_max"] == pytest.approx(max(fiber_lengths[name]), rel=1e-9)
     # SPEC.md: BIClong's fiber is about 0.149 m at 0° and 0.100 m at 90° (to 1 mm)
     row = ARM26_LENGTHS["BIClong"]
     assert row["fiber_length_at_0deg"] == pytest.approx(0.149, abs=1e-3)
@@ -127,8 +136,7 @@ def test_default_ranges_of_the_arm26_muscles():
 
 
 def test_user_osim_muscle_uses_the_fallback(tmp_path):
-    if not OSIM.exists():
-        pytest.skip(f"OpenSim test data folder {DATA} is absent (see its NOTICE.md)")
+    assert OSIM.exists(), f"OpenSim test data missing: {DATA} (see its NOTICE.md)"
     text = OSIM.read_text().replace("<optimal_fiber_length>0.1157</optimal_fiber_length>",
                                     "<optimal_fiber_length>0.1200</optimal_fiber_length>")
     path = tmp_path / "custom.osim"

@@ -56,3 +56,19 @@ def test_osim_option_and_errors(capsys):
     assert main(["muscle", "XYZ", "--osim", str(ARM26)]) == 2
     err = capsys.readouterr().err
     assert "XYZ" in err and "TRIlong" in err
+
+
+@pytest.mark.parametrize(("argv", "field", "value"), [
+    (["--plot", "{tmp}"], "--plot", "{tmp}"),                # a directory, not a PNG file
+    (["--plot", "{tmp}/fig2.txt"], "--plot", "fig2.txt"),    # not a .png
+    (["--points", "1"], "--points", "1"),
+    (["--points", "100000000"], "--points", "100000000"),    # would exhaust memory
+])
+def test_bad_options_are_errors_before_any_work(capsys, tmp_path, argv, field, value):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    assert main(["muscle", "BIClong", *argv]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.startswith("nseca muscle: error:")
+    assert field in err and value.replace("{tmp}", str(tmp_path)) in err
+    assert "[2, 10001]" in err or ".png" in err
+    assert list(tmp_path.iterdir()) == []  # nothing written

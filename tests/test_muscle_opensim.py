@@ -317,3 +317,24 @@ def test_equilibrium_in_the_arm26_model_matches_opensim(opensim_arm, ours, name)
     if name == "BIClong":
         low = m.equilibrium([lmt[0], lmt[9]], 0.01).fiber_length
         assert low == pytest.approx([0.149, 0.100], abs=1e-3)
+
+
+def test_activation_dynamics_match_opensim(slider, ours):
+    """da/dt of BIClong's first-order activation dynamics against the activation model of
+    OpenSim's Thelen2003Muscle (MuscleFirstOrderActivationDynamicModel, with BIClong's
+    τ_act = 0.01 s, τ_deact = 0.04 s and minimum_activation 0.01), activating and
+    deactivating, including activations below the floor (both clamp them). Closed form on
+    both sides: 1e-12 relative (agreement is to rounding)."""
+    _, _, mus = slider
+    model = mus.getActivationModel()
+    m = ours["BIClong"]
+    assert model.get_activation_time_constant() == m.params.activation_time_constant
+    assert model.get_deactivation_time_constant() == m.params.deactivation_time_constant
+    assert model.get_minimum_activation() == m.params.minimum_activation == 0.01
+    grid = np.array([0.0, 0.005, 0.01, 0.05, 0.2, 0.5, 0.8, 0.99, 1.0])
+    a, u = (x.ravel() for x in np.meshgrid(grid, grid))
+    ref = np.array([model.calcDerivative(float(ai), float(ui)) for ai, ui in zip(a, u,
+                                                                                  strict=True)])
+    got = m.activation_derivative(a, u)
+    assert np.sum(ref > 0) >= 20 and np.sum(ref < 0) >= 20
+    assert np.allclose(got, ref, rtol=1e-12, atol=1e-12)

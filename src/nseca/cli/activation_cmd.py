@@ -62,7 +62,7 @@ def _check_out(out: str | None) -> Path | None:
         return None
     path = Path(out)
     if path.suffix.lower() not in (".csv", ".sto", ".mot"):
-        raise ParameterError("--out", out, "a file name ending in .csv or .sto")
+        raise ParameterError("--out", out, "a file name ending in .csv, .sto or .mot")
     if path.is_dir():
         raise ParameterError("--out", out, "a file, not a directory")
     return path

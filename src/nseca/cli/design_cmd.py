@@ -9,11 +9,14 @@ command succeeds.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import os
 from pathlib import Path
 
 from nseca.cli.common import print_json, progress
 from nseca.errors import DomainError, ParameterError
+from nseca.io.atomic import atomic_directory
 
 METHODS = ("optimize", "l9", "tradeoff")
 
@@ -188,9 +191,7 @@ def _write_outputs(name: str, muscle, result, args, out_path: Path | None,
 
     written: dict[str, object] = {}
     design = result.to_design() if isinstance(result, L9Result) else result
-    if out_path is not None and isinstance(design, DesignResult):
-        written["design_file"] = str(design.save(out_path))
-    if plot_dir is not None:
+    if plot_dir is not None:  # figures first: the design file is the last thing written
         figs = []
         if isinstance(result, L9Result):
             figs.append(fig_design.plot_l9(result, plot_dir, f"fig6_l9_curves_{name}", muscle))
@@ -200,7 +201,51 @@ def _write_outputs(name: str, muscle, result, args, out_path: Path | None,
         if isinstance(result, TradeoffResult):
             figs.append(fig_design.plot_tradeoff(result, plot_dir, f"design_tradeoff_{name}"))
         written["figures"] = [f.to_dict() for f in figs]
+    if out_path is not None and isinstance(design, DesignResult):
+        written["design_file"] = str(design.save(out_path))
     return written
+
+
+def _new_directory(stack: contextlib.ExitStack, final: Path) -> Path:
+    """Where to write the files of directory ``final``: a temporary directory that becomes
+    ``final`` only when every file is written (if ``final`` does not exist yet), else
+    ``final`` itself (each file is still written atomically)."""
+    if final.exists():
+        return final
+    return stack.enter_context(atomic_directory(final))
+
+
+def _write_all(results: dict, muscles: dict, args) -> dict[str, dict]:
+    """Write every design file and figure; a failure leaves no new directory behind."""
+    outputs: dict[str, dict] = {}
+    moves: list[tuple[str, str]] = []
+    with contextlib.ExitStack() as stack:
+        out_dir = plot_dir = None
+        if args.out is not None and args.all:
+            out_dir = _new_directory(stack, Path(args.out))
+            moves.append((str(out_dir), str(Path(args.out))))
+        if args.plot is not None:
+            plot_dir = _new_directory(stack, Path(args.plot))
+            moves.append((str(plot_dir), str(Path(args.plot))))
+        for n, r in results.items():
+            out = None
+            if args.out is not None:
+                out = out_dir / f"{n}.toml" if out_dir is not None else Path(args.out)
+            outputs[n] = _write_outputs(n, muscles[n], r, args, out, plot_dir)
+    # report the final paths, not the temporary ones
+    for written in outputs.values():
+        if "design_file" in written:
+            written["design_file"] = _moved(written["design_file"], moves)
+        for fig in written.get("figures", []):
+            fig["files"] = {k: _moved(v, moves) for k, v in fig["files"].items()}
+    return outputs
+
+
+def _moved(path: str, moves: list[tuple[str, str]]) -> str:
+    for tmp, final in moves:
+        if tmp != final and path.startswith(tmp + os.sep):
+            return final + path[len(tmp):]
+    return path
 
 
 def run(args) -> int:
@@ -217,6 +262,13 @@ def run(args) -> int:
         if args.method not in ("optimize", "tradeoff"):
             raise ParameterError("--tradeoff", True, f"not combined with --method {args.method}")
         args.method = "tradeoff"
+    if args.method == "l9":  # Table 1 fixes the levels: a bound given here would be ignored
+        for flag, given in (("--envelope", args.envelope), ("--free-c", args.free_c or None)):
+            if given is not None:
+                raise ParameterError(flag, given, "omitted with --method l9 (the L9 test "
+                                                  "evaluates Table 1's levels)")
+    if args.sizes is not None and args.method != "tradeoff":
+        raise ParameterError("--sizes", args.sizes, "omitted unless --method tradeoff")
     _check_int("starts", args.starts, 1)
     _check_int("seed", args.seed, 0)
     user_range = parse_range(args.fit_range) if args.fit_range is not None else None
@@ -247,13 +299,7 @@ def run(args) -> int:
     for n, m in progress(items, total=len(items), desc="designing", quiet=args.json):
         results[n] = _result_for(m, args, ranges[n], bounds)
     # every result computed: only now write files
-    outputs = {}
-    for n, r in results.items():
-        out = None
-        if args.out is not None:
-            out = Path(args.out) / f"{n}.toml" if args.all else Path(args.out)
-        plot = Path(args.plot) if args.plot is not None else None
-        outputs[n] = _write_outputs(n, muscles[n], r, args, out, plot)
+    outputs = _write_all(results, muscles, args)
     if args.json:
         docs = []
         for n, r in results.items():

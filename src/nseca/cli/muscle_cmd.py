@@ -5,9 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
+from pathlib import Path
 
 from nseca.cli.common import print_json
 from nseca.errors import ParameterError
+
+#: Allowed number of table rows (``--points``).
+MIN_POINTS, MAX_POINTS = 2, 10_001
 
 
 def register(subparsers) -> None:
@@ -22,7 +26,8 @@ def register(subparsers) -> None:
                    "TRImed) or one in --osim")
     p.add_argument("--osim", metavar="FILE", help="read the muscle from this OpenSim .osim model")
     p.add_argument("--points", type=int, default=27,
-                   help="number of fiber lengths in the table (default 27: step 0.05 l_opt)")
+                   help=f"number of fiber lengths in the table, {MIN_POINTS} to {MAX_POINTS} "
+                   "(default 27: step 0.05 l_opt)")
     p.add_argument("--json", action="store_true", help="print the same fields as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="write the Fig. 2 plot to this PNG file")
     p.set_defaults(func=run)
@@ -49,8 +54,13 @@ def run(args: argparse.Namespace) -> int:
     """Print the table (or JSON) and optionally write the plot."""
     from nseca.muscle.composition import force_composition
 
-    if args.points < 2:
-        raise ParameterError("--points", args.points, "an integer ≥ 2")
+    if not MIN_POINTS <= args.points <= MAX_POINTS:
+        raise ParameterError("--points", args.points,
+                             f"an integer in [{MIN_POINTS}, {MAX_POINTS}]")
+    if args.plot is not None:
+        target = Path(args.plot)
+        if target.suffix.lower() != ".png" or target.is_dir():
+            raise ParameterError("--plot", args.plot, "a file path ending in .png")
     m = _muscle(args)
     comp = force_composition(m, points=args.points)
     plot = None

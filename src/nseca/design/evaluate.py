@@ -7,9 +7,10 @@ from nseca.design.ranges import FitRange, default_fit_range
 from nseca.design.result import DesignResult
 from nseca.design.target import passive_force, validate_target
 from nseca.mechanism import TriangularSpringMechanism
+from nseca.muscle import Muscle
 
 
-def evaluate_design(mechanism: TriangularSpringMechanism, muscle,
+def evaluate_design(mechanism: TriangularSpringMechanism, muscle: Muscle,
                     fit_range: FitRange | None = None, target: str = "fiber", *,
                     method: str = "evaluated", n_points: int = DEFAULT_POINTS) -> DesignResult:
     """A :class:`DesignResult` for ``mechanism`` matched to ``muscle`` (no optimization):

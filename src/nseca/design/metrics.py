@@ -20,6 +20,9 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from nseca.mechanism import TriangularSpringMechanism
 
 #: Points of the evaluation grid over the fit range.
 DEFAULT_POINTS = 201
@@ -61,7 +64,7 @@ def _maxabs(err: np.ndarray) -> float:
     return float(np.max(np.abs(err))) if err.size else math.nan
 
 
-def mechanism_force(mechanism, extension) -> np.ndarray:
+def mechanism_force(mechanism: TriangularSpringMechanism, extension: ArrayLike) -> np.ndarray:
     """Tension [N] at ``extension`` [m]; NaN beyond the stroke (the hard stop), 0 below 0."""
     dl = np.asarray(extension, dtype=float)
     out = np.full(dl.shape, np.nan)
@@ -72,7 +75,8 @@ def mechanism_force(mechanism, extension) -> np.ndarray:
     return out
 
 
-def evaluate_fit(mechanism, extension: np.ndarray, target_force: np.ndarray) -> FitMetrics:
+def evaluate_fit(mechanism: TriangularSpringMechanism, extension: np.ndarray,
+                 target_force: np.ndarray) -> FitMetrics:
     """Metrics of ``mechanism`` against ``target_force`` [N] sampled at ``extension`` [m].
 
     ``extension`` is the evaluation grid (evenly spaced over the fit range, ascending).

@@ -38,6 +38,7 @@ from nseca.design.result import DesignResult
 from nseca.design.target import passive_force, validate_target
 from nseca.errors import DomainError, ParameterError
 from nseca.mechanism import TriangularSpringMechanism
+from nseca.muscle import Muscle
 
 #: ξ samples (fraction of b) for the parametric curve inside the objective; denser near
 #: ξ = 0 (the stiff end of the curve).
@@ -191,7 +192,7 @@ def fit_mechanism(extension: np.ndarray, target_force: np.ndarray,
     return mech, prob.active(best_x, mech)
 
 
-def optimize_design(muscle, fit_range: FitRange | None = None, target: str = "fiber", *,
+def optimize_design(muscle: Muscle, fit_range: FitRange | None = None, target: str = "fiber", *,
                     bounds: DesignBounds | None = None, seed: int = 0, n_starts: int = 4,
                     n_points: int = DEFAULT_POINTS) -> DesignResult:
     """Design the mechanism whose passive curve best matches ``muscle``'s (see module doc)."""

@@ -31,6 +31,7 @@ from nseca.design.ranges import FitRange, default_fit_range
 from nseca.design.result import DesignResult
 from nseca.design.target import passive_force, validate_target
 from nseca.mechanism import TriangularSpringMechanism
+from nseca.muscle import Muscle
 
 #: Table 1: the three levels of each factor, SI.
 TABLE1_LEVELS: dict[str, tuple[float, float, float]] = {
@@ -131,7 +132,7 @@ def l9_mechanisms(levels: dict[str, tuple[float, float, float]] | None = None,
                  for i, j, m, _ in L9_ARRAY)
 
 
-def l9_test(muscle, fit_range: FitRange | None = None, target: str = "fiber", *,
+def l9_test(muscle: Muscle, fit_range: FitRange | None = None, target: str = "fiber", *,
             levels: dict[str, tuple[float, float, float]] | None = None,
             c: float = TABLE1_C, n_points: int = DEFAULT_POINTS) -> L9Result:
     """Run the L9(3⁴) orthogonal test of Table 1 against ``muscle``'s passive curve."""

@@ -32,6 +32,7 @@ from scipy.optimize import brentq
 from nseca.design.arm26_ranges import ARM26_LENGTHS, ARM26_SWEEP
 from nseca.design.target import TARGETS, passive_force, rest_length, validate_target
 from nseca.errors import DomainError, ParameterError
+from nseca.muscle import Muscle
 
 #: Target passive force (normalized to F0) at the end of the fallback range.
 FALLBACK_PASSIVE_FORCE = 0.1
@@ -89,7 +90,7 @@ def parse_range(text: str) -> FitRange:
     return FitRange(lo, hi, source="user (--range)")
 
 
-def _arm26_row(muscle) -> dict[str, float] | None:
+def _arm26_row(muscle: Muscle) -> dict[str, float] | None:
     p = muscle.params
     row = ARM26_LENGTHS.get(p.name)
     if row is None:
@@ -102,7 +103,7 @@ def _arm26_row(muscle) -> dict[str, float] | None:
     return row if same else None
 
 
-def fallback_extension(muscle, target: str = "fiber",
+def fallback_extension(muscle: Muscle, target: str = "fiber",
                        force_fraction: float = FALLBACK_PASSIVE_FORCE) -> float:
     """Extension [m] beyond the rest state where the passive target force = fraction·F0."""
     validate_target(target)
@@ -122,7 +123,7 @@ def fallback_extension(muscle, target: str = "fiber",
     return float(brentq(gap, 0.0, hi, xtol=1e-12, rtol=1e-12))
 
 
-def default_fit_range(muscle, target: str = "fiber") -> FitRange:
+def default_fit_range(muscle: Muscle, target: str = "fiber") -> FitRange:
     """The default fit range of ``muscle`` for ``target`` (see the module docstring)."""
     validate_target(target)
     row = _arm26_row(muscle)

@@ -233,6 +233,14 @@ def load_design(path: str | os.PathLike[str]) -> DesignResult:
         elif not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
             raise FileFormatError(path, f"design.{key}",
                                   f"must be a {kind.__name__}, got {value!r}")
+    for key, allow_inf in (("rmse", True), ("max_error", True), ("stroke", False),
+                           ("peak_force", False)):
+        value = d[key]
+        if math.isnan(value) or value < 0 or (math.isinf(value) and not allow_inf):
+            allowed = ">= 0 (inf: the stroke does not cover the range)" if allow_inf \
+                else "finite and >= 0"
+            raise FileFormatError(path, f"design.{key}", f"{value!r} is not allowed: must be "
+                                                         f"{allowed}")
     if d["format"] != FORMAT:
         raise FileFormatError(path, "design.format", f"unsupported {d['format']!r} "
                                                      f"(expected {FORMAT!r})")

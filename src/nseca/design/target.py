@@ -21,8 +21,10 @@ import dataclasses
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from nseca.errors import ParameterError
+from nseca.muscle import Muscle
 
 #: The targets a design can fit.
 TARGETS: tuple[str, ...] = ("fiber", "musculotendon")
@@ -35,7 +37,7 @@ def validate_target(target: str) -> str:
     return target
 
 
-def rest_length(muscle, target: str = "fiber") -> float:
+def rest_length(muscle: Muscle, target: str = "fiber") -> float:
     """The actuator's rest length [m]: l_opt (fiber) or l_opt·cos φ0 + l_ts (musculotendon)."""
     validate_target(target)
     p = muscle.params
@@ -45,7 +47,7 @@ def rest_length(muscle, target: str = "fiber") -> float:
                  + p.tendon_slack_length)
 
 
-def passive_force(muscle, extension, target: str = "fiber") -> np.ndarray:
+def passive_force(muscle: Muscle, extension: ArrayLike, target: str = "fiber") -> np.ndarray:
     """Passive force [N] of ``muscle`` at actuator extension(s) ``extension`` [m], ≥ 0.
 
     Fiber: ``F0·f_PE((l_opt + Δl)/l_opt)`` (Thelen's passive curve, the corrected Eq. 8).

@@ -22,6 +22,7 @@ from nseca.design.optimize import fit_mechanism
 from nseca.design.ranges import FitRange, default_fit_range
 from nseca.design.target import passive_force, validate_target
 from nseca.errors import DomainError, ParameterError
+from nseca.muscle import Muscle
 
 #: Default envelope sizes [m].
 DEFAULT_SIZES = tuple(np.round(np.arange(0.03, 0.0801, 0.005), 4).tolist())
@@ -89,7 +90,7 @@ def envelope_bounds(size: float, base: DesignBounds) -> DesignBounds:
                         c_max=min(base.c_max, float(size) - base.b_min))
 
 
-def size_tradeoff(muscle, sizes=DEFAULT_SIZES, fit_range: FitRange | None = None,
+def size_tradeoff(muscle: Muscle, sizes=DEFAULT_SIZES, fit_range: FitRange | None = None,
                   target: str = "fiber", *, base: DesignBounds | None = None, seed: int = 0,
                   n_starts: int = 4, n_points: int = DEFAULT_POINTS,
                   progress=None) -> TradeoffResult:

@@ -8,9 +8,13 @@ activation (activating) and τ = τ_deact/(0.5 + 1.5·a) otherwise; a is first c
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from nseca.errors import ParameterError
 from nseca.muscle import _checks as chk
+
+#: A float for scalar input, an array otherwise.
+FloatOrArray = float | np.ndarray
 
 
 def _check_taus(tau_act: object, tau_deact: object, a_min: object) -> tuple[float, float, float]:
@@ -33,8 +37,9 @@ def _rate_raw(a, u, ta, td, am):
     return (u - a) / tau
 
 
-def activation_derivative(activation, excitation, tau_act: float = 0.01,
-                          tau_deact: float = 0.04, minimum_activation: float = 0.01):
+def activation_derivative(activation: ArrayLike, excitation: ArrayLike, tau_act: float = 0.01,
+                          tau_deact: float = 0.04,
+                          minimum_activation: float = 0.01) -> FloatOrArray:
     """da/dt [1/s] of the first-order activation dynamics (vectorized).
 
     ``activation`` and ``excitation`` must lie in [0, 1]; the activation is clamped to
@@ -46,8 +51,8 @@ def activation_derivative(activation, excitation, tau_act: float = 0.01,
     return chk.out(_rate_raw(a, u, ta, td, am), s1 and s2)
 
 
-def activation_step(activation, excitation, dt: float, tau_act: float = 0.01,
-                    tau_deact: float = 0.04, minimum_activation: float = 0.01):
+def activation_step(activation: ArrayLike, excitation: ArrayLike, dt: float, tau_act: float = 0.01,
+                    tau_deact: float = 0.04, minimum_activation: float = 0.01) -> FloatOrArray:
     """Activation after a step of ``dt`` [s] with the excitation held constant.
 
     An exponential step toward the excitation with τ taken at the step's midpoint
@@ -75,7 +80,8 @@ def activation_step(activation, excitation, dt: float, tau_act: float = 0.01,
     return chk.out(out, s1 and s2)
 
 
-def simulate_activation(time, excitation, initial_activation: float | None = None,
+def simulate_activation(time: ArrayLike, excitation: ArrayLike,
+                        initial_activation: float | None = None,
                         tau_act: float = 0.01, tau_deact: float = 0.04,
                         minimum_activation: float = 0.01) -> np.ndarray:
     """Activation over ``time`` [s] for a sampled ``excitation`` (held between samples).

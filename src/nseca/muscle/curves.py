@@ -16,9 +16,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from nseca.errors import ParameterError
 from nseca.muscle import _checks as chk
+
+#: A float for scalar input, an array otherwise.
+FloatOrArray = float | np.ndarray
 
 # ----------------------------------------------------------------------------------------
 # Eq. 4 — activation from a normalized EMG
@@ -37,7 +41,7 @@ def _emg_shape(A: object) -> float:
 _LINEAR_A = 1e-12
 
 
-def activation_from_emg(u, A: float = -1.0):
+def activation_from_emg(u: ArrayLike, A: float = -1.0) -> FloatOrArray:
     """Eq. 4: activation φ = (e^{A·u} − 1)/(e^A − 1) of a normalized EMG ``u`` ∈ [0, 1].
 
     ``A`` ≤ 0 is the nonlinearity (A < 0 in the paper; A = 0 is the linear limit φ = u).
@@ -50,7 +54,7 @@ def activation_from_emg(u, A: float = -1.0):
     return chk.out(phi, scalar)
 
 
-def activation_from_emg_derivative(u, A: float = -1.0):
+def activation_from_emg_derivative(u: ArrayLike, A: float = -1.0) -> FloatOrArray:
     """dφ/du of Eq. 4: A·e^{A·u}/(e^A − 1) (1 for A = 0)."""
     A = _emg_shape(A)
     u, scalar = chk.array("u", u)
@@ -59,7 +63,7 @@ def activation_from_emg_derivative(u, A: float = -1.0):
     return chk.out(d, scalar)
 
 
-def emg_from_activation(phi, A: float = -1.0):
+def emg_from_activation(phi: ArrayLike, A: float = -1.0) -> FloatOrArray:
     """Inverse of Eq. 4: u = ln(1 + φ·(e^A − 1))/A for φ ∈ [0, 1] (u = φ for A = 0)."""
     A = _emg_shape(A)
     phi, scalar = chk.array("activation", phi)
@@ -90,7 +94,7 @@ def _shape(name: str, value: object) -> float:
     return v
 
 
-def active_force_length(l_norm, gamma: float = 0.5):
+def active_force_length(l_norm: ArrayLike, gamma: float = 0.5) -> FloatOrArray:
     """Eq. 5: f_l = exp(−(l_m/l_opt − 1)²/γ); ``l_norm`` = l_m/l_opt, γ = KshapeActive.
 
     γ = 0.5 (old adults, arm26) or 0.45 (young). Normalized to F0.
@@ -100,7 +104,7 @@ def active_force_length(l_norm, gamma: float = 0.5):
     return chk.out(_fal_raw(x, gamma), scalar)
 
 
-def active_force_length_derivative(l_norm, gamma: float = 0.5):
+def active_force_length_derivative(l_norm: ArrayLike, gamma: float = 0.5) -> FloatOrArray:
     """d f_l/d(l_m/l_opt) of Eq. 5: −2(l_norm − 1)/γ · f_l."""
     gamma = _shape("gamma", gamma)
     x, scalar = chk.array("l_norm", l_norm)
@@ -123,7 +127,7 @@ def _dfpe_raw(l_norm, k_pe, strain):
     return np.where(z > 0.0, d, 0.0)
 
 
-def passive_force_length(l_norm, k_pe: float = 4.0, strain: float = 0.6):
+def passive_force_length(l_norm: ArrayLike, k_pe: float = 4.0, strain: float = 0.6) -> FloatOrArray:
     """Thelen's passive curve (the corrected Eq. 8), normalized to F0.
 
     f_PE = (exp(k_PE·(l_norm − 1)/ε0) − 1)/(exp(k_PE) − 1) for l_norm > 1, else 0, where
@@ -137,7 +141,8 @@ def passive_force_length(l_norm, k_pe: float = 4.0, strain: float = 0.6):
     return chk.out(_fpe_raw(x, k_pe, strain), scalar)
 
 
-def passive_force_length_derivative(l_norm, k_pe: float = 4.0, strain: float = 0.6):
+def passive_force_length_derivative(l_norm: ArrayLike, k_pe: float = 4.0,
+                                    strain: float = 0.6) -> FloatOrArray:
     """d f_PE/d(l_m/l_opt): (k_PE/ε0)·exp(k_PE(l_norm − 1)/ε0)/(exp(k_PE) − 1), 0 for l_norm ≤ 1.
 
     (One-sided at l_norm = 1, as OpenSim: 0 there.)
@@ -148,7 +153,8 @@ def passive_force_length_derivative(l_norm, k_pe: float = 4.0, strain: float = 0
     return chk.out(_dfpe_raw(x, k_pe, strain), scalar)
 
 
-def passive_force_length_inverse(force, k_pe: float = 4.0, strain: float = 0.6):
+def passive_force_length_inverse(force: ArrayLike, k_pe: float = 4.0,
+                                 strain: float = 0.6) -> FloatOrArray:
     """Normalized fiber length at which the passive force is ``force`` (≥ 0, units of F0).
 
     l_norm = 1 + (ε0/k_PE)·ln(1 + f·(exp(k_PE) − 1)); 1 for f = 0 (the curve is 0 for
@@ -209,7 +215,7 @@ def _fse_inv_raw(force, e_toe, k_lin):
     return np.where(f > TENDON_F_TOE, lin, toe)
 
 
-def tendon_force_length(strain, strain_at_f0: float = 0.033):
+def tendon_force_length(strain: ArrayLike, strain_at_f0: float = 0.033) -> FloatOrArray:
     """Tendon force f_SE (units of F0) at tendon ``strain`` ε = l_t/l_ts − 1 (Thelen 2003).
 
     0 for ε ≤ 0; F_toe/(e^{k_toe} − 1)·(exp(k_toe·ε/ε_toe) − 1) in the toe 0 < ε ≤ ε_toe;
@@ -221,14 +227,14 @@ def tendon_force_length(strain, strain_at_f0: float = 0.033):
     return chk.out(_fse_raw(x, e_toe, k_lin), scalar)
 
 
-def tendon_force_length_derivative(strain, strain_at_f0: float = 0.033):
+def tendon_force_length_derivative(strain: ArrayLike, strain_at_f0: float = 0.033) -> FloatOrArray:
     """d f_SE/dε of :func:`tendon_force_length` (0 for ε ≤ 0, k_lin beyond ε_toe)."""
     e_toe, k_lin = tendon_toe_constants(strain_at_f0)
     x, scalar = chk.array("strain", strain)
     return chk.out(_dfse_raw(x, e_toe, k_lin), scalar)
 
 
-def tendon_strain_from_force(force, strain_at_f0: float = 0.033):
+def tendon_strain_from_force(force: ArrayLike, strain_at_f0: float = 0.033) -> FloatOrArray:
     """Inverse of :func:`tendon_force_length`: the strain ε ≥ 0 carrying ``force`` ≥ 0 (F0).
 
     ε = (ε_toe/k_toe)·ln(1 + f(e^{k_toe} − 1)/F_toe) for f ≤ F_toe, ε_toe + (f − F_toe)/k_lin
@@ -275,7 +281,7 @@ def _fv_checks(a_s: object, f_m: object, a_s_name: str, f_m_name: str) -> tuple[
     return a_s, f_m
 
 
-def force_velocity_hill(v_norm, a_s: float = 0.25, f_m: float = 1.8):
+def force_velocity_hill(v_norm: ArrayLike, a_s: float = 0.25, f_m: float = 1.8) -> FloatOrArray:
     """Eq. 6 as printed: the force–velocity factor f_v at normalized velocity ``v_norm``.
 
     Concentric (v_n ≤ 0, shortening negative): (1 + v_n)/(1 − v_n/A_s), 0 below v_n = −1;
@@ -288,7 +294,8 @@ def force_velocity_hill(v_norm, a_s: float = 0.25, f_m: float = 1.8):
     return chk.out(_hill_raw(v, a_s, f_m), scalar)
 
 
-def force_velocity_hill_derivative(v_norm, a_s: float = 0.25, f_m: float = 1.8):
+def force_velocity_hill_derivative(v_norm: ArrayLike, a_s: float = 0.25,
+                                   f_m: float = 1.8) -> FloatOrArray:
     """d f_v/dv_n of :func:`force_velocity_hill` (0 below v_n = −1)."""
     a_s, f_m = _fv_checks(a_s, f_m, "a_s", "f_m")
     v, scalar = chk.array("v_norm", v_norm)
@@ -357,8 +364,9 @@ def _fv_params(af, flen, threshold) -> _FvConstants:
     return _FvConstants(af, flen, threshold)
 
 
-def force_velocity(v_norm, activation=1.0, af: float = 0.25, flen: float = 1.4,
-                   threshold: float = 0.95):
+def force_velocity(v_norm: ArrayLike, activation: ArrayLike = 1.0, af: float = 0.25,
+                   flen: float = 1.4,
+                   threshold: float = 0.95) -> FloatOrArray:
     """OpenSim's Thelen2003Muscle force–velocity multiplier f_v(v_n, a) (Eq. 6 extended).
 
     ``v_norm`` is the fiber velocity over v_max·l_opt (lengthening positive) and the
@@ -375,8 +383,9 @@ def force_velocity(v_norm, activation=1.0, af: float = 0.25, flen: float = 1.4,
     return chk.out(_fv_raw(v, a, k), s1 and s2)
 
 
-def force_velocity_derivative(v_norm, activation=1.0, af: float = 0.25, flen: float = 1.4,
-                              threshold: float = 0.95):
+def force_velocity_derivative(v_norm: ArrayLike, activation: ArrayLike = 1.0, af: float = 0.25,
+                              flen: float = 1.4,
+                              threshold: float = 0.95) -> FloatOrArray:
     """∂f_v/∂v_n of :func:`force_velocity` (0 for w < −1; the extrapolation slope beyond)."""
     k = _fv_params(af, flen, threshold)
     v, s1 = chk.array("v_norm", v_norm)
@@ -384,8 +393,9 @@ def force_velocity_derivative(v_norm, activation=1.0, af: float = 0.25, flen: fl
     return chk.out(_dfv_raw(v, a, k), s1 and s2)
 
 
-def force_velocity_inverse(fv, activation=1.0, af: float = 0.25, flen: float = 1.4,
-                           threshold: float = 0.95):
+def force_velocity_inverse(fv: ArrayLike, activation: ArrayLike = 1.0, af: float = 0.25,
+                           flen: float = 1.4,
+                           threshold: float = 0.95) -> FloatOrArray:
     """Normalized fiber velocity v_n at which :func:`force_velocity` equals ``fv`` ≥ 0.
 
     This is OpenSim's ``calcdlceN`` divided by a·f_l (the curve does not depend on f_l).
@@ -432,9 +442,9 @@ def _cos_pennation_raw(fiber_length, h, phi_max):
     return np.sqrt(1.0 - s * s)
 
 
-def pennation_angle(fiber_length, optimal_fiber_length: float,
+def pennation_angle(fiber_length: ArrayLike, optimal_fiber_length: float,
                     pennation_angle_at_optimal: float,
-                    maximum_pennation_angle: float = math.acos(0.1)):
+                    maximum_pennation_angle: float = math.acos(0.1)) -> FloatOrArray:
     """Pennation angle φ [rad] at ``fiber_length`` [m] with constant thickness (Eq. 1–2).
 
     sin φ = l_opt·sin φ0 / l_m, limited to φ_max (OpenSim's default acos 0.1 = 84.26°).

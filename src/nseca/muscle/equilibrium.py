@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from nseca.errors import ConvergenceError, ParameterError
 from nseca.muscle import _checks as chk
@@ -171,7 +172,7 @@ class _Kernel:
 OUTER_ITERATIONS = 20
 
 
-def solve(m: Muscle, mt_length, activation, velocity=0.0,
+def solve(m: Muscle, mt_length: ArrayLike, activation: ArrayLike, velocity: ArrayLike = 0.0,
           tendon: str = "compliant") -> EquilibriumResult:
     """Equilibrium of muscle ``m`` (see the module docstring); inputs broadcast together.
 

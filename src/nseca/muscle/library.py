@@ -67,7 +67,7 @@ def arm26_parameters(name: str) -> MuscleParameters:
 
 
 def _check_name(name: object) -> None:
-    if name not in _ARM26_GEOMETRY:
+    if not isinstance(name, str) or name not in _ARM26_GEOMETRY:
         raise ParameterError("name", name, f"one of the built-in muscles {', '.join(ARM26_MUSCLES)}"
                              " (or load your own with nseca.muscle.load_osim)",
                              owner="get_muscle")

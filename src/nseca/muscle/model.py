@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from nseca.errors import ParameterError
 from nseca.muscle import _checks as chk
@@ -21,6 +22,9 @@ from nseca.muscle import _kernels, curves
 from nseca.muscle import activation_dynamics as act
 from nseca.muscle.equilibrium import EquilibriumResult, solve
 from nseca.muscle.parameters import MuscleParameters
+
+#: A float for scalar input, an array otherwise.
+FloatOrArray = float | np.ndarray
 
 #: Arrays of at least this many fiber states go through the compiled kernel
 #: (:mod:`nseca.muscle._kernels`); smaller ones through NumPy (same numbers, no JIT wait).
@@ -119,26 +123,26 @@ class Muscle:
         return self.params.name
 
     # ---- normalized curves --------------------------------------------------------------
-    def active_force_length(self, l_norm):
+    def active_force_length(self, l_norm: ArrayLike) -> FloatOrArray:
         """f_l(l_m/l_opt), Eq. 5 with γ = ``kshape_active``."""
         return curves.active_force_length(l_norm, self.params.kshape_active)
 
-    def active_force_length_derivative(self, l_norm):
+    def active_force_length_derivative(self, l_norm: ArrayLike) -> FloatOrArray:
         """d f_l/d(l_m/l_opt)."""
         return curves.active_force_length_derivative(l_norm, self.params.kshape_active)
 
-    def passive_force_length(self, l_norm):
+    def passive_force_length(self, l_norm: ArrayLike) -> FloatOrArray:
         """f_PE(l_m/l_opt), Thelen's passive curve (corrected Eq. 8)."""
         p = self.params
         return curves.passive_force_length(l_norm, p.kshape_passive, p.fmax_muscle_strain)
 
-    def passive_force_length_derivative(self, l_norm):
+    def passive_force_length_derivative(self, l_norm: ArrayLike) -> FloatOrArray:
         """d f_PE/d(l_m/l_opt)."""
         p = self.params
         return curves.passive_force_length_derivative(l_norm, p.kshape_passive,
                                                       p.fmax_muscle_strain)
 
-    def passive_force_length_inverse(self, force):
+    def passive_force_length_inverse(self, force: ArrayLike) -> FloatOrArray:
         """l_m/l_opt at which f_PE equals ``force`` (units of F0, ≥ 0)."""
         p = self.params
         return curves.passive_force_length_inverse(force, p.kshape_passive,
@@ -148,7 +152,7 @@ class Muscle:
         a, scalar = chk.activation(activation)
         return np.clip(a, self.params.minimum_activation, 1.0), scalar
 
-    def force_velocity(self, v_norm, activation=1.0):
+    def force_velocity(self, v_norm: ArrayLike, activation: ArrayLike = 1.0) -> FloatOrArray:
         """f_v(v_n, a), OpenSim's Thelen form (Eq. 6 with (0.25 + 0.75a)·v_max scaling and
         linear extrapolation past ``fv_linear_extrap_threshold``·f_M); v_n over v_max·l_opt."""
         p = self.params
@@ -156,7 +160,8 @@ class Muscle:
         out = curves.force_velocity(v_norm, a, p.af, p.flen, p.fv_linear_extrap_threshold)
         return float(out) if s and np.ndim(out) == 0 else out
 
-    def force_velocity_derivative(self, v_norm, activation=1.0):
+    def force_velocity_derivative(self, v_norm: ArrayLike,
+                                  activation: ArrayLike = 1.0) -> FloatOrArray:
         """∂f_v/∂v_n at activation ``activation``."""
         p = self.params
         a, s = self._clamp(activation)
@@ -164,33 +169,34 @@ class Muscle:
                                                p.fv_linear_extrap_threshold)
         return float(out) if s and np.ndim(out) == 0 else out
 
-    def force_velocity_inverse(self, fv, activation=1.0):
+    def force_velocity_inverse(self, fv: ArrayLike, activation: ArrayLike = 1.0) -> FloatOrArray:
         """v_n at which f_v(v_n, a) = ``fv`` (≥ 0)."""
         p = self.params
         a, s = self._clamp(activation)
         out = curves.force_velocity_inverse(fv, a, p.af, p.flen, p.fv_linear_extrap_threshold)
         return float(out) if s and np.ndim(out) == 0 else out
 
-    def tendon_force_length(self, strain):
+    def tendon_force_length(self, strain: ArrayLike) -> FloatOrArray:
         """f_SE(ε), Thelen's tendon curve with OpenSim's exact toe constants."""
         return curves.tendon_force_length(strain, self.params.fmax_tendon_strain)
 
-    def tendon_force_length_derivative(self, strain):
+    def tendon_force_length_derivative(self, strain: ArrayLike) -> FloatOrArray:
         """d f_SE/dε."""
         return curves.tendon_force_length_derivative(strain, self.params.fmax_tendon_strain)
 
-    def tendon_strain_from_force(self, force):
+    def tendon_strain_from_force(self, force: ArrayLike) -> FloatOrArray:
         """ε at which f_SE equals ``force`` (units of F0, ≥ 0)."""
         return curves.tendon_strain_from_force(force, self.params.fmax_tendon_strain)
 
-    def pennation_angle(self, fiber_length):
+    def pennation_angle(self, fiber_length: ArrayLike) -> FloatOrArray:
         """φ [rad] at ``fiber_length`` [m] (constant thickness, Eq. 1–2)."""
         p = self.params
         return curves.pennation_angle(fiber_length, p.optimal_fiber_length,
                                       p.pennation_angle_at_optimal, p.maximum_pennation_angle)
 
     # ---- forces -------------------------------------------------------------------------
-    def fiber_force(self, fiber_length, fiber_velocity=0.0, activation=1.0) -> FiberForceResult:
+    def fiber_force(self, fiber_length: ArrayLike, fiber_velocity: ArrayLike = 0.0,
+                    activation: ArrayLike = 1.0) -> FiberForceResult:
         """F_CE (Eq. 3), F_PE (Eq. 7) and their sum [N] from the fiber state.
 
         ``fiber_length`` [m] (> 0), ``fiber_velocity`` [m/s] (lengthening positive),
@@ -238,7 +244,7 @@ class Muscle:
             total_force=o(total), pennation_angle=o(phi), force_along_tendon=o(along),
         )
 
-    def equilibrium(self, mt_length, activation, velocity=0.0,
+    def equilibrium(self, mt_length: ArrayLike, activation: ArrayLike, velocity: ArrayLike = 0.0,
                     tendon: str = "compliant") -> EquilibriumResult:
         """Musculotendon equilibrium at length ``mt_length`` [m], ``activation`` and
         musculotendon lengthening speed ``velocity`` [m/s] (see :mod:`.equilibrium`).
@@ -250,13 +256,14 @@ class Muscle:
         return solve(self, mt_length, activation, velocity, tendon)
 
     # ---- activation dynamics ------------------------------------------------------------
-    def activation_derivative(self, activation, excitation):
+    def activation_derivative(self, activation: ArrayLike, excitation: ArrayLike) -> FloatOrArray:
         """da/dt [1/s] (first-order dynamics with τ_act, τ_deact; OpenSim form)."""
         p = self.params
         return act.activation_derivative(activation, excitation, p.activation_time_constant,
                                          p.deactivation_time_constant, p.minimum_activation)
 
-    def activation_step(self, activation, excitation, dt: float):
+    def activation_step(self, activation: ArrayLike, excitation: ArrayLike,
+                        dt: float) -> FloatOrArray:
         """Activation after ``dt`` [s] at constant excitation (exact exponential step)."""
         p = self.params
         return act.activation_step(activation, excitation, dt, p.activation_time_constant,

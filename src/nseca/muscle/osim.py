@@ -84,6 +84,8 @@ def load_osim(path: str | os.PathLike[str]) -> dict[str, Muscle]:
         raise FileFormatError(spath, "<file>", "no such file") from None
     except IsADirectoryError:
         raise FileFormatError(spath, "<file>", "is a directory, not an .osim file") from None
+    except OSError as exc:
+        raise FileFormatError(spath, "<file>", f"cannot be read ({exc.strerror or exc})") from None
     except ET.ParseError as exc:
         line, col = exc.position
         raise FileFormatError(spath, f"XML at line {line}, column {col}",
