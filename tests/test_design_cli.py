@@ -186,10 +186,10 @@ def test_a_failure_while_writing_leaves_no_partial_output(capsys, tmp_path, monk
         return real(*args, **kwargs)
 
     monkeypatch.setattr(fig_design, "plot_design", flaky)
-    with pytest.raises(OSError, match="No space"):
-        main(["design", "--all", "--json", "--out", str(tmp_path / "designs"),
-              "--plot", str(tmp_path / "figs")])
-    capsys.readouterr()
+    code = main(["design", "--all", "--json", "--out", str(tmp_path / "designs"),
+                 "--plot", str(tmp_path / "figs")])
+    assert code == 2
+    assert "No space left on device" in capsys.readouterr().err
     assert len(calls) == 3
     assert list(tmp_path.iterdir()) == []  # no designs/, no figs/, no temporary leftovers
 
@@ -199,8 +199,8 @@ def test_a_failing_figure_writes_no_design_file(capsys, tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(fig_design, "plot_design", broken)
-    with pytest.raises(OSError, match="No space"):
-        main(["design", "BIClong", "--out", str(tmp_path / "d.toml"),
-              "--plot", str(tmp_path / "figs")])
-    capsys.readouterr()
+    code = main(["design", "BIClong", "--out", str(tmp_path / "d.toml"),
+                 "--plot", str(tmp_path / "figs")])
+    assert code == 2
+    assert "No space left on device" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []

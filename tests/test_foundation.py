@@ -54,3 +54,16 @@ def test_atomic_directory_replaces_whole(tmp_path):
         raise KeyboardInterrupt
     assert sorted(p.name for p in target.iterdir()) == ["a.txt"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_cli_reports_unwritable_output_cleanly(tmp_path, capsys):
+    from nseca.cli import main
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    # a path below a regular file cannot be created: a clean error, exit code 2
+    code = main(["muscle", "BIClong", "--plot", str(blocker / "sub" / "fig.png")])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("nseca muscle: error:")
+    assert "Traceback" not in err

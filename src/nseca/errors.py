@@ -6,6 +6,11 @@ Every user-facing value is validated where it enters; a failure raises a subclas
 
 from __future__ import annotations
 
+import math
+import numbers
+
+import numpy as np
+
 
 class NsecaError(Exception):
     """Base class of every error nseca raises on purpose."""
@@ -41,3 +46,16 @@ class DomainError(NsecaError, ValueError):
 
 class ConvergenceError(NsecaError, RuntimeError):
     """A solver did not converge; the message names the state where it failed."""
+
+
+def finite_real(owner: str | None, field: str, value: object, allowed: str) -> float:
+    """``value`` as a finite float, or :class:`ParameterError` naming ``owner.field``.
+
+    Booleans, strings and other non-numbers are rejected (``True`` is not a spring rate).
+    """
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        raise ParameterError(field, value, f"a finite real number ({allowed})", owner=owner)
+    out = float(value)
+    if not math.isfinite(out):
+        raise ParameterError(field, value, f"finite ({allowed})", owner=owner)
+    return out

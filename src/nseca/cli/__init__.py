@@ -17,6 +17,7 @@ from nseca.errors import NsecaError
 
 #: Subcommand modules, in the order ``nseca --help`` lists them.
 SUBCOMMANDS: tuple[str, ...] = ("muscle", "activation", "design", "reproduce")
+                                "experiment", "identify")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,13 +36,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point: parse, run, and turn nseca's errors into a message and exit code 2."""
+    """Entry point: parse, run, and turn nseca's and the OS's errors into a message and exit
+    code 2 (no traceback for a user's mistake)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except NsecaError as exc:
         print(f"nseca {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file that cannot be read or written (missing, disk full, …)
+        where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
+        print(f"nseca {args.command}: error: cannot access{where}: {exc.strerror or exc}",
+              file=sys.stderr)
         return 2
 
 

@@ -2,26 +2,13 @@
 
 from __future__ import annotations
 
-import math
 import numbers
 from collections.abc import Mapping
 
 import numpy as np
 
 from nseca.errors import DomainError, ParameterError
-
-
-def real_parameter(owner: str, field: str, value: object, allowed: str) -> float:
-    """``value`` as a finite float, or :class:`ParameterError` naming ``owner.field``.
-
-    Booleans and non-numbers are rejected (``True`` is not a spring rate).
-    """
-    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
-        raise ParameterError(field, value, f"a finite real number ({allowed})", owner=owner)
-    out = float(value)
-    if not math.isfinite(out):
-        raise ParameterError(field, value, f"finite ({allowed})", owner=owner)
-    return out
+from nseca.errors import finite_real as real_parameter  # noqa: F401  (re-exported)
 
 
 def fields_from_dict(

@@ -2,25 +2,10 @@
 
 from __future__ import annotations
 
-import math
-import numbers
-
 import numpy as np
 
 from nseca.errors import ParameterError
-
-
-def real(owner: str | None, field: str, value: object, allowed: str) -> float:
-    """``value`` as a finite float, or :class:`ParameterError` naming ``owner.field``.
-
-    Booleans, strings and other non-numbers are rejected.
-    """
-    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
-        raise ParameterError(field, value, f"a finite real number, {allowed}", owner=owner)
-    out = float(value)
-    if not math.isfinite(out):
-        raise ParameterError(field, value, f"finite, {allowed}", owner=owner)
-    return out
+from nseca.errors import finite_real as real  # noqa: F401  (re-exported)
 
 
 def array(field: str, value: object, owner: str | None = None) -> tuple[np.ndarray, bool]:
