@@ -67,3 +67,14 @@ def test_cli_reports_unwritable_output_cleanly(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("nseca muscle: error:")
     assert "Traceback" not in err
+
+
+def test_errors_survive_pickling():
+    import pickle
+
+    from nseca.errors import FileFormatError
+
+    e = pickle.loads(pickle.dumps(ParameterError("k", -1.0, "> 0 N/m", owner="Spring")))
+    assert str(e) == "Spring.k = -1.0 is not allowed: must be > 0 N/m" and e.field == "k"
+    f = pickle.loads(pickle.dumps(FileFormatError("a.toml", "mechanism.k", "not a number")))
+    assert str(f) == "a.toml: mechanism.k: not a number"

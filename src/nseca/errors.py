@@ -26,8 +26,12 @@ class ParameterError(NsecaError, ValueError):
         self.field = field
         self.value = value
         self.allowed = allowed
+        self.owner = owner
         where = f"{owner}.{field}" if owner else field
         super().__init__(f"{where} = {value!r} is not allowed: must be {allowed}")
+
+    def __reduce__(self):  # picklable across process pools (batch runs)
+        return (type(self), (self.field, self.value, self.allowed, self.owner))
 
 
 class FileFormatError(NsecaError, ValueError):
@@ -38,6 +42,9 @@ class FileFormatError(NsecaError, ValueError):
         self.element = element
         self.problem = problem
         super().__init__(f"{path}: {element}: {problem}")
+
+    def __reduce__(self):  # picklable across process pools (batch runs)
+        return (type(self), (self.path, self.element, self.problem))
 
 
 class DomainError(NsecaError, ValueError):

@@ -1,1 +1,27 @@
-"""nseca.actuator layer (see DESIGN.md)."""
+"""nseca.actuator layer (see DESIGN.md): the physical plant — motor, driver, reducer,
+winding wheel, cable, quasi-static pulley–spring mechanism with friction, loads,
+sensors — and its hardware profile and physical limits."""
+
+from nseca.actuator.loads import (
+    ExternalForce,
+    FixedEnd,
+    ForceProfile,
+    Load,
+    MassSpringLoad,
+    PrescribedEnd,
+)
+from nseca.actuator.plant import Plant, PlantMode, SimulatedActuator
+from nseca.actuator.profile import HardwareProfile
+
+__all__ = [
+    "ExternalForce",
+    "FixedEnd",
+    "ForceProfile",
+    "HardwareProfile",
+    "Load",
+    "MassSpringLoad",
+    "Plant",
+    "PlantMode",
+    "PrescribedEnd",
+    "SimulatedActuator",
+]

@@ -16,8 +16,7 @@ from nseca import __version__
 from nseca.errors import NsecaError
 
 #: Subcommand modules, in the order ``nseca --help`` lists them.
-SUBCOMMANDS: tuple[str, ...] = ("muscle", "activation", "design", "reproduce")
-                                "experiment", "identify")
+SUBCOMMANDS: tuple[str, ...] = ("muscle", "activation", "design", "reproduce", "simulate")
 
 
 def build_parser() -> argparse.ArgumentParser:

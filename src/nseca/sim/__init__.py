@@ -1,1 +1,8 @@
-"""nseca.sim layer (see DESIGN.md)."""
+"""nseca.sim layer (see DESIGN.md): running a controller against a plant — the
+fixed-step engine (:func:`simulate`), run logs (:class:`RunLog`), the solve_ivp
+reference and batch (Monte Carlo) runs."""
+
+from nseca.sim.engine import simulate
+from nseca.sim.runlog import RunLog
+
+__all__ = ["RunLog", "simulate"]

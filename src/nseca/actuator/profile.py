@@ -1,0 +1,454 @@
+"""The hardware profile: every physical value of the actuator's parts (paper §3.1, §5.1).
+
+The paper names the parts (TECHSERVO CBL2453-2423F 24 V, 24 mm BLDC motor with a 100:1
+planetary reducer, 6 mm winding wheel, Kevlar cable, KSF50 potentiometer, BSLS-1 load
+cell, an MCU) but gives almost none of their electrical or mechanical constants. Each
+field below carries its unit, its allowed range and the *reason* for its default value
+(``HardwareProfile.describe()`` lists them; the default TOML written by :meth:`save`
+carries them as comments). Every value can be replaced from a TOML file.
+
+Physical limits come first (SPEC.md): the motor values make the paper's step result
+possible. With k_t = 0.0215 N·m/A at 24 V the motor's no-load speed is ≈ 10 100 rpm,
+so the cable can move at ≈ 32 mm/s through the 100:1 reducer and the r = 3 mm wheel; the
+0.6 N → 20 N step then needs ≥ ≈ 0.4–0.5 s (see :mod:`nseca.actuator.limits`), below the
+paper's 0.65 s.
+
+TOML layout: one table per group (``[motor]``, ``[reducer]``, ...), keys as the field
+names. A file may give only some keys; the rest keep their defaults. Unknown tables/keys
+and non-numeric values raise :class:`~nseca.errors.FileFormatError` naming file and key;
+out-of-range values raise :class:`~nseca.errors.ParameterError` naming field, value and
+range.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from nseca.errors import FileFormatError, ParameterError
+from nseca.io.atomic import atomic_write
+
+G0 = 9.80665  # standard gravity [m/s²], for the BSLS-1's ±20 kg range
+
+
+def _f(default: float, unit: str, lo: float, hi: float, reason: str, *,
+       lo_open: bool = False, integer: bool = False) -> Any:
+    """A profile field with unit, range [lo, hi] (``lo_open``: lo excluded) and reason."""
+    return field(default=default, metadata={"unit": unit, "lo": lo, "hi": hi,
+                                            "lo_open": lo_open, "integer": integer,
+                                            "reason": reason})
+
+
+def _validate(obj: Any, owner: str) -> None:
+    for f in dataclasses.fields(obj):
+        m = f.metadata
+        v = getattr(obj, f.name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ParameterError(f.name, v, f"a number in {m['unit']}", owner=owner)
+        if m["integer"]:
+            if float(v) != math.floor(float(v)):
+                raise ParameterError(f.name, v, "an integer", owner=owner)
+            v = int(v)
+        else:
+            v = float(v)
+        lo, hi = m["lo"], m["hi"]
+        ok = math.isfinite(v) and (v > lo if m["lo_open"] else v >= lo) and v <= hi
+        if not ok:
+            bracket = "(" if m["lo_open"] else "["
+            raise ParameterError(f.name, v, f"finite, in {bracket}{lo:g}, {hi:g}] {m['unit']}",
+                                 owner=owner)
+        object.__setattr__(obj, f.name, v)
+
+
+class _Group:
+    """Mixin: validation on construction and dict conversion."""
+
+    def __post_init__(self) -> None:
+        _validate(self, type(self).__name__)
+
+    def to_dict(self) -> dict[str, float]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+@dataclass(frozen=True)
+class MotorParams(_Group):
+    """Motor (Eq. 22–23, Eq. 17): TECHSERVO CBL2453-2423F, 24 V, 24 mm BLDC."""
+
+    resistance: float = _f(
+        1.9, "Ω", 0.01, 100.0,
+        "interphase (phase-to-phase) resistance r_a of Eq. 22; 24 V, 24 mm BLDCs of the "
+        "25–40 W class measure 1–3 Ω (stall current ≈ 12.6 A at 24 V)", lo_open=True)
+    inductance: float = _f(
+        0.5e-3, "H", 1e-6, 0.1,
+        "interphase inductance L_a of Eq. 22; slotted 24 mm BLDCs have 0.2–0.6 mH "
+        "(electrical time constant L/R ≈ 0.26 ms)")
+    torque_constant: float = _f(
+        0.0215, "N·m/A", 1e-4, 10.0,
+        "k_t of Eq. 23, equal to the back-EMF constant k_b in SI units (energy "
+        "conservation); chosen so the no-load speed at 24 V is ≈ 10 000 rpm, the speed "
+        "class the paper's 0.65 s step needs (SPEC 'Physical limits')")
+    rotor_inertia: float = _f(
+        1.3e-7, "kg·m²", 1e-10, 1e-3,
+        "J_m of Eq. 17; 24 mm inner-rotor BLDCs have 1–2 g·cm²")
+    viscous_friction: float = _f(
+        1.0e-6, "N·m·s/rad", 0.0, 1e-2,
+        "bearing and iron losses as viscous torque: 1 mN·m at 10 000 rpm")
+    coulomb_friction: float = _f(
+        1.2e-3, "N·m", 0.0, 1.0,
+        "motor + gearhead no-load torque; with the viscous part it gives a no-load "
+        "current ≈ 0.1 A, typical of small planetary gearmotors")
+    rated_torque: float = _f(
+        27.28e-3, "N·m", 1e-6, 10.0,
+        "paper's 'rated output torque 27.28 Nm', read as 27.28 mN·m at the motor shaft "
+        "(SPEC erratum); rated current ≈ 1.27 A; informative (thermal), not a hard limit",
+        lo_open=True)
+    friction_speed: float = _f(
+        7.0, "rad/s", 1e-3, 100.0,
+        "regularization speed of the motor's Coulomb and gear friction: "
+        "z/√(1 + z²), z = ω/ω_ε, replaces sign(ω); 7 rad/s = 67 rpm, 0.6 % of the no-load "
+        "speed (0.2 mm/s of cable), keeps the friction non-stiff for the fixed-step "
+        "integrator")
+
+
+@dataclass(frozen=True)
+class ReducerParams(_Group):
+    """Planetary reducer between motor and winding wheel."""
+
+    ratio: float = _f(100.0, "1", 1.0, 10000.0, "k_gear of Eq. 17–18: the paper's 100:1")
+    efficiency: float = _f(
+        0.73, "1", 0.1, 1.0,
+        "3-stage planetary gearhead, ≈ 0.9 per stage; modelled as a load-dependent "
+        "friction torque (1/η − 1)·F_c·r/k_gear opposing motion", lo_open=True)
+    inertia: float = _f(
+        1.0e-8, "kg·m²", 0.0, 1e-3, "gearhead inertia reflected to the motor shaft (0.1 g·cm²)")
+
+
+@dataclass(frozen=True)
+class WheelParams(_Group):
+    """Winding wheel on the reducer's output shaft (J_W of Eq. 17)."""
+
+    radius: float = _f(0.003, "m", 1e-4, 0.1, "r of Eq. 17–18: the paper's 6 mm diameter",
+                       lo_open=True)
+    inertia: float = _f(
+        5.0e-8, "kg·m²", 0.0, 1e-2,
+        "aluminium wheel Ø6 mm with a Ø12 mm flange (≈ 2 g), at the output shaft; "
+        "reflected to the motor it is divided by k_gear²")
+
+
+@dataclass(frozen=True)
+class DriverParams(_Group):
+    """Motor driver: supply, current limit and its own current loop (PI on current)."""
+
+    supply_voltage: float = _f(24.0, "V", 1.0, 1000.0, "the motor's 24 V supply (paper §3.1)")
+    current_limit: float = _f(
+        3.0, "A", 1e-3, 100.0,
+        "peak current of a small 24 V BLDC driver, ≈ 2.4× the rated current; "
+        "commands are clamped to ±this", lo_open=True)
+    current_bandwidth: float = _f(
+        500.0, "Hz", 1.0, 1e5,
+        "closed-loop bandwidth of the driver's current PI (pole–zero cancellation: "
+        "K_p = L·ω_c, K_i = R·ω_c); small 24 V drivers sampling current at a 10–20 kHz "
+        "PWM rate reach 0.3–1 kHz; 500 Hz is ≥ 50× the force-loop bandwidth")
+
+
+@dataclass(frozen=True)
+class CableParams(_Group):
+    """Kevlar cable from the winding wheel through the pulleys to the end."""
+
+    stiffness: float = _f(
+        3.0e4, "N/m", 10.0, 1e8,
+        "lumped stiffness of ≈ 0.4 m of Ø1 mm braided Kevlar (EA ≈ 12 kN incl. "
+        "construction stretch), terminations and the load cell; a slack cable has none",
+        lo_open=True)
+
+
+@dataclass(frozen=True)
+class PulleyParams(_Group):
+    """Moving pulley and guide rod (quasi-static model, see :mod:`nseca.actuator.plant`)."""
+
+    damping: float = _f(
+        25.0, "N·s/m", 1e-3, 1e5,
+        "viscous damping of the guide rod, bearing and spring; it regularizes the "
+        "quasi-static (massless) pulley: relaxation time c_p/K ≤ 0.2 ms, force "
+        "c_p·ξ' = 0.25 N on the spring at 10 mm/s (a plant effect, logged in d_pulley)",
+        lo_open=True)
+    coulomb_friction: float = _f(
+        0.3, "N", 0.0, 1000.0,
+        "constant dry friction of the guide rod in its linear bearing, NOT in the "
+        "paper's fit (true plant only; issue 5)")
+    friction_smoothing: float = _f(
+        1e-4, "1", 1e-9, 1.0,
+        "relative width δ/F_f of the smooth dead zone that regularizes stick–slip of the "
+        "pulley friction: the friction is fully developed above a pulley speed of "
+        "≈ δ/(2c_p) (≈ 0.014 mm/s at 7 N of friction); creep below breakaway ∝ δ²",
+        lo_open=True)
+    stop_stiffness: float = _f(
+        5.0e4, "N/m", 0.0, 1e9,
+        "stiffness of the end stop at ξ = 0 (spring fully compressed); soft enough for "
+        "the fixed-step integrator, it only acts beyond the mechanism's stroke")
+
+
+@dataclass(frozen=True)
+class SpringSensorParams(_Group):
+    """KSF50 linear potentiometer reading the spring compression b − ξ."""
+
+    stroke: float = _f(0.05, "m", 1e-3, 1.0, "KSF50: 50 mm stroke (paper §5.1)", lo_open=True)
+    linearity: float = _f(
+        0.001, "1", 0.0, 0.1,
+        "KSF50: 0.1 % linearity (of full scale), modelled as a fixed bow "
+        "linearity·stroke·sin(π·s/stroke)")
+    adc_bits: int = _f(12, "bit", 1, 32, "12-bit ADC of a small MCU over the full stroke",
+                       integer=True)
+    noise: float = _f(5.0e-6, "m", 0.0, 1e-2,
+                      "RMS electrical noise, ≈ 0.4 LSB of the 12-bit ADC")
+    offset: float = _f(
+        0.002, "m", 0.0, 0.5,
+        "mounting offset: wiper position at ξ = b, so small negative deflections stay "
+        "on the track; readings beyond the track ends saturate (a potentiometer cannot "
+        "report more)")
+    delay: int = _f(0, "samples", 0, 1000, "sample delay in control periods", integer=True)
+
+
+@dataclass(frozen=True)
+class EncoderParams(_Group):
+    """Motor-shaft incremental encoder (θ_m, before the reducer)."""
+
+    counts_per_rev: int = _f(
+        4000, "counts/rev", 1, 2**31 - 1,
+        "1000-line quadrature encoder (×4) on the motor shaft: 0.005 mm of cable per "
+        "count", integer=True)
+    delay: int = _f(0, "samples", 0, 1000, "sample delay in control periods", integer=True)
+
+
+@dataclass(frozen=True)
+class CurrentSensorParams(_Group):
+    """The driver's current measurement."""
+
+    range: float = _f(6.0, "A", 1e-3, 1000.0, "±range of the driver's current ADC, 2× limit",
+                      lo_open=True)
+    adc_bits: int = _f(12, "bit", 1, 32, "12-bit ADC of the driver's current sense amplifier",
+                       integer=True)
+    noise: float = _f(0.005, "A", 0.0, 10.0, "RMS current-measurement noise")
+    delay: int = _f(0, "samples", 0, 1000, "sample delay in control periods", integer=True)
+
+
+@dataclass(frozen=True)
+class TensionSensorParams(_Group):
+    """BSLS-1 load cell at the cable end (validation only, never in the force loop)."""
+
+    range: float = _f(
+        20.0 * G0, "N", 1e-3, 1e5,
+        "BSLS-1: ±20 kg = ±196.1 N (paper §5.1); over-range readings are NaN (an "
+        "overloaded cell gives no valid reading)", lo_open=True)
+    precision: float = _f(0.0003, "1", 0.0, 0.1,
+                          "BSLS-1: 0.03 % of full scale, used as the 2σ noise band")
+    adc_bits: int = _f(16, "bit", 1, 32, "16-bit signal converter", integer=True)
+    delay: int = _f(0, "samples", 0, 1000, "sample delay in control periods", integer=True)
+
+
+@dataclass(frozen=True)
+class ControlRateParams(_Group):
+    """The MCU running the controller, and the plant's integration step."""
+
+    control_rate: float = _f(1000.0, "Hz", 1.0, 1e6, "1 kHz control on a small MCU",
+                             lo_open=True)
+    plant_substeps: int = _f(
+        3, "1", 1, 100000,
+        "RK4 plant steps per control period (h = 0.333 ms at 1 kHz): the fastest plant "
+        "modes (Plant.fastest_modes) are ≤ 5.9e3 /s: the step is 77 % of the stability "
+        "limit with margin (|λ|·h ≤ 2.5; RK4's real-axis limit is 2.785); energy closes "
+        "to ≈ 1e-4 of the input and a 10 s run takes ≈ 15 ms (> 600× real time)",
+        integer=True)
+
+
+@dataclass(frozen=True)
+class RigParams(_Group):
+    """The test rig: how far the cable end may travel."""
+
+    end_travel_min: float = _f(
+        -0.10, "m", -10.0, 0.0,
+        "lowest cable-end position (actuator length change Δl_mt) the rig allows, from "
+        "the taut, unloaded, θ_m = 0 position")
+    end_travel_max: float = _f(0.10, "m", 0.0, 10.0, "highest cable-end position")
+
+
+_GROUPS: dict[str, type] = {
+    "motor": MotorParams,
+    "reducer": ReducerParams,
+    "wheel": WheelParams,
+    "driver": DriverParams,
+    "cable": CableParams,
+    "pulley": PulleyParams,
+    "spring_sensor": SpringSensorParams,
+    "encoder": EncoderParams,
+    "current_sensor": CurrentSensorParams,
+    "tension_sensor": TensionSensorParams,
+    "mcu": ControlRateParams,
+    "rig": RigParams,
+}
+
+
+@dataclass(frozen=True)
+class HardwareProfile:
+    """All hardware values of one actuator build; :meth:`default` is the paper's parts.
+
+    Groups (each a frozen, validated dataclass): ``motor``, ``reducer``, ``wheel``,
+    ``driver``, ``cable``, ``pulley``, ``spring_sensor`` (KSF50), ``encoder``,
+    ``current_sensor``, ``tension_sensor`` (BSLS-1), ``mcu``, ``rig``. SI units.
+    """
+
+    motor: MotorParams = field(default_factory=MotorParams)
+    reducer: ReducerParams = field(default_factory=ReducerParams)
+    wheel: WheelParams = field(default_factory=WheelParams)
+    driver: DriverParams = field(default_factory=DriverParams)
+    cable: CableParams = field(default_factory=CableParams)
+    pulley: PulleyParams = field(default_factory=PulleyParams)
+    spring_sensor: SpringSensorParams = field(default_factory=SpringSensorParams)
+    encoder: EncoderParams = field(default_factory=EncoderParams)
+    current_sensor: CurrentSensorParams = field(default_factory=CurrentSensorParams)
+    tension_sensor: TensionSensorParams = field(default_factory=TensionSensorParams)
+    mcu: ControlRateParams = field(default_factory=ControlRateParams)
+    rig: RigParams = field(default_factory=RigParams)
+
+    def __post_init__(self) -> None:
+        for name, cls in _GROUPS.items():
+            if not isinstance(getattr(self, name), cls):
+                raise ParameterError(name, getattr(self, name), f"a {cls.__name__}",
+                                     owner="HardwareProfile")
+        if self.rig.end_travel_min >= self.rig.end_travel_max:
+            raise ParameterError("rig.end_travel_min", self.rig.end_travel_min,
+                                 f"< rig.end_travel_max = {self.rig.end_travel_max}",
+                                 owner="HardwareProfile")
+
+    # -- construction ---------------------------------------------------------------------
+
+    @classmethod
+    def default(cls) -> HardwareProfile:
+        """The paper's parts with the documented choices (module docstring)."""
+        return cls()
+
+    def replace(self, **changes: Any) -> HardwareProfile:
+        """A copy with values changed, keys ``"group.field"`` (or ``group=`` objects):
+        ``profile.replace(**{"motor.resistance": 2.2})``."""
+        groups: dict[str, Any] = {n: getattr(self, n) for n in _GROUPS}
+        per_group: dict[str, dict[str, Any]] = {}
+        for key, value in changes.items():
+            if key in _GROUPS:
+                groups[key] = value
+                continue
+            gname, _, fname = key.partition(".")
+            if gname not in _GROUPS or fname not in {f.name for f in
+                                                     dataclasses.fields(_GROUPS[gname])}:
+                raise ParameterError(key, value, "a 'group.field' name of HardwareProfile",
+                                     owner="HardwareProfile")
+            per_group.setdefault(gname, {})[fname] = value
+        for gname, fields_ in per_group.items():
+            groups[gname] = dataclasses.replace(groups[gname], **fields_)
+        return HardwareProfile(**groups)
+
+    def to_dict(self) -> dict[str, dict[str, float]]:
+        """``{group: {field: value}}``."""
+        return {n: getattr(self, n).to_dict() for n in _GROUPS}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any], *, source: str = "<dict>") -> HardwareProfile:
+        """Build from ``{group: {field: value}}``; missing keys keep their defaults."""
+        if not isinstance(d, dict):
+            raise FileFormatError(source, "<root>", "expected a table of groups")
+        groups: dict[str, Any] = {}
+        for gname, table in d.items():
+            if gname not in _GROUPS:
+                raise FileFormatError(source, gname,
+                                      f"unknown group; expected one of {sorted(_GROUPS)}")
+            if not isinstance(table, dict):
+                raise FileFormatError(source, gname, "expected a table of values")
+            known = {f.name: f for f in dataclasses.fields(_GROUPS[gname])}
+            kwargs: dict[str, Any] = {}
+            for key, value in table.items():
+                if key not in known:
+                    raise FileFormatError(source, f"{gname}.{key}",
+                                          f"unknown key; expected one of {sorted(known)}")
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise FileFormatError(source, f"{gname}.{key}",
+                                          f"expected a number, got {value!r}")
+                kwargs[key] = value
+            groups[gname] = _GROUPS[gname](**kwargs)
+        return cls(**groups)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> HardwareProfile:
+        """Read a TOML profile (partial files allowed: missing keys keep defaults)."""
+        p = Path(path)
+        try:
+            with p.open("rb") as fh:
+                data = tomllib.load(fh)
+        except tomllib.TOMLDecodeError as exc:
+            raise FileFormatError(p, "<toml>", str(exc)) from exc
+        except OSError as exc:
+            raise FileFormatError(p, "<file>", str(exc)) from exc
+        return cls.from_dict(data, source=str(p))
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the profile as TOML, atomically, each value commented with unit and reason."""
+        with atomic_write(path) as fh:
+            fh.write(self.to_toml())
+
+    def to_toml(self) -> str:
+        """The TOML text of :meth:`save` (floats in repr precision: lossless)."""
+        lines = ["# nseca hardware profile (SI units). Each value: unit — reason.", ""]
+        for gname in _GROUPS:
+            group = getattr(self, gname)
+            lines.append(f"[{gname}]")
+            lines.append(f"# {type(group).__doc__.splitlines()[0]}")
+            for f in dataclasses.fields(group):
+                v = getattr(group, f.name)
+                text = str(int(v)) if f.metadata["integer"] else repr(float(v))
+                lines.append(f"# [{f.metadata['unit']}] {f.metadata['reason']}")
+                lines.append(f"{f.name} = {text}")
+            lines.append("")
+        return "\n".join(lines)
+
+    def describe(self) -> list[dict[str, Any]]:
+        """One row per value: group, field, value, unit, range, reason."""
+        rows = []
+        for gname in _GROUPS:
+            group = getattr(self, gname)
+            for f in dataclasses.fields(group):
+                m = f.metadata
+                rows.append({"group": gname, "field": f.name, "value": getattr(group, f.name),
+                             "unit": m["unit"], "min": m["lo"], "max": m["hi"],
+                             "reason": m["reason"]})
+        return rows
+
+    # -- derived values -------------------------------------------------------------------
+
+    @property
+    def motor_inertia_total(self) -> float:
+        """J [kg·m²] at the motor shaft: rotor + gearhead + wheel/k_gear² (Eq. 17)."""
+        return (self.motor.rotor_inertia + self.reducer.inertia
+                + self.wheel.inertia / self.reducer.ratio**2)
+
+    @property
+    def control_period(self) -> float:
+        """Control period [s] = 1/control_rate."""
+        return 1.0 / self.mcu.control_rate
+
+    @property
+    def plant_step(self) -> float:
+        """Plant integration step [s] = control period / plant_substeps."""
+        return self.control_period / self.mcu.plant_substeps
+
+    @property
+    def no_load_speed(self) -> float:
+        """Motor no-load speed [rad/s] at the supply voltage, friction included."""
+        m = self.motor
+        # V = R i + k ω and k i = τ_c + b ω  →  ω = (V − R τ_c/k)/(k + R b/k)
+        return max(0.0, (self.driver.supply_voltage - m.resistance * m.coulomb_friction
+                         / m.torque_constant)
+                   / (m.torque_constant + m.resistance * m.viscous_friction
+                      / m.torque_constant))

@@ -1,0 +1,109 @@
+"""``nseca simulate``: the hardware profile, its physical limits, and a plant run.
+
+* ``--write-profile FILE.toml`` writes the profile (default or ``--profile``) with every
+  value's unit and reason as comments;
+* otherwise runs the simulated actuator with the motor position loop (Fig. 7b) at a
+  fixed cable end: preload, then the motor reels in ``--step-mm`` of cable at 0.17 s,
+  and prints the outcome next to the profile's physical limits (``--csv`` keeps the
+  RunLog).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from nseca.cli.common import print_json
+from nseca.errors import ParameterError
+
+
+def register(subparsers) -> None:
+    """Add the ``simulate`` subcommand."""
+    p = subparsers.add_parser(
+        "simulate", help="simulate the actuator plant (motor position step at a fixed end)",
+        description="Run the simulated NSECA (motor, driver, cable, pulley-spring mechanism "
+        "with friction, sensors) under its 1 kHz motor position loop, or write the "
+        "hardware profile as commented TOML. Prints the physical limits the profile implies.")
+    p.add_argument("--profile", metavar="FILE.toml", help="hardware profile (default: the "
+                   "paper's parts)")
+    p.add_argument("--write-profile", metavar="FILE.toml",
+                   help="write the profile with units and reasons, then exit")
+    p.add_argument("--duration", type=float, default=2.0, help="simulated time in s "
+                   "(default 2)")
+    p.add_argument("--preload", type=float, default=0.6, help="initial tension in N "
+                   "(default 0.6, the paper's)")
+    p.add_argument("--step-mm", type=float, default=16.0,
+                   help="cable the motor reels in at 0.17 s, in mm (default 16)")
+    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    p.add_argument("--csv", metavar="FILE.csv", help="write the run log (lossless CSV)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the profile, or run the step and print the summary."""
+    import numpy as np
+
+    from nseca.actuator import HardwareProfile, Plant
+    from nseca.actuator import kernels as kn
+    from nseca.actuator.limits import physical_limits
+    from nseca.control.position import MotorPositionController, gains_for_bandwidth
+    from nseca.sim.engine import simulate
+
+    prof = HardwareProfile.load(args.profile) if args.profile else HardwareProfile.default()
+    if args.write_profile:
+        prof.save(args.write_profile)
+        if args.json:
+            print_json({"written": args.write_profile})
+        else:
+            print(f"wrote {args.write_profile}")
+        return 0
+    for name, value, lo in (("--duration", args.duration, 0.2), ("--preload", args.preload, 0.0)):
+        if not (math.isfinite(value) and value >= lo):
+            raise ParameterError(name, value, f"finite and ≥ {lo}")
+    if not (math.isfinite(args.step_mm) and abs(args.step_mm) <= 40.0):
+        raise ParameterError("--step-mm", args.step_mm, "finite, |step| ≤ 40 mm")
+    plant = Plant(prof)
+    kp, ki, kd = gains_for_bandwidth(prof.motor_inertia_total, prof.motor.torque_constant, 30.0)
+    n = round(args.duration / prof.control_period) + 1
+    th0 = plant.initial_state(args.preload)[kn.Y_THETA]
+    ref = np.full(n, th0)
+    ref[round(0.17 / prof.control_period):] -= (args.step_mm * 1e-3 * prof.reducer.ratio
+                                                / prof.wheel.radius)
+    ctl = MotorPositionController(kp, ki, kd, dt=prof.control_period,
+                                  current_limit=prof.driver.current_limit, reference=ref)
+    log = simulate(plant, ctl, args.duration, initial_tension=args.preload, seed=args.seed)
+    if args.csv:
+        log.to_csv(args.csv)
+    eb = log.energy_balance()
+    lim = physical_limits(prof, plant.mechanism, plant.friction,
+                          prof.pulley.coulomb_friction, f0=max(args.preload, 0.0),
+                          f1=max(20.0, args.preload + 1.0))
+    out = {
+        "final_tension": float(log["tension"][-1]),
+        "peak_tension": float(np.max(log["tension"])),
+        "final_spring_estimate": float(log["spring_tension"][-1]),
+        "peak_cable_speed": float(np.max(np.abs(log["omega"])) * prof.wheel.radius
+                                  / prof.reducer.ratio),
+        "energy": eb,
+        "wall_time_s": log.meta["wall_time"],  # includes the one-off numba compile
+        "limits": lim.to_dict(),
+        "fastest_modes": [m.to_dict() for m in plant.fastest_modes()],
+        "plant_step": prof.plant_step,
+    }
+    if args.json:
+        print_json(out)
+        return 0
+    print(f"tension: final {out['final_tension']:.4g} N, peak {out['peak_tension']:.4g} N "
+          f"(spring estimate F_c(ξ) {out['final_spring_estimate']:.4g} N)")
+    print(f"peak cable speed {out['peak_cable_speed'] * 1e3:.3g} mm/s "
+          f"(limit {lim.max_cable_speed * 1e3:.3g} mm/s)")
+    print(f"limits: {lim.f0:g} → {lim.f1:g} N in ≥ {lim.min_step_time:.3g} s "
+          f"({lim.travel * 1e3:.3g} mm of cable), dF/dt ≤ {lim.max_tension_rate_f1:.3g} N/s "
+          f"at {lim.f1:g} N")
+    print(f"energy: in {eb['input']:.4g} J, out {eb['output']:.4g} J, lost "
+          f"{eb['dissipated']:.4g} J, stored Δ {eb['stored_change']:.4g} J, residual "
+          f"{eb['relative_residual']:.2e}")
+    print(f"RK4 plant step {prof.plant_step * 1e3:g} ms; fastest mode "
+          f"{out['fastest_modes'][0]['name']} ({out['fastest_modes'][0]['rate']:.3g} /s)")
+    return 0

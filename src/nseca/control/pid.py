@@ -1,0 +1,343 @@
+"""Discrete PID (Fig. 7 inner loops) and the compiled-controller mechanism.
+
+**PID.** u = P + I + D + ff, clamped to [u_min, u_max]:
+
+* P = k_p·(β·r − y)           (setpoint weight β, default 1)
+* D = k_d·d, d_n = a·d_{n−1} − (1 − a)·(y_n − y_{n−1})/T_s, a = T_f/(T_f + T_s):
+  the backward-Euler discretization of k_d·s/(T_f·s + 1) acting on −y ("derivative on
+  measurement", no setpoint kick) or on e = r − y (``derivative_on="error"``);
+* I_{n+1} = I_n + k_i·T_s·e_n (forward Euler), with anti-windup
+  ``"backcalc"`` (+ T_s/T_t·(u − v), v the unclamped output; default T_t = √(T_i·T_d),
+  or T_i for PI), ``"clamp"`` (conditional integration: no integration while saturated
+  in the error's direction) or ``"none"``;
+* bumpless gain changes (:meth:`PID.set_gains`): I absorbs the jump of P and D so the
+  output is continuous; bumpless start (:meth:`PID.reset` with ``output=``).
+
+The arithmetic lives in numba kernels (:func:`pid_update`, :func:`pid_reset`,
+:func:`pid_set_gains`) over a state slice and a parameter slice, so the same code runs
+in a Python :class:`PID`, inside a :class:`CompiledController`'s kernel, and on hardware.
+
+**Compiled controllers.** A :class:`CompiledController` is a
+:class:`~nseca.interface.Controller` whose arithmetic is a numba ``@njit`` function::
+
+    kernel(t, k, meas, state, params, table, out) -> None
+    reset_kernel(t, k, meas, state, params, table) -> None
+
+``meas`` = (t, spring_deflection, motor_angle, motor_current, tension) as in
+:class:`~nseca.interface.SensorSample`; ``state`` (float64[:]) is the controller's
+memory, ``params`` (float64[:]) its constants, ``table`` (float64[:, :]) per-tick inputs
+(references; row ``k`` = tick k = round(t/dt), clamp with :func:`table_row`), ``out``
+(float64[:]) = (current [A], enabled (1.0/0.0), diagnostics...). Its Python
+:meth:`~CompiledController.step` calls the kernel (that is the code a hardware backend
+runs); the simulation engine calls the same kernel inside its compiled loop.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numba as nb
+import numpy as np
+
+from nseca.errors import ParameterError
+from nseca.interface import MotorCommand, SensorSample
+
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+# PID parameter slice layout
+PID_KP, PID_KI, PID_KD, PID_TF, PID_DT, PID_UMIN, PID_UMAX = 0, 1, 2, 3, 4, 5, 6
+PID_BETA, PID_AW, PID_TT, PID_DON = 7, 8, 9, 10
+PID_NPARAM = 11
+# PID state slice layout
+PIDS_I, PIDS_D, PIDS_YPREV, PIDS_EPREV, PIDS_U, PIDS_V, PIDS_INIT, PIDS_R = 0, 1, 2, 3, 4, 5, 6, 7
+PID_NSTATE = 8
+
+AW_NONE, AW_CLAMP, AW_BACKCALC = 0.0, 1.0, 2.0
+_AW = {"none": AW_NONE, "clamp": AW_CLAMP, "backcalc": AW_BACKCALC}
+
+
+@nb.njit(**_JIT)
+def pid_update(s, s0, p, p0, r, y, ff):
+    """One PID period: returns the clamped output u and updates state slice s[s0:].
+
+    ``p[p0:]`` holds the parameters (PID_* layout), ``r`` the setpoint, ``y`` the
+    measurement, ``ff`` a feedforward added before the clamp.
+    """
+    kp = p[p0 + PID_KP]
+    ki = p[p0 + PID_KI]
+    kd = p[p0 + PID_KD]
+    ts = p[p0 + PID_DT]
+    e = r - y
+    if s[s0 + PIDS_INIT] < 0.5:
+        s[s0 + PIDS_YPREV] = y
+        s[s0 + PIDS_EPREV] = e
+        s[s0 + PIDS_INIT] = 1.0
+    a = p[p0 + PID_TF] / (p[p0 + PID_TF] + ts)
+    if p[p0 + PID_DON] > 0.5:
+        slope = (e - s[s0 + PIDS_EPREV]) / ts
+    else:
+        slope = -(y - s[s0 + PIDS_YPREV]) / ts
+    d = a * s[s0 + PIDS_D] + (1.0 - a) * slope
+    s[s0 + PIDS_D] = d
+    v = kp * (p[p0 + PID_BETA] * r - y) + s[s0 + PIDS_I] + kd * d + ff
+    u = min(max(v, p[p0 + PID_UMIN]), p[p0 + PID_UMAX])
+    aw = p[p0 + PID_AW]
+    di = ki * ts * e
+    if aw == AW_BACKCALC:
+        di += ts / p[p0 + PID_TT] * (u - v)
+    elif aw == AW_CLAMP and ((v > p[p0 + PID_UMAX] and e > 0.0)
+                             or (v < p[p0 + PID_UMIN] and e < 0.0)):
+        di = 0.0
+    s[s0 + PIDS_I] += di
+    s[s0 + PIDS_YPREV] = y
+    s[s0 + PIDS_EPREV] = e
+    s[s0 + PIDS_U] = u
+    s[s0 + PIDS_V] = v
+    s[s0 + PIDS_R] = r
+    return u
+
+
+@nb.njit(**_JIT)
+def pid_reset(s, s0, p, p0, r, y, u0):
+    """Bumpless start: clear the state and set I so the next output (same r, y, no
+    derivative) equals ``u0`` (clamped to the limits)."""
+    for q in range(PID_NSTATE):
+        s[s0 + q] = 0.0
+    u0 = min(max(u0, p[p0 + PID_UMIN]), p[p0 + PID_UMAX])
+    s[s0 + PIDS_I] = u0 - p[p0 + PID_KP] * (p[p0 + PID_BETA] * r - y)
+    s[s0 + PIDS_YPREV] = y
+    s[s0 + PIDS_EPREV] = r - y
+    s[s0 + PIDS_U] = u0
+    s[s0 + PIDS_V] = u0
+    s[s0 + PIDS_R] = r
+    s[s0 + PIDS_INIT] = 1.0
+
+
+@nb.njit(**_JIT)
+def pid_set_gains(s, s0, p, p0, kp, ki, kd):
+    """Bumpless gain change: I absorbs the change of P and D at the last (r, y)."""
+    r = s[s0 + PIDS_R]
+    y = s[s0 + PIDS_YPREV]
+    beta = p[p0 + PID_BETA]
+    s[s0 + PIDS_I] += ((p[p0 + PID_KP] - kp) * (beta * r - y)
+                       + (p[p0 + PID_KD] - kd) * s[s0 + PIDS_D])
+    p[p0 + PID_KP] = kp
+    p[p0 + PID_KI] = ki
+    p[p0 + PID_KD] = kd
+
+
+def _gain(owner: str, name: str, value: float, *, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(name, value, "a real number", owner=owner)
+    v = float(value)
+    if not math.isfinite(v) or v < 0 or (positive and v == 0):
+        raise ParameterError(name, value, "finite and > 0" if positive else "finite and ≥ 0",
+                             owner=owner)
+    return v
+
+
+def pid_params(kp: float, ki: float = 0.0, kd: float = 0.0, *, dt: float,
+               tf: float | None = None, output_limits: tuple[float, float] = (-math.inf,
+                                                                                math.inf),
+               antiwindup: str = "backcalc", tracking_time: float | None = None,
+               setpoint_weight: float = 1.0, derivative_on: str = "measurement",
+               owner: str = "PID") -> np.ndarray:
+    """Validated PID parameter slice (PID_* layout), units of the loop.
+
+    ``tf``: derivative filter time constant [s] (default T_d/10 = k_d/(10 k_p), at least
+    one period; 0 allowed: unfiltered); ``tracking_time`` T_t [s] for back-calculation
+    (default √(T_i·T_d), or T_i without D).
+    """
+    kp = _gain(owner, "kp", kp)
+    ki = _gain(owner, "ki", ki)
+    kd = _gain(owner, "kd", kd)
+    dt = _gain(owner, "dt", dt, positive=True)
+    if tf is None:
+        tf = max(kd / (10.0 * kp), dt) if kp > 0 and kd > 0 else dt
+    tf = _gain(owner, "tf", tf)
+    lo, hi = output_limits
+    if not (isinstance(lo, (int, float)) and isinstance(hi, (int, float))) or math.isnan(lo) \
+            or math.isnan(hi) or not lo < hi:
+        raise ParameterError("output_limits", output_limits, "(u_min, u_max) with u_min < u_max",
+                             owner=owner)
+    if antiwindup not in _AW:
+        raise ParameterError("antiwindup", antiwindup, f"one of {sorted(_AW)}", owner=owner)
+    if tracking_time is None:
+        ti = kp / ki if ki > 0 else math.inf
+        td = kd / kp if kp > 0 else 0.0
+        tracking_time = math.sqrt(ti * td) if td > 0 and math.isfinite(ti) else ti
+        if not math.isfinite(tracking_time) or tracking_time <= 0:
+            tracking_time = dt
+        tracking_time = max(tracking_time, dt)
+    tt = _gain(owner, "tracking_time", tracking_time, positive=True)
+    if tt < dt:
+        raise ParameterError("tracking_time", tt, f"≥ dt = {dt} s (stable back-calculation)",
+                             owner=owner)
+    beta = float(setpoint_weight)
+    if not math.isfinite(beta):
+        raise ParameterError("setpoint_weight", setpoint_weight, "finite", owner=owner)
+    if derivative_on not in ("measurement", "error"):
+        raise ParameterError("derivative_on", derivative_on, "'measurement' or 'error'",
+                             owner=owner)
+    p = np.zeros(PID_NPARAM)
+    p[PID_KP], p[PID_KI], p[PID_KD], p[PID_TF], p[PID_DT] = kp, ki, kd, tf, dt
+    p[PID_UMIN], p[PID_UMAX] = float(lo), float(hi)
+    p[PID_BETA], p[PID_AW], p[PID_TT] = beta, _AW[antiwindup], tt
+    p[PID_DON] = 1.0 if derivative_on == "error" else 0.0
+    return p
+
+
+class PID:
+    """A discrete PID controller (module docstring) for one loop, run from Python.
+
+    >>> pid = PID(kp=2.0, ki=1.0, dt=0.001, output_limits=(-1, 1))
+    >>> u = pid.update(setpoint=1.0, measurement=0.0)
+    """
+
+    def __init__(self, kp: float, ki: float = 0.0, kd: float = 0.0, *, dt: float,
+                 tf: float | None = None,
+                 output_limits: tuple[float, float] = (-math.inf, math.inf),
+                 antiwindup: str = "backcalc", tracking_time: float | None = None,
+                 setpoint_weight: float = 1.0, derivative_on: str = "measurement") -> None:
+        self.params = pid_params(kp, ki, kd, dt=dt, tf=tf, output_limits=output_limits,
+                                 antiwindup=antiwindup, tracking_time=tracking_time,
+                                 setpoint_weight=setpoint_weight, derivative_on=derivative_on)
+        self.state = np.zeros(PID_NSTATE)
+
+    @property
+    def kp(self) -> float:
+        return float(self.params[PID_KP])
+
+    @property
+    def ki(self) -> float:
+        return float(self.params[PID_KI])
+
+    @property
+    def kd(self) -> float:
+        return float(self.params[PID_KD])
+
+    @property
+    def dt(self) -> float:
+        return float(self.params[PID_DT])
+
+    @property
+    def integral(self) -> float:
+        """The integral term I (in output units)."""
+        return float(self.state[PIDS_I])
+
+    @property
+    def output(self) -> float:
+        """The last (clamped) output."""
+        return float(self.state[PIDS_U])
+
+    def update(self, setpoint: float, measurement: float, feedforward: float = 0.0) -> float:
+        """One period: the clamped output."""
+        return float(pid_update(self.state, 0, self.params, 0, float(setpoint),
+                                float(measurement), float(feedforward)))
+
+    def reset(self, setpoint: float = 0.0, measurement: float = 0.0,
+              output: float = 0.0) -> None:
+        """Restart bumplessly: the next output at (setpoint, measurement) is ``output``."""
+        pid_reset(self.state, 0, self.params, 0, float(setpoint), float(measurement),
+                  float(output))
+
+    def set_gains(self, kp: float | None = None, ki: float | None = None,
+                  kd: float | None = None) -> None:
+        """Change gains without a jump of the output (bumpless)."""
+        kp = self.kp if kp is None else _gain("PID", "kp", kp)
+        ki = self.ki if ki is None else _gain("PID", "ki", ki)
+        kd = self.kd if kd is None else _gain("PID", "kd", kd)
+        pid_set_gains(self.state, 0, self.params, 0, kp, ki, kd)
+
+
+# =====================================================================================
+# Compiled controllers
+# =====================================================================================
+
+MEAS_T, MEAS_SPRING, MEAS_ANGLE, MEAS_CURRENT, MEAS_TENSION = 0, 1, 2, 3, 4
+NMEAS = 5
+OUT_CURRENT, OUT_ENABLED = 0, 1
+
+
+@nb.njit(**_JIT)
+def table_row(table, k):
+    """Row index for tick ``k``, clamped to the table (the last row holds)."""
+    n = table.shape[0]
+    if k < 0:
+        return 0
+    if k >= n:
+        return n - 1
+    return k
+
+
+def sample_to_meas(sample: SensorSample, out: np.ndarray) -> np.ndarray:
+    """Fill a meas array (t, spring_deflection, motor_angle, motor_current, tension)."""
+    out[0] = sample.t
+    out[1] = sample.spring_deflection
+    out[2] = sample.motor_angle
+    out[3] = sample.motor_current
+    out[4] = sample.tension
+    return out
+
+
+class CompiledController:
+    """Base of controllers whose arithmetic is a numba kernel (module docstring).
+
+    Parameters
+    ----------
+    kernel, reset_kernel:
+        ``@njit(cache=True)`` functions with the signatures above.
+    params:
+        float64 constants of the kernel.
+    state_size:
+        length of the float64 state (zeroed before ``reset_kernel``).
+    dt:
+        control period [s]; tick k = round(t/dt) indexes ``table``.
+    table:
+        float64 (n_ticks, n_columns) per-tick inputs (references), or None.
+    output_names:
+        names of the diagnostics ``out[2:]`` (logged as ``ctrl_<name>`` columns).
+    """
+
+    def __init__(self, kernel: Callable, reset_kernel: Callable, params: np.ndarray,
+                 state_size: int, dt: float, table: np.ndarray | None = None,
+                 output_names: Sequence[str] = ()) -> None:
+        self.kernel = kernel
+        self.reset_kernel = reset_kernel
+        self.params = np.ascontiguousarray(params, dtype=np.float64)
+        self.state = np.zeros(int(state_size))
+        self.dt = _gain(type(self).__name__, "dt", dt, positive=True)
+        if table is None:
+            table = np.zeros((1, 1))
+        table = np.ascontiguousarray(table, dtype=np.float64)
+        if table.ndim == 1:
+            table = table[:, None]
+        if table.ndim != 2 or table.shape[0] < 1 or table.shape[1] < 1:
+            raise ParameterError("table", table.shape, "a 2-D array (ticks, columns)",
+                                 owner=type(self).__name__)
+        self.table = table
+        self.output_names = tuple(output_names)
+        self.out = np.zeros(2 + len(self.output_names))
+        self._meas = np.zeros(NMEAS)
+
+    def tick(self, t: float) -> int:
+        """Tick index of time ``t`` [s]: round(t/dt)."""
+        return math.floor(t / self.dt + 0.5)
+
+    def reset(self, sample: SensorSample) -> None:
+        """Zero the state and run ``reset_kernel`` on the first sample."""
+        self.state[:] = 0.0
+        self.out[:] = 0.0
+        m = sample_to_meas(sample, self._meas)
+        self.reset_kernel(m[0], self.tick(m[0]), m, self.state, self.params, self.table)
+
+    def step(self, sample: SensorSample) -> MotorCommand:
+        """Run the kernel once (the code a hardware loop runs) and return its command."""
+        m = sample_to_meas(sample, self._meas)
+        self.kernel(m[0], self.tick(m[0]), m, self.state, self.params, self.table, self.out)
+        return MotorCommand(float(self.out[OUT_CURRENT]), bool(self.out[OUT_ENABLED] > 0.5))
+
+    def last_diagnostics(self) -> tuple[float, ...]:
+        """The diagnostics ``out[2:]`` of the last step, in ``output_names`` order."""
+        return tuple(float(x) for x in self.out[2:])

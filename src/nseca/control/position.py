@@ -1,0 +1,129 @@
+"""Motor position loop over the driver's current loop (paper Fig. 7b).
+
+The motor driver closes the current loop (it is part of the plant); this module closes
+the position loop on the encoder angle θ_m with a :mod:`PID <nseca.control.pid>` and
+sends the current reference.
+
+Sign convention (see :mod:`nseca.actuator.plant`): θ_m follows Eq. 18 (positive pays
+cable out) and a positive current winds the cable in (θ_m decreasing). So the current is
+``i = −u + i_ff`` with u = PID(θ_ref, θ_m) computed with positive gains and i_ff a
+current feedforward (e.g. the holding current F·r/(k_gear·k_t) of an expected tension).
+The output is clamped to ±``current_limit`` inside the PID (anti-windup sees the clamp).
+
+:func:`position_loop_step` / :func:`position_loop_reset` are the numba kernels, usable
+inside other compiled controllers (the force loops put their θ_ref here).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from nseca.control.pid import (
+    MEAS_ANGLE,
+    OUT_CURRENT,
+    OUT_ENABLED,
+    PID_NPARAM,
+    PID_NSTATE,
+    CompiledController,
+    pid_params,
+    pid_reset,
+    pid_update,
+    table_row,
+)
+from nseca.errors import ParameterError
+
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+
+@nb.njit(**_JIT)
+def position_loop_step(s, s0, p, p0, theta_ref, theta, i_ff):
+    """Current command [A] of the position loop: i = −PID(θ_ref, θ) + i_ff, clamped by
+    the PID's limits (state slice s[s0:s0+PID_NSTATE], params p[p0:p0+PID_NPARAM])."""
+    return -pid_update(s, s0, p, p0, theta_ref, theta, -i_ff)
+
+
+@nb.njit(**_JIT)
+def position_loop_reset(s, s0, p, p0, theta_ref, theta, i0):
+    """Bumpless start of the position loop at current ``i0`` [A]."""
+    pid_reset(s, s0, p, p0, theta_ref, theta, -i0)
+
+
+@nb.njit(**_JIT)
+def _kernel(t, k, meas, state, params, table, out):
+    row = table_row(table, k)
+    theta_ref = table[row, 0]
+    i_ff = table[row, 1] if table.shape[1] > 1 else 0.0
+    out[OUT_CURRENT] = position_loop_step(state, 0, params, 0, theta_ref, meas[MEAS_ANGLE], i_ff)
+    out[OUT_ENABLED] = 1.0
+    out[2] = theta_ref
+
+
+@nb.njit(**_JIT)
+def _reset(t, k, meas, state, params, table):
+    row = table_row(table, k)
+    i_ff = table[row, 1] if table.shape[1] > 1 else 0.0
+    i0 = meas[3] if params[PID_NPARAM] > 0.5 else i_ff
+    position_loop_reset(state, 0, params, 0, table[row, 0], meas[MEAS_ANGLE], i0)
+
+
+def gains_for_bandwidth(inertia: float, torque_constant: float, bandwidth: float, *,
+                        damping: float = 0.7, integral_ratio: float = 0.1
+                        ) -> tuple[float, float, float]:
+    """PID gains (k_p [A/rad], k_i [A/(rad·s)], k_d [A·s/rad]) for a motor of ``inertia``
+    J [kg·m²] and k_t [N·m/A], closed-loop natural frequency ``bandwidth`` [Hz] and damping
+    ζ: k_p = J ω²/k_t, k_d = 2ζωJ/k_t, k_i = k_p·integral_ratio·ω."""
+    for name, v in (("inertia", inertia), ("torque_constant", torque_constant),
+                    ("bandwidth", bandwidth), ("damping", damping)):
+        if not (math.isfinite(v) and v > 0):
+            raise ParameterError(name, v, "finite and > 0", owner="gains_for_bandwidth")
+    w = 2 * math.pi * bandwidth
+    kp = inertia * w * w / torque_constant
+    kd = 2 * damping * w * inertia / torque_constant
+    return kp, kp * integral_ratio * w, kd
+
+
+class MotorPositionController(CompiledController):
+    """Position loop on θ_m (Fig. 7b) as a compiled controller.
+
+    Parameters
+    ----------
+    kp, ki, kd:
+        PID gains on the angle error [A/rad, A/(rad·s), A·s/rad].
+    dt:
+        control period [s].
+    current_limit:
+        |i| limit [A] (the PID's output clamp).
+    reference:
+        θ_ref [rad]: a constant or an array per control tick (held after its end).
+    feedforward:
+        optional current feedforward [A] per tick (or constant).
+    start_from_measured_current:
+        bumpless start from the measured current (else from the feedforward).
+    **pid_options:
+        ``tf``, ``antiwindup``, ``tracking_time``, ``setpoint_weight``, ``derivative_on``.
+    """
+
+    def __init__(self, kp: float, ki: float = 0.0, kd: float = 0.0, *, dt: float,
+                 current_limit: float, reference: float | np.ndarray = 0.0,
+                 feedforward: float | np.ndarray = 0.0,
+                 start_from_measured_current: bool = True, **pid_options) -> None:
+        if not (math.isfinite(current_limit) and current_limit > 0):
+            raise ParameterError("current_limit", current_limit, "finite and > 0 A",
+                                 owner="MotorPositionController")
+        pp = pid_params(kp, ki, kd, dt=dt, output_limits=(-current_limit, current_limit),
+                        owner="MotorPositionController", **pid_options)
+        params = np.concatenate([pp, [1.0 if start_from_measured_current else 0.0]])
+        ref = np.atleast_1d(np.asarray(reference, dtype=float))
+        ff = np.atleast_1d(np.asarray(feedforward, dtype=float))
+        n = max(ref.size, ff.size)
+        table = np.zeros((n, 2))
+        table[:, 0] = ref if ref.size == n else ref[0]
+        table[:, 1] = ff if ff.size == n else ff[0]
+        if not np.all(np.isfinite(table)):
+            raise ParameterError("reference", "non-finite values", "finite angles in rad",
+                                 owner="MotorPositionController")
+        super().__init__(_kernel, _reset, params, PID_NSTATE, dt, table,
+                         output_names=("theta_ref",))

@@ -1,0 +1,58 @@
+"""Compiled (numba) copies of the mechanism's formulas (Eq. 9–14) and of the pulley
+friction of Eq. 19–20, for the plant's and the controllers' compiled loops.
+
+The one compiled copy; tested against :mod:`nseca.mechanism`'s NumPy implementation
+(tests/test_actuator_kernels.py). Scalars in, scalars out; SI units.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+
+_JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+
+
+@nb.njit(**_JIT)
+def mech_tension(xi, k, a, b, c):
+    """F_c(ξ) [N] (Eq. 9–12 combined; SPEC erratum of Eq. 13). ξ = 0 gives the limit."""
+    ra = math.sqrt(a * a + xi * xi)
+    rc = math.sqrt(a * a + (xi + c) * (xi + c))
+    return k * (b - xi) * ra * rc / (xi * (rc + ra) + c * ra)
+
+
+@nb.njit(**_JIT)
+def mech_extension(xi, a, b, c):
+    """Δl(ξ) [m] (Eq. 14)."""
+    return (math.sqrt(a * a + b * b) + math.sqrt(a * a + (b + c) * (b + c))
+            - math.sqrt(a * a + xi * xi) - math.sqrt(a * a + (xi + c) * (xi + c)))
+
+
+@nb.njit(**_JIT)
+def mech_cos_sum(xi, a, c):
+    """cos α + cos β (Eq. 10–11) = −dΔl/dξ."""
+    return ((xi + c) / math.sqrt(a * a + (xi + c) * (xi + c))
+            + xi / math.sqrt(a * a + xi * xi))
+
+
+@nb.njit(**_JIT)
+def mech_dcos_sum(xi, a, c):
+    """d(cos α + cos β)/dξ [1/m] = a²/ρ_α³ + a²/ρ_β³."""
+    ra = math.sqrt(a * a + xi * xi)
+    rc = math.sqrt(a * a + (xi + c) * (xi + c))
+    return a * a / (rc * rc * rc) + a * a / (ra * ra * ra)
+
+
+@nb.njit(**_JIT)
+def friction_loss(tension, u, v, w, k1max):
+    """ΔT = F_c1 − F_c = F_c1·k1_eff(F_c1) [N] (Eq. 19–20 with the clip of
+    :class:`nseca.mechanism.PulleyFriction`: k1_eff = clip(u·F^v + w, 0, k1_max))."""
+    if tension <= 0.0:
+        return 0.0
+    k1 = u * math.exp(v * math.log(tension)) + w
+    if k1 < 0.0:
+        k1 = 0.0
+    elif k1 > k1max:
+        k1 = k1max
+    return k1 * tension

@@ -1,0 +1,317 @@
+"""The fixed-step simulation engine: a discrete controller against the plant.
+
+Timing: the controller runs every ``dt`` (default the profile's 1 kHz); the plant is
+integrated between ticks by ``substeps`` classical RK4 steps of h = dt/substeps with
+the command held (zero-order hold), so the control instants are step boundaries and the
+right-hand side is continuous inside every step (the slack cable's max(0, ·) and the
+supply clamp are continuous). Why RK4: the plant's fast modes (electrical L/R, driver
+current loop, pulley relaxation, friction regularization — :meth:`Plant.fastest_modes`)
+are all real and at most ≈ 5.7·10³ /s with the default profile, inside RK4's stability
+interval (|λh| ≤ 2.785) at the default h = 1/3 ms (|λh| ≤ 1.9), and RK4's 4th order
+keeps the energy balance (≈ 1e-4 of the input) and the reference comparison tight at 4
+right-hand-side evaluations per step; an implicit scheme would need Newton iterations
+for no gain at this stiffness (and the quasi-static pulley was chosen precisely so that
+no stiff pulley-mass mode exists). Before a run the step is checked against
+|λ|·h ≤ 2.5 for every mode (ParameterError naming the mode), and the load against the
+rig's stroke.
+
+Per tick k (t_k = k·dt), both for Python and compiled controllers:
+
+1. the sensors sample the true state (noise from ``seed``, quantization, range limits,
+   per-sensor delays in ticks) → SensorSample;
+2. the controller computes a MotorCommand (``reset`` first at k = 0);
+3. the row is logged (command, sample, true state at t_k);
+4. the plant advances to t_k+1 under the command (not after the last row).
+
+A :class:`~nseca.control.pid.CompiledController` runs inside one compiled loop (its
+kernel is the same function its Python ``step`` calls; results are bit-identical to the
+Python path). Any other :class:`~nseca.interface.Controller` runs through a
+:class:`~nseca.actuator.plant.SimulatedActuator` (read → step → command → advance).
+Deterministic for a given seed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+from nseca.actuator import kernels as kn
+from nseca.actuator.plant import Plant, SimulatedActuator
+from nseca.control.pid import CompiledController
+from nseca.errors import DomainError, ParameterError
+from nseca.interface import Controller
+from nseca.sim.runlog import RunLog
+
+MEAS_COLUMNS = ("meas_spring_deflection", "meas_motor_angle", "meas_motor_current",
+                "meas_tension")
+
+
+def _timing(plant: Plant, dt: float | None, substeps: int | str | None
+            ) -> tuple[float, int, float]:
+    dt = plant.profile.control_period if dt is None else dt
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (math.isfinite(dt)
+                                                                       and dt > 0):
+        raise ParameterError("dt", dt, "a control period > 0 s")
+    n = plant.profile.mcu.plant_substeps if substeps is None else substeps
+    if isinstance(n, str) and n == "auto":
+        n = plant.stable_substeps(float(dt))
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ParameterError("substeps", n, "an integer ≥ 1 (plant steps per control period) "
+                             "or 'auto'")
+    h = dt / int(n)
+    plant.check_step(h)
+    return float(dt), int(n), h
+
+
+class PlantStepper:
+    """Tick-by-tick stepping of a :class:`Plant` (used by :class:`SimulatedActuator` and
+    :func:`simulate`): holds the true state, the sampled load, the noise and the sensor
+    history. Extends its precomputed arrays when run past ``duration_hint``."""
+
+    def __init__(self, plant: Plant, *, dt: float | None = None,
+                 substeps: int | str | None = None,
+                 initial_tension: float = 0.0, state: np.ndarray | None = None,
+                 seed: int = 0, duration_hint: float = 10.0) -> None:
+        self.plant = plant
+        self.dt, self.n_sub, self.h = _timing(plant, dt, substeps)
+        self.p = plant.params
+        self.sp = plant.sensor_params
+        self.delays = np.array(plant.sensor_delays, dtype=np.int64)
+        if state is None:
+            self.y = plant.initial_state(initial_tension)
+        else:
+            self.y = np.array(state, dtype=float).copy()
+            if self.y.shape != (kn.NY,) or not np.all(np.isfinite(self.y)):
+                raise ParameterError("state", self.y.shape, f"{kn.NY} finite values")
+        self.k = 0
+        self._rng = np.random.default_rng(seed)
+        self._n_ticks = 0
+        self.traj = np.zeros((1, 3))
+        self.noise = np.zeros((0, 3))
+        self.hist = np.zeros((0, 4))
+        self._ensure(max(1, math.ceil(duration_hint / self.dt - 1e-9)) + 1)
+        self._work = np.zeros((6, kn.NY))
+        self._meas = np.zeros(kn.NMEAS)
+        self._measured_k = -1
+
+    def _ensure(self, n_ticks: int) -> None:
+        """Make the arrays cover ticks 0..n_ticks (load grid of h/2 up to t = n_ticks·dt)."""
+        if n_ticks <= self._n_ticks:
+            return
+        if self._n_ticks:
+            n_ticks = max(n_ticks, 2 * self._n_ticks)  # grow geometrically when stepping on
+        t_grid = np.arange(2 * self.n_sub * n_ticks + 1) * (0.5 * self.h)
+        self.traj = np.ascontiguousarray(self.plant.load.sample(t_grid))
+        extra = n_ticks + 1 - self.noise.shape[0]
+        self.noise = np.vstack([self.noise, self._rng.standard_normal((extra, 3))])
+        self.hist = np.vstack([self.hist, np.zeros((extra, 4))])
+        self._n_ticks = n_ticks
+
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    def x_end(self) -> float:
+        """Cable-end position now [m]."""
+        if self.plant.load.dynamic:
+            return float(self.y[kn.Y_X])
+        return float(self.traj[2 * self.n_sub * self.k, 0])
+
+    def measure(self) -> np.ndarray:
+        """Sensor sample at the current tick (computed once per tick)."""
+        if self._measured_k != self.k:
+            self._ensure(self.k + 1)
+            kn.measure_tick(self.y, self.p, self.sp, self.traj, self.noise, self.hist,
+                           self.delays, self.k, 2 * self.n_sub * self.k, self.dt, self._meas)
+            self._measured_k = self.k
+        return self._meas
+
+    def advance(self, current: float, enabled: bool = True) -> float:
+        """Integrate one control period with the command; returns the applied i_ref."""
+        if not math.isfinite(current):
+            raise DomainError(f"the controller commanded a non-finite current {current!r} A "
+                              f"at t = {self.t:.6g} s")
+        self.measure()  # the sample of this tick must exist before time moves on
+        self._ensure(self.k + 2)
+        iref = kn.applied_current(self.p, float(current), 1.0 if enabled else 0.0)
+        kn.rk4_steps(self.y, self.p, iref, self.traj, 2 * self.n_sub * self.k, self.h,
+                     self.n_sub, self._work, 1.0 if enabled else 0.0)
+        self.k += 1
+        return iref
+
+
+@nb.njit(cache=False, nogil=True)
+def _run_compiled(kernel, reset_kernel, y, p, sp, traj, noise, hist, delays, n_ticks, n_sub,
+                  h, dt, cstate, cparams, ctable, out, log_y, log_meas, log_out, log_iref,
+                  log_x):
+    work = np.zeros((6, y.shape[0]))
+    meas = np.zeros(kn.NMEAS)
+    for k in range(n_ticks + 1):
+        j = 2 * n_sub * k
+        kn.measure_tick(y, p, sp, traj, noise, hist, delays, k, j, dt, meas)
+        if k == 0:
+            reset_kernel(meas[0], k, meas, cstate, cparams, ctable)
+        kernel(meas[0], k, meas, cstate, cparams, ctable, out)
+        iref = kn.applied_current(p, out[0], out[1])
+        for q in range(y.shape[0]):
+            log_y[k, q] = y[q]
+        for q in range(kn.NMEAS):
+            log_meas[k, q] = meas[q]
+        for q in range(out.shape[0]):
+            log_out[k, q] = out[q]
+        log_iref[k] = iref
+        log_x[k] = y[kn.Y_X] if p[kn.P_LOAD] == kn.LOAD_DYNAMIC else traj[j, 0]
+        if out[0] != out[0]:
+            return k
+        if k < n_ticks:
+            kn.rk4_steps(y, p, iref, traj, j, h, n_sub, work, 1.0 if out[1] >= 0.5 else 0.0)
+    return -1
+
+
+def _python_loop(stepper: PlantStepper, controller: Controller, n_ticks: int,
+                 diag: tuple[str, ...], log_y: np.ndarray, log_meas: np.ndarray,
+                 log_out: np.ndarray, log_iref: np.ndarray, log_x: np.ndarray) -> None:
+    """The tick loop for a Python controller, through the Actuator seam."""
+    act = SimulatedActuator.from_stepper(stepper)
+    get_diag = getattr(controller, "last_diagnostics", None)
+    for k in range(n_ticks + 1):
+        sample = act.read()
+        if k == 0:
+            controller.reset(sample)
+        cmd = controller.step(sample)
+        act.command(cmd)
+        log_y[k] = stepper.y
+        log_meas[k] = stepper.measure()
+        log_out[k, 0] = cmd.current
+        log_out[k, 1] = 1.0 if cmd.enabled else 0.0
+        if diag and get_diag is not None:
+            log_out[k, 2:] = get_diag()
+        log_iref[k] = kn.applied_current(stepper.p, float(cmd.current), log_out[k, 1])
+        log_x[k] = stepper.x_end()
+        if k < n_ticks:
+            act.advance()
+
+
+def _diag_names(controller: Any) -> tuple[str, ...]:
+    names = getattr(controller, "output_names", None)
+    if names is None:
+        names = getattr(controller, "diagnostic_names", ())
+    return tuple(names)
+
+
+def simulate(plant: Plant, controller: Controller, duration: float, *,
+             dt: float | None = None, substeps: int | str | None = None,
+             initial_tension: float = 0.0, initial_state: np.ndarray | None = None,
+             seed: int = 0, compiled: bool | None = None,
+             meta: dict[str, Any] | None = None) -> RunLog:
+    """Run ``controller`` against ``plant`` for ``duration`` seconds; return a RunLog.
+
+    Parameters
+    ----------
+    plant:
+        the true plant (profile, mechanism, friction, load).
+    controller:
+        a :class:`~nseca.interface.Controller`; a
+        :class:`~nseca.control.pid.CompiledController` runs in the compiled loop unless
+        ``compiled=False``.
+    duration:
+        simulated time [s]; N = round(duration/dt) control periods, N + 1 rows.
+    dt, substeps:
+        control period [s] and RK4 plant steps per period (defaults: the profile's
+        ``mcu`` group: 1 ms, 3); ``substeps="auto"``: the profile's, or more if the
+        plant's fast modes need it (Monte Carlo over stiffer variants).
+    initial_tension:
+        static initial state at this cable tension [N] (:meth:`Plant.initial_state`),
+        unless ``initial_state`` (a full state vector) is given.
+    seed:
+        seed of the sensor noise.
+    """
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (
+            math.isfinite(duration) and duration > 0):
+        raise ParameterError("duration", duration, "a finite time > 0 s")
+    dt_, n_sub, h = _timing(plant, dt, substeps)
+    n_ticks = round(duration / dt_)
+    if n_ticks < 1:
+        raise ParameterError("duration", duration, f"≥ one control period ({dt_} s)")
+    plant.check_load(n_ticks * dt_)
+    if not isinstance(controller, Controller):
+        raise ParameterError("controller", controller,
+                             "an object with reset(sample) and step(sample) (Controller)")
+    use_compiled = isinstance(controller, CompiledController) if compiled is None else compiled
+    if use_compiled and not isinstance(controller, CompiledController):
+        raise ParameterError("compiled", compiled, "False for a non-compiled controller")
+    stepper = PlantStepper(plant, dt=dt_, substeps=n_sub, initial_tension=initial_tension,
+                           state=initial_state, seed=seed, duration_hint=n_ticks * dt_)
+    stepper._ensure(n_ticks + 1)
+    diag = _diag_names(controller)
+    n_rows = n_ticks + 1
+    log_y = np.zeros((n_rows, kn.NY))
+    log_meas = np.zeros((n_rows, kn.NMEAS))
+    log_out = np.zeros((n_rows, 2 + len(diag)))
+    log_iref = np.zeros(n_rows)
+    log_x = np.zeros(n_rows)
+    wall0 = time.perf_counter()
+    if use_compiled:
+        c: CompiledController = controller  # type: ignore[assignment]
+        c.state[:] = 0.0
+        c.out[:] = 0.0
+        bad = _run_compiled(c.kernel, c.reset_kernel, stepper.y, stepper.p, stepper.sp,
+                            stepper.traj, stepper.noise, stepper.hist, stepper.delays,
+                            n_ticks, n_sub, h, dt_, c.state, c.params, c.table, c.out,
+                            log_y, log_meas, log_out, log_iref, log_x)
+        if bad >= 0:
+            raise DomainError(f"the controller commanded a non-finite current at "
+                              f"t = {bad * dt_:.6g} s")
+    else:
+        _python_loop(stepper, controller, n_ticks, diag, log_y, log_meas, log_out, log_iref,
+                     log_x)
+    wall = time.perf_counter() - wall0
+    return _make_log(plant, controller, dt_, n_sub, seed, log_y, log_meas, log_out, log_iref,
+                     log_x, diag, wall, use_compiled, meta)
+
+
+def _make_log(plant: Plant, controller: Any, dt: float, n_sub: int, seed: int,
+              log_y: np.ndarray, log_meas: np.ndarray, log_out: np.ndarray,
+              log_iref: np.ndarray, log_x: np.ndarray,
+              diag: tuple[str, ...], wall: float, compiled: bool,
+              meta: dict[str, Any] | None) -> RunLog:
+    derived = np.zeros((log_y.shape[0], 6))
+    kn.derived_columns(log_y, plant.params, log_x, log_iref, log_out[:, 1].copy(), derived)
+    log_tension, log_u = derived[:, 4], derived[:, 5]
+    cols: dict[str, np.ndarray] = {
+        "t": np.arange(log_y.shape[0]) * dt,
+        "cmd_current": log_out[:, 0],
+        "cmd_enabled": log_out[:, 1],
+        "i_ref": log_iref,
+    }
+    for q, name in enumerate(MEAS_COLUMNS):
+        cols[name] = log_meas[:, q + 1]
+    cols.update({
+        "theta": log_y[:, kn.Y_THETA], "omega": log_y[:, kn.Y_OMEGA],
+        "current": log_y[:, kn.Y_I], "voltage": log_u, "drv_int": log_y[:, kn.Y_Z],
+        "xi": log_y[:, kn.Y_XI], "spring_deflection": plant.mechanism.b - log_y[:, kn.Y_XI],
+        "extension": derived[:, 1], "spring_tension": derived[:, 0],
+        "tension": log_tension, "cable_stretch": derived[:, 2],
+        "x_end": log_x,
+        "v_end": (log_y[:, kn.Y_V] if plant.load.dynamic
+                  else _v_end(plant, log_y.shape[0], dt)),
+    })
+    for idx in range(kn.Y_EIN, kn.NY):
+        cols[kn.STATE_NAMES[idx]] = log_y[:, idx]
+    cols["stored"] = derived[:, 3]
+    for q, name in enumerate(diag):
+        cols[f"ctrl_{name}"] = log_out[:, 2 + q]
+    m = {"dt": dt, "substeps": n_sub, "plant_step": dt / n_sub, "seed": seed,
+         "controller": type(controller).__name__, "compiled": compiled,
+         "wall_time": wall, "plant": plant.to_dict()}
+    if meta:
+        m.update(meta)
+    return RunLog(cols, m)
+
+
+def _v_end(plant: Plant, n_rows: int, dt: float) -> np.ndarray:
+    return plant.load.sample(np.arange(n_rows) * dt)[:, 1]
