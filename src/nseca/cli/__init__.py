@@ -16,7 +16,8 @@ from nseca import __version__
 from nseca.errors import NsecaError
 
 #: Subcommand modules, in the order ``nseca --help`` lists them.
-SUBCOMMANDS: tuple[str, ...] = ("muscle", "activation", "design", "reproduce", "simulate")
+SUBCOMMANDS: tuple[str, ...] = ("muscle", "activation", "design", "reproduce", "simulate",
+                                "experiment", "identify")
 
 
 def build_parser() -> argparse.ArgumentParser:

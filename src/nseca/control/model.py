@@ -1,0 +1,205 @@
+"""What the controller believes about the actuator (DESIGN.md: "the plant never reads
+the controller's model, and the controller never reads the plant's").
+
+:class:`ControllerModel` holds the controller's own copy of the mechanism (Eq. 9–14,
+possibly with a wrong spring rate), its identified friction (Eq. 19–21) and the nominal
+hardware constants it needs (Eq. 17–18, 22–23). The true plant may differ in every value.
+
+Friction as the controller models it — two branches and a stick band:
+
+* **loading** (spring being compressed, tension rising): the paper's Eq. 19–21,
+  F_c = F_c1·(1 − k1(F_c1)), inverted by Eq. 21 (:meth:`PulleyFriction.compensate`);
+* **unloading** (spring extending, tension falling): friction reverses (it is dissipative),
+  F_c = F_c1·(1 + k1u(F_c1)) with its own fit k1u = u'·F_c1^v' + w' (clipped to
+  [0, k1_max] like Eq. 20); without an unloading fit the mirror image k1u = k1 is used;
+* between them, the pulley sticks: any end tension in the band
+  [T_unload(F_c), T_load(F_c)] is consistent with the spring-side tension F_c.
+
+For the compiled force loop these maps are tabulated on a uniform grid of spring-side
+tension (:meth:`ControllerModel.branch_table`), interpolated linearly in the kernel
+(:func:`nseca.control.kernels.interp_uniform`). SI units: N, m, rad, A.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from nseca.errors import ParameterError
+from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
+
+#: Points of the tabulated friction branches (uniform in spring-side tension).
+BRANCH_POINTS = 2049
+
+if TYPE_CHECKING:  # the control layer reads a profile's nominal values, nothing more
+    from nseca.actuator.profile import HardwareProfile
+
+
+def _unload_forward(fric: PulleyFriction, t: np.ndarray) -> np.ndarray:
+    """F_c = T·(1 + k1_eff(T)) [N]: spring-side tension on the unloading branch."""
+    return t * (1.0 + np.asarray(fric.effective_k1(t), dtype=float))
+
+
+@dataclass(frozen=True)
+class ControllerModel:
+    """The controller's model of the actuator.
+
+    Parameters
+    ----------
+    mechanism:
+        the controller's mechanism (Eq. 9–14); its ``k`` may be off the true spring.
+    friction:
+        the loading-branch friction fit (Eq. 19–20), usually identified on the plant;
+        ``None``: no friction compensation (F_c1 = F_c).
+    unloading_friction:
+        fit of the unloading branch (module docstring) or ``None`` (mirror of ``friction``).
+    cable_stiffness:
+        nominal cable stiffness k_c [N/m] (cable stretch F/k_c in Eq. 18).
+    gear_ratio, wheel_radius, torque_constant, inertia, current_limit:
+        nominal k_gear, r [m], k_t [N·m/A], J at the motor shaft [kg·m²], driver limit [A].
+    motor_coulomb, motor_viscous, gear_efficiency:
+        nominal motor friction [N·m, N·m·s/rad] and reducer efficiency (current feedforward).
+    max_motor_speed:
+        motor speed the reference shaping may plan with [rad/s] (no-load speed).
+    """
+
+    mechanism: TriangularSpringMechanism
+    friction: PulleyFriction | None
+    unloading_friction: PulleyFriction | None = None
+    cable_stiffness: float = 3.0e4
+    gear_ratio: float = 100.0
+    wheel_radius: float = 0.003
+    torque_constant: float = 0.0215
+    inertia: float = 1.4e-7
+    current_limit: float = 3.0
+    motor_coulomb: float = 1.2e-3
+    motor_viscous: float = 1.0e-6
+    gear_efficiency: float = 0.73
+    max_motor_speed: float = 1100.0
+    notes: tuple[str, ...] = field(default=(), compare=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.mechanism, TriangularSpringMechanism):
+            raise ParameterError("mechanism", self.mechanism, "a TriangularSpringMechanism",
+                                 owner="ControllerModel")
+        for name in ("friction", "unloading_friction"):
+            v = getattr(self, name)
+            if v is not None and not isinstance(v, PulleyFriction):
+                raise ParameterError(name, v, "a PulleyFriction or None", owner="ControllerModel")
+        for name in ("cable_stiffness", "gear_ratio", "wheel_radius", "torque_constant",
+                     "inertia", "current_limit", "max_motor_speed", "gear_efficiency"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
+                    math.isfinite(v) and v > 0):
+                raise ParameterError(name, v, "finite and > 0", owner="ControllerModel")
+        for name in ("motor_coulomb", "motor_viscous"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ParameterError(name, v, "finite and ≥ 0", owner="ControllerModel")
+        if self.gear_efficiency > 1.0:
+            raise ParameterError("gear_efficiency", self.gear_efficiency, "in (0, 1]",
+                                 owner="ControllerModel")
+
+    # -- construction ----------------------------------------------------------------
+
+    @classmethod
+    def from_profile(cls, profile: HardwareProfile, mechanism: TriangularSpringMechanism,
+                     friction: PulleyFriction | None = None, *,
+                     unloading_friction: PulleyFriction | None = None,
+                     spring_rate_error: float = 0.0) -> ControllerModel:
+        """Nominal constants from a hardware profile; the controller's spring rate is
+        ``(1 + spring_rate_error)·k`` (e.g. 0.05: 5 % too stiff)."""
+        if not (math.isfinite(spring_rate_error) and -0.9 < spring_rate_error < 9.0):
+            raise ParameterError("spring_rate_error", spring_rate_error, "in (−0.9, 9)",
+                                 owner="ControllerModel")
+        mech = replace(mechanism, k=mechanism.k * (1.0 + spring_rate_error))
+        return cls(mechanism=mech, friction=friction, unloading_friction=unloading_friction,
+                   cable_stiffness=profile.cable.stiffness,
+                   gear_ratio=profile.reducer.ratio, wheel_radius=profile.wheel.radius,
+                   torque_constant=profile.motor.torque_constant,
+                   inertia=profile.motor_inertia_total,
+                   current_limit=profile.driver.current_limit,
+                   motor_coulomb=profile.motor.coulomb_friction,
+                   motor_viscous=profile.motor.viscous_friction,
+                   gear_efficiency=profile.reducer.efficiency,
+                   max_motor_speed=profile.no_load_speed)
+
+    def with_friction(self, friction: PulleyFriction | None,
+                      unloading_friction: PulleyFriction | None = None) -> ControllerModel:
+        """The same model with another identified friction."""
+        return replace(self, friction=friction, unloading_friction=unloading_friction)
+
+    def scaled_friction(self, factor: float) -> ControllerModel:
+        """The friction model scaled: k1 → factor·k1 on both branches (robustness tests)."""
+        def sc(f: PulleyFriction | None) -> PulleyFriction | None:
+            return None if f is None else PulleyFriction(f.u * factor, f.v, f.w * factor,
+                                                         f.k1_max)
+        return replace(self, friction=sc(self.friction),
+                       unloading_friction=sc(self.unloading_friction))
+
+    @property
+    def unloading(self) -> PulleyFriction | None:
+        """The unloading-branch fit in use (the mirror of the loading fit if none)."""
+        return self.unloading_friction if self.unloading_friction is not None else self.friction
+
+    # -- maps (vectorized, N) ----------------------------------------------------------
+
+    @property
+    def max_spring_tension(self) -> float:
+        """Largest spring-side tension the model handles [N] (its peak tension)."""
+        return float(self.mechanism.peak_tension)
+
+    def load_spring_side(self, end_tension: Any) -> np.ndarray:
+        """F_c while loading (Eq. 19–20): T·(1 − k1(T))."""
+        t = np.asarray(end_tension, dtype=float)
+        return t.copy() if self.friction is None else np.asarray(
+            self.friction.spring_side_tension(t), dtype=float)
+
+    def unload_spring_side(self, end_tension: Any) -> np.ndarray:
+        """F_c while unloading: T·(1 + k1u(T))."""
+        t = np.asarray(end_tension, dtype=float)
+        return t.copy() if self.unloading is None else _unload_forward(self.unloading, t)
+
+    def end_tension_loading(self, spring_tension: Any) -> np.ndarray:
+        """Eq. 21: F_c1 from F_c on the loading branch (exact inverse)."""
+        f = np.asarray(spring_tension, dtype=float)
+        return f.copy() if self.friction is None else np.asarray(
+            self.friction.compensate(f), dtype=float)
+
+    def end_tension_unloading(self, spring_tension: Any) -> np.ndarray:
+        """F_c1 from F_c on the unloading branch (inverse of T·(1 + k1u(T)))."""
+        f = np.asarray(spring_tension, dtype=float)
+        if self.unloading is None:
+            return f.copy()
+        tg = np.linspace(0.0, float(np.max(f, initial=1.0)) + 1.0, 8193)
+        return np.interp(f, _unload_forward(self.unloading, tg), tg)
+
+    def branch_table(self, n: int = BRANCH_POINTS) -> tuple[float, np.ndarray, np.ndarray]:
+        """(F_c_max, T_load(F_c), T_unload(F_c)) on ``n`` uniform points of F_c in
+        [0, F_c_max] (the kernel's interpolation tables)."""
+        fmax = self.max_spring_tension
+        grid = np.linspace(0.0, fmax, n)
+        return fmax, self.end_tension_loading(grid), self.end_tension_unloading(grid)
+
+    def extension_for_spring_tension(self, spring_tension: Any) -> np.ndarray:
+        """Δl(ξ(F_c)) [m] (Eq. 14 through the inverse of Eq. 13), F_c clipped to the range."""
+        f = np.clip(np.asarray(spring_tension, dtype=float), 0.0, self.max_spring_tension)
+        return np.asarray(self.mechanism.extension_from_tension(f), dtype=float)
+
+    def holding_current(self, end_tension: Any) -> np.ndarray:
+        """i = F·r/(k_gear·k_t) [A] (Eq. 17, 23 statically)."""
+        return np.asarray(end_tension, dtype=float) * self.wheel_radius / (
+            self.gear_ratio * self.torque_constant)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"mechanism": self.mechanism.to_dict(),
+                "friction": None if self.friction is None else self.friction.to_dict(),
+                "unloading_friction": (None if self.unloading_friction is None
+                                       else self.unloading_friction.to_dict()),
+                "cable_stiffness": self.cable_stiffness, "gear_ratio": self.gear_ratio,
+                "wheel_radius": self.wheel_radius, "torque_constant": self.torque_constant,
+                "inertia": self.inertia, "current_limit": self.current_limit,
+                "max_motor_speed": self.max_motor_speed, "notes": list(self.notes)}

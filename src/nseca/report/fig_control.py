@@ -1,0 +1,190 @@
+"""Figures of the force experiments: Fig. 9–10 (friction), Fig. 11 (step), Fig. 12 (sine),
+Fig. 13 (passive), the closed-loop Bode plot and the physical limits.
+
+Each function draws with matplotlib (Agg), saves ``STEM.png``, ``STEM.svg`` and the
+plotted data as ``STEM.csv`` (atomically, :func:`nseca.report.figures.save_figure`) and
+returns the :class:`~nseca.report.figures.FigureFiles`.
+:func:`write_experiment_figure` also writes the run log(s) (``STEM_log*.csv``, lossless)
+and the result (``STEM.json``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from nseca.io.atomic import atomic_write
+from nseca.io.jsonout import to_jsonable
+from nseca.report.figures import FigureFiles, save_figure  # selects the Agg backend
+
+import matplotlib.pyplot as plt  # isort: skip
+
+
+def plot_friction(result: Any, directory: str | Path, stem: str = "fig9_friction"
+                  ) -> FigureFiles:
+    """Fig. 9–10: measured vs commanded tension before/after compensation, and k1(F)."""
+    ident = result.identification
+    lv = np.array(ident.before.levels)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.5))
+    ax.plot(lv, lv, "k-", lw=1, label="command")
+    ax.plot(lv, ident.before.loading, "rs--", label="before compensation (loading)")
+    ax.plot(lv, result.after.loading, "o:", color="purple",
+            label=f"after compensation, {result.controller} (loading)")
+    ax.plot(lv[:-1], result.after.unloading, "^:", color="teal",
+            label=f"after compensation, {result.controller} (unloading)")
+    ax.set_xlabel("tension command [N]")
+    ax.set_ylabel("tension sensor, trimmed mean of repeats [N]")
+    ax.legend(fontsize=8)
+    ax.set_title("Fig. 9: friction compensation")
+    fgrid = np.linspace(1.0, lv.max() * 1.05, 200)
+    fit = ident.loading.friction
+    bx.plot(ident.before.loading, ident.loading.k1_data(), "rs", label="measured k1 (Eq. 19)")
+    bx.plot(fgrid, fit.k1(fgrid), "r-",
+            label=f"fit u={ident.loading.u:.4g}, v={ident.loading.v:.4g}, "
+                  f"w={ident.loading.w:.4g}")
+    bx.plot(fgrid, -0.4077 * fgrid**-0.603 + 0.247, "k:", label="paper's fit")
+    bx.set_xlabel("end tension F_c1 [N]")
+    bx.set_ylabel("k1")
+    bx.legend(fontsize=8)
+    bx.set_title("Fig. 10: friction coefficient")
+    data = {"level_n": lv, "before_loading_n": ident.before.loading,
+            "after_loading_n": result.after.loading,
+            "before_unloading_n": ident.before.unloading,
+            "after_unloading_n": result.after.unloading, "k1_measured": ident.loading.k1_data(),
+            "fit_f_n": fgrid, "fit_k1": np.asarray(fit.k1(fgrid))}
+    return save_figure(fig, directory, stem, paper_figure="Fig. 9–10", data=data,
+                       caption="Tension command vs tension sensor before and after the "
+                               "Eq. 21 compensation; fitted friction coefficient.")
+
+
+def plot_step(result: Any, directory: str | Path, stem: str = "fig11_step") -> FigureFiles:
+    """Fig. 11: force step response (tension sensor) with the command and the bound."""
+    log = result.log
+    t = log.t
+    d = result.to_dict()
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    cmd = np.where(t >= d["t_command_s"] - 1e-12, d["f1_n"], d["f0_n"])
+    ax.plot(t, cmd, "k--", lw=1, label="command")
+    ax.plot(t, log["ctrl_force_ref"], ":", color="0.4", lw=1, label="controller reference")
+    ax.plot(t, log["meas_tension"], color="C0", lw=1, label="tension sensor")
+    ax.plot(t, log["ctrl_force_est"], color="C1", lw=0.8, alpha=0.7, label="estimate")
+    tb = d["t_command_s"] + result.min_step_time_s
+    ax.axvline(tb, color="red", lw=0.8, ls="-.", label="physical bound (min step time)")
+    ax.axhspan(0.98 * d["f1_n"], 1.02 * d["f1_n"], color="0.9", zorder=0)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("tension [N]")
+    ax.set_title(f"Fig. 11: step 0.6 → 20 N ({result.controller}); settling "
+                 f"{d['settling_time_s']:.3f} s, overshoot {d['overshoot_n']:.3f} N")
+    ax.legend(fontsize=8, loc="lower right")
+    data = {"t_s": t, "command_n": cmd, "reference_n": log["ctrl_force_ref"],
+            "tension_sensor_n": log["meas_tension"], "estimate_n": log["ctrl_force_est"]}
+    return save_figure(fig, directory, stem, paper_figure="Fig. 11", data=data,
+                       caption="Step response at a fixed end; shaded: 2 % band; dash-dot: "
+                               "the hardware profile's minimum step time.")
+
+
+def plot_sine(result: Any, directory: str | Path, stem: str = "fig12_sine") -> FigureFiles:
+    """Fig. 12: sinusoidal tracking and its error."""
+    from nseca.sim.experiments.sine import READING, sine_command
+
+    log = result.log
+    t = log.t
+    cmd = sine_command(t)
+    y = np.asarray(log["meas_tension"])
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True)
+    ax.plot(t, cmd, "k--", lw=1, label="command")
+    ax.plot(t, y, color="C0", lw=1, label="tension sensor")
+    ax.set_ylabel("tension [N]")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Fig. 12: sine tracking ({result.controller}); peak error "
+                 f"{result.metrics['peak_error_n']:.3f} N")
+    bx.plot(t, y - cmd, color="C3", lw=1)
+    bx.set_xlabel("time [s]")
+    bx.set_ylabel("error [N]")
+    bx.set_title(READING, fontsize=8)
+    data = {"t_s": t, "command_n": cmd, "tension_sensor_n": y, "error_n": y - cmd}
+    return save_figure(fig, directory, stem, paper_figure="Fig. 12", data=data,
+                       caption=f"Sinusoidal force tracking; command {READING}.")
+
+
+def plot_passive(result: Any, directory: str | Path, stem: str = "fig13_passive"
+                 ) -> FigureFiles:
+    """Fig. 13: passive force–extension, measured vs mechanism vs muscle."""
+    x = result.extension_m * 1e3
+    order = np.argsort(result.extension_m)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(x[order], result.muscle_n[order], "r-", label="muscle passive (Hill)")
+    ax.plot(x[order], result.mechanism_n[order], "k-", label="designed mechanism")
+    ax.plot(x, result.measured_n, "o", color="C0", label="measured (simulated rig)")
+    ax.set_xlabel("passive displacement Δl [mm]")
+    ax.set_ylabel("tension [N]")
+    ax.set_title(f"Fig. 13: passive elasticity; RMSE vs mechanism "
+                 f"{result.rmse_vs_mechanism_n:.2f} N, vs muscle {result.rmse_vs_muscle_n:.2f} N")
+    ax.legend(fontsize=8)
+    data = {"extension_m": result.extension_m, "measured_n": result.measured_n,
+            "mechanism_n": result.mechanism_n, "muscle_n": result.muscle_n,
+            "applied_n": result.applied_n}
+    return save_figure(fig, directory, stem, paper_figure="Fig. 13", data=data,
+                       caption="Passive elasticity with the motor held: measured tension "
+                               "against the designed mechanism and the muscle's passive curve.")
+
+
+def plot_bode(result: Any, directory: str | Path, stem: str = "bode") -> FigureFiles:
+    """Closed-loop force frequency response."""
+    f = result.frequencies_hz
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    ax.semilogx(f, 20 * np.log10(np.maximum(result.gain, 1e-12)), "o-")
+    ax.axhline(-3, color="0.5", ls=":")
+    ax.set_ylabel("gain [dB]")
+    bw = result.bandwidth_hz
+    ax.set_title(f"closed-loop force response ({result.controller}); bandwidth "
+                 + (f"{bw:.3g} Hz" if bw is not None else f"> {f[-1]:g} Hz"))
+    bx.semilogx(f, result.phase_deg, "o-")
+    bx.set_xlabel("frequency [Hz]")
+    bx.set_ylabel("phase [deg]")
+    data = {"frequency_hz": f, "gain": result.gain, "phase_deg": result.phase_deg,
+            "amplitude_n": result.amplitude_n}
+    return save_figure(fig, directory, stem, data=data,
+                       caption="Closed-loop tension-sensor / command frequency response.")
+
+
+def plot_limits(result: Any, directory: str | Path, stem: str = "limits") -> FigureFiles:
+    """The minimum step time beside the paper's reported step."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.5))
+    names = ["min step (friction)", "min step (no friction)", "paper's step"]
+    vals = [result.min_step_time_s, result.min_step_time_frictionless_s,
+            result.paper_step_time_s]
+    ax.barh(names, vals, color=["C0", "C0", "C3"])
+    ax.set_xlabel("0.6 → 20 N step time [s]")
+    ax.set_title("physical limits of the hardware profile")
+    data = {"min_step_time_s": [vals[0]], "min_step_time_frictionless_s": [vals[1]],
+            "paper_step_time_s": [vals[2]],
+            "max_cable_speed_m_s": [result.max_cable_speed_m_s],
+            "max_tension_rate_n_s": [result.max_tension_rate_n_s]}
+    return save_figure(fig, directory, stem, data=data,
+                       caption="Minimum step time from the hardware profile vs the paper's.")
+
+
+_PLOTS = {"friction": plot_friction, "step": plot_step, "sine": plot_sine,
+          "passive": plot_passive, "bode": plot_bode, "limits": plot_limits}
+
+
+def write_experiment_figure(name: str, result: Any, directory: str | Path) -> list[Path]:
+    """Figure, run logs and result JSON of experiment ``name`` into ``directory``."""
+    directory = Path(directory)
+    ctl = getattr(result, "controller", None)
+    stem = f"{name}_{ctl}" if ctl else name
+    files = _PLOTS[name](result, directory, stem)
+    paths = list(files.files.values())
+    for j, log in enumerate(getattr(result, "logs", ()) or ()):
+        p = directory / f"{stem}_log{j}.csv"
+        log.to_csv(p)
+        paths.append(p)
+    p = directory / f"{stem}.json"
+    with atomic_write(p) as fh:
+        json.dump(to_jsonable(result), fh, indent=2, allow_nan=False)
+    paths.append(p)
+    return paths

@@ -1,0 +1,185 @@
+"""The shared "imperfect plant" of the paper's force experiments (issue 5).
+
+* **True plant**: the hardware profile (default: the paper's parts), the designed
+  mechanism (default: L9 group 7), the paper's friction fit **plus** the guide rod's
+  Coulomb friction ``profile.pulley.coulomb_friction`` (0.3 N by default) that no
+  controller models, and the profile's sensors (noise, quantization, KSF50 bow).
+* **Controller's model** (:class:`~nseca.control.model.ControllerModel`): the mechanism
+  with its spring rate off by ``spring_rate_error`` (+5 %), the profile's nominal motor
+  constants, and the friction known **only** through the ``friction`` experiment's
+  identification on this plant (tension sensor as the reference, as in the paper):
+  :meth:`ExperimentSetup.identified_model`. The loading-branch fit is the paper's
+  (u, v, w); the ``improved`` controller also uses the unloading-branch fit.
+* **Controllers**: ``paper`` — Fig. 7 exactly (Eq. 21 estimate, PID → passive
+  displacement, Eq. 18, position loop), no feedforward; ``improved`` — the stick-band
+  observer, inverse-mechanism and current feedforward, time-optimal-ish reference shaping,
+  retuned gains (:mod:`nseca.control.force`, :mod:`nseca.control.reference`).
+SI units.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from nseca.actuator import HardwareProfile, Plant
+from nseca.actuator.loads import Load
+from nseca.control.force import ForceController, ForceGains
+from nseca.control.model import ControllerModel
+from nseca.control.reference import build_table, isometric_length_reference, shape_reference
+from nseca.control.safety import SafetyLimits
+from nseca.errors import ParameterError
+from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
+
+CONTROLLERS = ("paper", "improved")
+
+#: Gains of the ``paper`` configuration: force PI (m/N, m/(N·s)) tuned on the simulated
+#: plant for a fast step without sustained oscillation (see nseca.control.tuning), and a
+#: 30 Hz motor position loop (gains_for_bandwidth).
+PAPER_GAINS = ForceGains(kp=5.0e-5, ki=3.0e-3, kd=0.0, pos_kp=0.2314, pos_ki=4.361,
+                         pos_kd=1.718e-3, filter_time=0.0)
+#: Gains of the ``improved`` configuration: a slow, robust force PI on top of the
+#: feedforward (its loop gain is set by the stuck-pulley stiffness, the cable's k_c),
+#: a stiffer 40 Hz position loop and a 20 ms observer correction.
+IMPROVED_GAINS = ForceGains(kp=1.0e-5, ki=1.5e-3, kd=0.0, pos_kp=0.411, pos_ki=10.3,
+                            pos_kd=2.29e-3, filter_time=0.02,
+                            pos_derivative_on_error=True)
+#: Reference shaping of the ``improved`` configuration (fractions of the motor's no-load
+#: speed and of its current-limited acceleration).
+SPEED_FRACTION = 0.93
+ACCEL_FRACTION = 0.05
+
+
+def check_controller(name: str) -> str:
+    if name not in CONTROLLERS:
+        raise ParameterError("controller", name, f"one of {', '.join(CONTROLLERS)}")
+    return name
+
+
+@dataclass(frozen=True)
+class ExperimentSetup:
+    """Everything an experiment needs (module docstring).
+
+    Parameters
+    ----------
+    profile:
+        the true plant's hardware profile.
+    mechanism:
+        the true mechanism (the designed one).
+    true_friction:
+        the true pulley friction fit (default: the paper's).
+    spring_rate_error:
+        the controller's relative spring-rate error (default +5 %).
+    seed:
+        base seed of the sensor noise.
+    muscle:
+        the emulated muscle (built-in name; the passive experiment's reference curve).
+    """
+
+    profile: HardwareProfile = field(default_factory=HardwareProfile.default)
+    mechanism: TriangularSpringMechanism = field(
+        default_factory=TriangularSpringMechanism.paper_group7)
+    true_friction: PulleyFriction | None = field(default_factory=PulleyFriction.paper)
+    spring_rate_error: float = 0.05
+    seed: int = 0
+    muscle: str = "BIClong"
+
+    def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
+                or self.seed < 0:
+            raise ParameterError("seed", self.seed, "an integer ≥ 0", owner="ExperimentSetup")
+        if not (math.isfinite(self.spring_rate_error) and -0.5 < self.spring_rate_error < 0.5):
+            raise ParameterError("spring_rate_error", self.spring_rate_error, "in (−0.5, 0.5)",
+                                 owner="ExperimentSetup")
+
+    @property
+    def dt(self) -> float:
+        return self.profile.control_period
+
+    @property
+    def key(self) -> str:
+        """A stable hash of the setup (cache key of the identification)."""
+        h = hashlib.sha256()
+        h.update(self.profile.to_toml().encode())
+        h.update(repr(sorted(self.mechanism.to_dict().items())).encode())
+        h.update(repr(None if self.true_friction is None else self.true_friction.to_dict())
+                 .encode())
+        h.update(repr((self.spring_rate_error, int(self.seed))).encode())
+        return h.hexdigest()[:16]
+
+    def plant(self, load: Load | None = None) -> Plant:
+        """The true (imperfect) plant with ``load`` (default: the cable end fixed at 0)."""
+        return Plant(self.profile, self.mechanism, self.true_friction, load)
+
+    def nominal_model(self) -> ControllerModel:
+        """The controller's model before identification: k off, no friction."""
+        return ControllerModel.from_profile(self.profile, self.mechanism, None,
+                                            spring_rate_error=self.spring_rate_error)
+
+    def identified_model(self, controller: str = "paper") -> ControllerModel:
+        """The controller's model with the friction identified on this plant (cached):
+        the staircase loading fit for ``paper``, both sliding branches for ``improved``."""
+        from nseca.sim.experiments.friction import identify_on_plant
+
+        check_controller(controller)
+        ident = identify_on_plant(self)
+        return self.nominal_model().with_friction(*ident.model_friction(controller))
+
+    def safety(self, **changes: Any) -> SafetyLimits:
+        return SafetyLimits.for_profile(self.profile, self.mechanism, **changes)
+
+    def controller(self, config: str, force: np.ndarray, dl_mt_ref: np.ndarray | None = None,
+                   *, model: ControllerModel | None = None, gains: ForceGains | None = None,
+                   safety: SafetyLimits | None = None, shape: bool | None = None
+                   ) -> ForceController:
+        """The ``paper`` or ``improved`` force controller for a per-tick tension command
+        ``force`` [N] (fixed end: Δl_mt,ref = 0 unless given)."""
+        check_controller(config)
+        model = self.identified_model(config) if model is None else model
+        f = np.asarray(force, dtype=float)
+        x = isometric_length_reference(f.size) if dl_mt_ref is None else np.asarray(dl_mt_ref)
+        improved = config == "improved"
+        if improved and (shape is None or shape):
+            f = shape_reference(model, f, self.dt, speed_fraction=SPEED_FRACTION,
+                                accel_fraction=ACCEL_FRACTION)
+        table = build_table(model, f, x, self.dt, feedforward=improved)
+        g = gains if gains is not None else (IMPROVED_GAINS if improved else PAPER_GAINS)
+        return ForceController(model, table, g, dt=self.dt, observer=improved,
+                               safety=self.safety() if safety is None else safety,
+                               name=config)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"profile": self.profile.to_dict(), "mechanism": self.mechanism.to_dict(),
+                "true_friction": (None if self.true_friction is None
+                                  else self.true_friction.to_dict()),
+                "guide_rod_coulomb_n": self.profile.pulley.coulomb_friction,
+                "spring_rate_error": self.spring_rate_error, "seed": int(self.seed),
+                "muscle": self.muscle}
+
+
+def load_setup(profile: str | None = None, design: str | None = None, seed: int = 0,
+               spring_rate_error: float = 0.05) -> ExperimentSetup:
+    """An :class:`ExperimentSetup` from optional profile (TOML) and design files."""
+    prof = HardwareProfile.default() if profile is None else HardwareProfile.load(profile)
+    muscle = "BIClong"
+    if design is None:
+        mech = TriangularSpringMechanism.paper_group7()
+    else:
+        from nseca.design import load_design
+
+        d = load_design(design)
+        mech, muscle = d.mechanism, d.muscle
+    return ExperimentSetup(profile=prof, mechanism=mech, seed=seed,
+                           spring_rate_error=spring_rate_error, muscle=muscle)
+
+
+def command_series(duration: float, dt: float, t_step: float, f0: float, f1: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(t, F) per tick: ``f0`` before ``t_step``, ``f1`` from it on."""
+    n = round(duration / dt) + 1
+    t = np.arange(n) * dt
+    return t, np.where(t >= t_step - 1e-12, f1, f0)

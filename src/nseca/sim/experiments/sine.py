@@ -1,0 +1,87 @@
+"""Experiment ``sine`` (paper §5.2, Fig. 12): sinusoidal force tracking at a fixed end.
+
+The paper gives amplitude 22 N, period 4 s and a 2.5 N preload but no offset; a cable
+cannot push, so the command is read as (SPEC.md)
+
+    F(t) = 2.5 N + 22 N·(1 − cos(2πt/4 s))/2     (2.5 N to 24.5 N).
+
+Three periods from a static 2.5 N preload; metrics over the last two (after the first
+period's transient): peak and RMS error of the tension sensor against the command and the
+phase lag (cross-correlation), :func:`nseca.sim.experiments.metrics.tracking_metrics`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from nseca.actuator.limits import max_tension_rate
+from nseca.control.force import fault_summary
+from nseca.control.model import ControllerModel
+from nseca.sim.engine import simulate
+from nseca.sim.experiments.metrics import smooth, tracking_metrics
+from nseca.sim.experiments.setup import ExperimentSetup, check_controller
+from nseca.sim.runlog import RunLog
+
+PRELOAD, AMPLITUDE, PERIOD, PERIODS = 2.5, 22.0, 4.0, 3
+READING = ("F(t) = 2.5 N + 22 N·(1 − cos(2πt/4 s))/2 (2.5 N to 24.5 N): the paper gives no "
+           "offset and a cable cannot push (SPEC.md)")
+PAPER = {"peak_error_n": 1.5}
+
+
+def sine_command(t: np.ndarray, preload: float = PRELOAD, amplitude: float = AMPLITUDE,
+                 period: float = PERIOD) -> np.ndarray:
+    """F(t) [N] (module docstring)."""
+    return preload + amplitude * (1.0 - np.cos(2 * np.pi * np.asarray(t) / period)) / 2.0
+
+
+@dataclass(frozen=True)
+class SineResult:
+    """Result of the ``sine`` experiment."""
+
+    controller: str
+    metrics: dict[str, float]
+    whole_run: dict[str, float]
+    max_command_rate_n_s: float
+    tension_rate_bound_n_s: float
+    log: RunLog = field(repr=False)
+    fault: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def logs(self) -> tuple[RunLog, ...]:
+        return (self.log,)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"experiment": "sine", "controller": self.controller, **self.metrics,
+                "whole_run": self.whole_run, "command": READING,
+                "max_command_rate_n_s": self.max_command_rate_n_s,
+                "tension_rate_bound_n_s": self.tension_rate_bound_n_s,
+                "peak_error_ratio_to_paper": self.metrics["peak_error_n"] / PAPER["peak_error_n"],
+                "fault": self.fault, "paper": PAPER,
+                "metric_source": "tension sensor (BSLS-1), not in the loop"}
+
+
+def run_sine(setup: ExperimentSetup | None = None, controller: str = "paper", *,
+             model: ControllerModel | None = None, periods: int = PERIODS,
+             seed: int | None = None, **controller_options: Any) -> SineResult:
+    """The ``sine`` experiment (module docstring)."""
+    setup = ExperimentSetup() if setup is None else setup
+    check_controller(controller)
+    duration = periods * PERIOD
+    t = np.arange(round(duration / setup.dt) + 1) * setup.dt
+    f = sine_command(t)
+    ctl = setup.controller(controller, f, model=model, **controller_options)
+    log = simulate(setup.plant(), ctl, duration, initial_tension=PRELOAD,
+                   seed=int(setup.seed if seed is None else seed),
+                   meta={"experiment": "sine", "config": controller, "command": READING})
+    y = smooth(log["meas_tension"])
+    m = tracking_metrics(log.t, f, y, t_from=PERIOD)
+    whole = tracking_metrics(log.t, f, y, t_from=0.0)
+    rate = float(AMPLITUDE * np.pi / PERIOD)
+    bound = max_tension_rate(setup.profile, setup.mechanism, PRELOAD + AMPLITUDE / 2,
+                             setup.true_friction, setup.profile.pulley.coulomb_friction)
+    return SineResult(controller=controller, metrics=m, whole_run=whole,
+                      max_command_rate_n_s=rate, tension_rate_bound_n_s=bound, log=log,
+                      fault=fault_summary(log))

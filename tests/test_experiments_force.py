@@ -1,0 +1,141 @@
+"""The paper's force experiments on the imperfect plant, both controllers.
+
+Independent references: the paper's numbers (SPEC.md), the profile's physical bound
+(min step time), and the true plant tension (never seen by the controllers) beside the
+tension-sensor metrics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from nseca.sim.experiments.bode import run_bode
+from nseca.sim.experiments.friction import LEVELS, run_friction
+from nseca.sim.experiments.passive import run_passive
+from nseca.sim.experiments.setup import ExperimentSetup
+from nseca.sim.experiments.sine import run_sine, sine_command
+from nseca.sim.experiments.step import run_step
+from nseca.sim.experiments.table import comparison_table
+
+SETUP = ExperimentSetup()
+
+
+@pytest.fixture(scope="module")
+def steps():
+    return {c: run_step(SETUP, c) for c in ("paper", "improved")}
+
+
+@pytest.fixture(scope="module")
+def sines():
+    return {c: run_sine(SETUP, c) for c in ("paper", "improved")}
+
+
+def test_improved_step_near_the_physical_bound_without_overshoot(steps):
+    d = steps["improved"].to_dict()
+    # brief: settling (2 % band, from the command) ≤ 1.2 × minimum step time, overshoot
+    # ≤ 1 % of the step; it cannot beat physics (≥ the bound)
+    assert d["settling_ratio_to_bound"] <= 1.2
+    assert d["time_to_target_ratio_to_bound"] >= 1.0
+    assert d["overshoot_pct_of_step"] <= 1.0
+    assert abs(d["steady_state_error_n"]) <= 0.4
+    # the true tension (not the sensor) agrees: peak within 1 % of the step too
+    true = steps["improved"].log["tension"]
+    assert true.max() - 20.0 <= 0.01 * 19.4 + 0.05  # + sensor-smoothing allowance
+
+
+def test_paper_step_is_like_the_papers(steps):
+    d = steps["paper"].to_dict()
+    # paper: 20 N reached 0.65 s after the command, settling ≈ 0.7 s, overshoot 0.166 N;
+    # same structure on a similar plant: within ±30 % on the times, overshoot < 1 N
+    assert d["time_to_target_s"] == pytest.approx(0.65, rel=0.3)
+    assert d["settling_time_s"] == pytest.approx(0.7, rel=0.3)
+    assert d["overshoot_n"] < 1.0
+    assert d["settling_ratio_to_bound"] > steps["improved"].to_dict()["settling_ratio_to_bound"]
+
+
+def test_improved_sine_peak_error(sines):
+    m = sines["improved"].metrics
+    assert m["peak_error_n"] <= 0.5  # brief (paper: 1.5 N)
+    d = sines["improved"].to_dict()
+    assert "2.5 N + 22 N" in d["command"]  # the reading is stated in the output
+    # the command is within the motor's tension-rate bound (else no controller could)
+    assert d["max_command_rate_n_s"] < d["tension_rate_bound_n_s"]
+    # true tension agrees with the sensor metric to the sensor's noise (0.1 N)
+    log = sines["improved"].log
+    sel = log.t >= 4.0
+    true_err = np.max(np.abs(log["tension"][sel] - sine_command(log.t[sel])))
+    assert true_err == pytest.approx(m["peak_error_n"], abs=0.1)
+
+
+def test_paper_sine_suffers_from_the_friction_hysteresis(sines):
+    # Eq. 21 is the loading branch only: while the tension falls the pulley friction
+    # reverses and the estimate is off by ≈ 2·ΔT — larger than the paper's 1.5 N here
+    assert sines["paper"].metrics["peak_error_n"] > 1.5
+    assert sines["paper"].metrics["peak_error_n"] > 5 * sines["improved"].metrics["peak_error_n"]
+
+
+def test_friction_experiment(tmp_path):
+    r = run_friction(SETUP, "improved")
+    # before compensation: the same order as the paper's 4.46 N (17 %)
+    assert 3.0 < r.max_error_before_n < 6.0
+    assert 10.0 < r.max_error_before_pct < 25.0
+    # brief: friction-compensated static error ≤ 0.5 N over 2–26 N (both branches here)
+    assert r.max_error_after_n <= 0.5
+    assert r.max_error_after_unloading_n <= 0.5
+    assert r.after.loading.shape == (len(LEVELS),)
+    p = run_friction(SETUP, "paper")
+    assert p.max_error_after_n <= 0.5  # paper: within 0.5 N (loading)
+    assert (p.u, p.v, p.w) == (r.u, r.v, r.w)  # one identification, shared
+    d = r.to_dict()
+    for k in ("u", "v", "w", "max_error_before_n", "max_error_after_n"):
+        assert np.isfinite(d[k])
+
+
+def test_passive_experiment():
+    r = run_passive(SETUP)
+    # the measured points lie on the loading side of the frictionless mechanism curve:
+    # friction adds tension while the spring compresses (Eq. 19–21)
+    assert np.all(r.measured_n[1:] >= r.mechanism_n[1:] - 0.1)
+    # applied and measured forces agree (static: the tension sensor reads the load)
+    np.testing.assert_allclose(r.measured_n, r.applied_n, atol=0.2)
+    assert 0 < r.rmse_vs_mechanism_n < 15 and 0 < r.rmse_vs_muscle_n < 15
+    assert set(r.to_dict()) >= {"rmse_vs_mechanism_n", "rmse_vs_muscle_n"}
+
+
+def test_bode_bandwidth():
+    r = run_bode(SETUP, "improved", frequencies=(0.2, 1.0, 5.0, 10.0, 20.0))
+    assert r.gain[0] == pytest.approx(1.0, abs=0.05)  # tracks slow commands
+    assert r.bandwidth_hz is None or r.bandwidth_hz > 2.0
+    p = run_bode(SETUP, "paper", frequencies=(0.2, 1.0, 5.0))
+    # the paper's Eq. 21 estimate is blind inside the stick band: small sines overshoot
+    assert p.peak_gain_db > 3.0
+
+
+@pytest.mark.parametrize("dk, df", [(-0.10, 0.7), (-0.10, 1.3), (0.10, 0.7), (0.10, 1.3)])
+def test_robustness_to_model_errors(dk, df):
+    # the controller's spring rate off by ±10 % and its friction model by ±30 % (no
+    # re-identification): stable, no fault, overshoot ≤ 5 % (vs its own final value —
+    # a wrong model settles off the command, reported as steady-state error)
+    base = SETUP.identified_model("improved")
+    m = replace(base, mechanism=replace(base.mechanism, k=SETUP.mechanism.k * (1 + dk)))
+    r = run_step(SETUP, "improved", model=m.scaled_friction(df))
+    d = r.to_dict()
+    assert d["fault"]["fault"] == "ok"
+    assert d["overshoot_vs_final_pct"] <= 5.0
+    tail = r.log["tension"][r.log.t > 1.5]
+    assert np.std(tail) < 0.2  # no sustained oscillation
+
+
+def test_comparison_table_lists_paper_beside_both_controllers():
+    t = comparison_table(SETUP, experiments=("limits", "step", "sine"))
+    rows = {(r.experiment, r.metric): r for r in t.rows}
+    st = rows[("step", "settling_time_s")]
+    assert st.paper == pytest.approx(0.7)
+    assert st.bound == pytest.approx(rows[("limits", "min_step_time_s")].bound)
+    assert st.ratio("improved") <= 1.2 < st.ratio("paper")
+    assert rows[("sine", "peak_error_n")].paper == 1.5
+    text = t.format()
+    assert "improved" in text and "settling_time_s" in text and "2.5 N + 22 N" in text
