@@ -41,8 +41,8 @@ def test_paper_table_has_numbers(report):
     rows = summary["paper_table"]
     assert rows
     for row in rows:
-        # every row has at least one nseca number computed by this run
-        assert row["nseca_paper"] is not None or row["nseca_improved"] is not None, row
+        # every row has at least one number computed by this run (limits rows: the bound)
+        assert any(row[k] is not None for k in ("nseca_paper", "nseca_improved", "bound")), row
 
 
 def test_report_renders_in_chromium(report):

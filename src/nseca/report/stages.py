@@ -95,11 +95,74 @@ def stage_design(ctx: Context, out: Path) -> StageOutput:
     return StageOutput(metrics, figs, notes)
 
 
+def _setup(ctx: Context):
+    """The imperfect plant shared by the experiments (built once per run)."""
+    if "setup" not in ctx.shared:
+        from nseca.sim.experiments.setup import load_setup
+
+        setup = load_setup(profile=str(ctx.profile) if ctx.profile else None, seed=ctx.seed)
+        if setup.muscle != ctx.muscle:
+            from dataclasses import replace
+
+            setup = replace(setup, muscle=ctx.muscle)
+        ctx.shared["setup"] = setup
+    return ctx.shared["setup"]
+
+
+def _experiment(name: str, *, both: bool = True):
+    """A stage running experiment ``name`` for both controllers (or once)."""
+
+    def run(ctx: Context, out: Path) -> StageOutput:
+        from nseca.report.fig_control import _PLOTS
+        from nseca.sim.experiments import run_experiment
+        from nseca.sim.experiments.limits import run_limits
+        from nseca.sim.experiments.setup import CONTROLLERS
+        from nseca.sim.experiments.table import NOTES, rows_for
+
+        setup = _setup(ctx)
+        lim = ctx.shared.setdefault("limits", run_limits(setup))
+        if name == "limits":
+            results: dict[str, Any] = {}
+            runs = {"": lim}
+        elif both:
+            results = {c: run_experiment(name, setup, c) for c in CONTROLLERS}
+            runs = results
+        else:
+            r = run_experiment(name, setup)
+            results = {c: r for c in CONTROLLERS}
+            runs = {"": r}
+        figs, metrics = [], {}
+        for ctl, res in runs.items():
+            stem = f"{name}_{ctl}" if ctl else name
+            figs.append(_PLOTS[name](res, out / "figures", stem))
+            for j, log in enumerate(getattr(res, "logs", ()) or ()):
+                log.to_csv(out / "data" / f"{stem}_log{j}.csv")
+            d = res.to_dict()
+            metrics[ctl or name] = {k: v for k, v in d.items()
+                                    if isinstance(v, (int, float, str, bool)) or v is None}
+        rows = rows_for(name, results, setup, lim)
+        metrics["table_rows"] = [r.to_dict() for r in rows]
+        notes = [n for n in NOTES if n.split(":")[0].split()[0] in (name, "paper")]
+        return StageOutput(metrics, figs, notes)
+
+    return run
+
+
 STAGES: tuple[Stage, ...] = (
     Stage("muscle", "Hill muscle model: force composition", "§2, Eq. 1–8, Fig. 2",
           stage_muscle),
     Stage("design", "Spring mechanism design: L9 test and optimizer",
           "§3.2–3.3, Eq. 9–16, Table 1, Fig. 6, Fig. 13", stage_design),
+    Stage("limits", "Physical limits of the hardware profile", "§3.1, §4.1 (SPEC: limits)",
+          _experiment("limits")),
+    Stage("friction", "Friction identification and compensation", "§4.1, §5.2, Eq. 19–21, "
+          "Fig. 9–10", _experiment("friction")),
+    Stage("step", "Force step response", "§5.2, Fig. 11", _experiment("step")),
+    Stage("sine", "Sinusoidal force tracking", "§5.2, Fig. 12", _experiment("sine")),
+    Stage("bode", "Closed-loop force frequency response", "§5.2 (bandwidth)",
+          _experiment("bode")),
+    Stage("passive", "Passive elasticity, motor held", "§5.3, Fig. 13",
+          _experiment("passive", both=False)),
 )
 
 
@@ -119,9 +182,21 @@ def paper_table(results: Sequence[StageResult]) -> list[dict[str, Any]]:
     """The paper's reported numbers beside nseca's (``None`` where a stage failed)."""
     m = lambda *p: _metric(results, *p)  # noqa: E731
     rows = [
-        {"quantity": "Design: RMSE of the chosen mechanism vs the muscle's passive curve",
+        {"quantity": "design: RMSE vs the muscle's passive curve (paper ctl column: best "
+                     "L9 group; improved: optimizer)",
          "paper": None, "nseca_paper": m("design", "l9_best_rmse_n"),
          "nseca_improved": m("design", "optimized", "rmse"), "unit": "N",
-         "section": "§3.3, Fig. 6 (paper: L9 best group; improved: optimizer)"},
+         "section": "§3.3, Table 1, Fig. 6"},
     ]
+    sections = {s.name: s.paper_ref for s in STAGES}
+    for r in results:
+        if r.status != "ok":
+            continue
+        for t in r.metrics.get("table_rows", ()):
+            rows.append({
+                "quantity": f"{t['experiment']}: {t['metric']}",
+                "paper": t["paper_reported"], "nseca_paper": t["paper"],
+                "nseca_improved": t["improved"],
+                "bound": t["bound"], "unit": t["unit"], "section": sections.get(r.name, ""),
+            })
     return rows
