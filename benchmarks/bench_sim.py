@@ -93,6 +93,7 @@ def accuracy() -> dict:
 
 
 def main() -> None:
+    load_before = os.getloadavg()
     plant = Plant()
     ctl = controller(plant, DURATION)
     t0 = time.perf_counter()
@@ -138,6 +139,9 @@ def main() -> None:
         "batch_throughput": len(variants) * DURATION / batch_wall2,
         "batch_throughput_one_worker": len(variants) * DURATION / batch_wall1,
         "cpu_count": os.cpu_count(),
+        # other processes share the machine: 1-min load average before / after the run
+        "load_average_before": load_before[0],
+        "load_average_after": os.getloadavg()[0],
         "accuracy_vs_radau": accuracy(),
     }, indent=2))
 

@@ -66,7 +66,9 @@ def test_slow_pull_with_friction_follows_eq21_loading_branch():
     cs = m.cos_alpha(np.clip(xi, 0, m.b)) + m.cos_beta(np.clip(xi, 0, m.b))
     fr = PulleyFriction.paper()
     sel = (f > 3.0) & (log["t"] > 1.0)
-    spring_side = log["spring_tension"][sel] + (0.3 + 20.0 * np.abs(
+    c_p = plant.profile.pulley.damping
+    f_rod = plant.profile.pulley.coulomb_friction
+    spring_side = log["spring_tension"][sel] + (f_rod + c_p * np.abs(
         np.gradient(xi, log["t"]))[sel]) / cs[sel]
     predicted = fr.compensate(spring_side)
     # tolerance 0.02 N: damping estimated from the logged ξ' and ∂ΔT/∂F coupling
@@ -142,6 +144,17 @@ def test_trajectory_leaving_the_stroke_is_rejected():
     assert "load.trajectory" in str(exc.value) and "0.3" in str(exc.value)
 
 
+def test_trajectory_leaving_the_stroke_is_rejected_by_the_actuator_too():
+    # The hardware-style loop (SimulatedActuator) refuses it on construction as well.
+    from nseca.actuator import SimulatedActuator
+
+    t = np.linspace(0, 2, 21)
+    plant = Plant(load=PrescribedEnd((t, -0.06 * t)))  # reaches −0.12 m < −0.1 m
+    with pytest.raises(ParameterError, match=r"load\.trajectory.*-0\.12"):
+        SimulatedActuator(plant, duration_hint=2.0)
+    SimulatedActuator(plant, duration_hint=1.0)  # within travel for its first second
+
+
 def test_trajectory_too_short_is_rejected():
     t = np.linspace(0, 0.5, 11)
     plant = Plant(load=PrescribedEnd((t, 0.01 * t)))
@@ -152,10 +165,18 @@ def test_trajectory_too_short_is_rejected():
 @pytest.mark.parametrize(("kwargs", "field"), [
     ({"mass": 0.0}, "mass"), ({"mass": 1.0, "stiffness": -1.0}, "stiffness"),
     ({"mass": 1.0, "force": "x"}, "force"),
+    ({"mass": 1.0, "rest_position": "0.1"}, "rest_position"),
+    ({"mass": 1.0, "start_position": float("nan")}, "start_position"),
 ])
 def test_bad_loads(kwargs, field):
     with pytest.raises(ParameterError, match=field):
         MassSpringLoad(**kwargs)
+
+
+def test_bad_fixed_end():
+    for bad in ("0.1", float("inf"), True):
+        with pytest.raises(ParameterError, match=r"FixedEnd\.position"):
+            FixedEnd(bad)
 
 
 def test_bad_plant_inputs():

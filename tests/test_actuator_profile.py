@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from nseca.actuator import HardwareProfile
@@ -66,7 +67,8 @@ def test_bad_toml_names_file_and_key(tmp_path, text, element):
 @pytest.mark.parametrize(("key", "value"), [
     ("motor.resistance", -1.0), ("motor.inductance", 0.0), ("reducer.efficiency", 1.5),
     ("cable.stiffness", math.inf), ("spring_sensor.adc_bits", 12.5),
-    ("driver.current_limit", math.nan),
+    ("driver.current_limit", math.nan), ("spring_sensor.adc_bits", math.inf),
+    ("encoder.counts_per_rev", math.nan), ("tension_sensor.adc_bits", 1e300),
 ])
 def test_non_physical_values_are_rejected(key, value):
     with pytest.raises(ParameterError) as exc:
@@ -79,8 +81,36 @@ def test_non_physical_values_are_rejected(key, value):
 def test_out_of_range_value_from_toml(tmp_path):
     path = tmp_path / "neg.toml"
     path.write_text("[motor]\nresistance = -2.0\n")
-    with pytest.raises(ParameterError, match="resistance"):
+    with pytest.raises(ParameterError) as exc:
         HardwareProfile.load(path)
+    msg = str(exc.value)
+    # names the key as written in the file, the value, the allowed range and the file
+    assert "motor.resistance" in msg and "-2.0" in msg and "(0.01, 100]" in msg
+    assert str(path) in msg
+
+
+def test_every_field_survives_a_toml_round_trip(tmp_path):
+    # Every field set to an arbitrary in-range value (17 significant digits, log-uniform
+    # over its allowed range): save → load gives back exactly the same profile.
+    rng = np.random.default_rng(7)
+    changes = {}
+    for row in HardwareProfile.default().describe():
+        lo, hi = float(row["min"]), float(row["max"])
+        if row["group"] == "rig":  # keep min < 0 < max
+            lo, hi = (lo, -1e-3) if row["field"] == "end_travel_min" else (1e-3, hi)
+        if isinstance(row["value"], int):
+            v = int(rng.integers(int(lo) + 1, min(int(hi), 2**20) + 1))
+        elif lo > 0:
+            v = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+        else:
+            v = float(rng.uniform(lo, hi)) * (1 - 1e-9)
+        changes[f"{row['group']}.{row['field']}"] = v
+    p = HardwareProfile.default().replace(**changes)
+    assert all(p.to_dict()[k.split(".")[0]][k.split(".")[1]] == v for k, v in changes.items())
+    path = tmp_path / "all.toml"
+    p.save(path)
+    assert HardwareProfile.load(path) == p
+    assert HardwareProfile.from_dict(p.to_dict()) == p
 
 
 def test_speed_limits_closed_form():

@@ -140,3 +140,15 @@ def test_gains_for_bandwidth_give_the_requested_closed_loop():
     zeta = kd * kt / j / (2 * wn)
     assert wn == pytest.approx(2 * math.pi * 30.0, rel=1e-12)
     assert zeta == pytest.approx(0.7, rel=1e-12)
+
+
+def test_position_controller_rejects_mismatched_tables():
+    # A per-tick reference and a per-tick feedforward of different lengths would be
+    # silently replaced by their first value: refused, naming both lengths.
+    with pytest.raises(ParameterError) as exc:
+        MotorPositionController(0.2, dt=0.001, current_limit=3.0, reference=np.zeros(10),
+                                feedforward=np.zeros(9))
+    assert "feedforward" in str(exc.value) and "10 values" in str(exc.value)
+    c = MotorPositionController(0.2, dt=0.001, current_limit=3.0, reference=np.arange(4.0),
+                                feedforward=0.5)
+    np.testing.assert_array_equal(c.table, [[0, 0.5], [1, 0.5], [2, 0.5], [3, 0.5]])

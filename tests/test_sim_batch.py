@@ -51,3 +51,12 @@ def test_batch_errors_name_the_variant():
     with pytest.raises(ParameterError, match=r"motor\.nothing"):
         perturbed_profiles(HardwareProfile.default(), {"motor.nothing": 0.1}, 2)
     assert np.isfinite(run_batch(_fail, [5], workers=1)[0])
+
+
+def test_perturbed_integer_fields_stay_integers():
+    # a spread on encoder counts (4000 ± 10 %) gives whole counts, not a ParameterError
+    profs = perturbed_profiles(HardwareProfile.default(), {"encoder.counts_per_rev": 0.1}, 20,
+                               seed=3)
+    counts = [p.encoder.counts_per_rev for p in profs]
+    assert all(isinstance(c, int) for c in counts) and len(set(counts)) > 10
+    assert min(counts) >= 2800 and max(counts) <= 5200  # ±3σ cut

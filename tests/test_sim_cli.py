@@ -27,9 +27,16 @@ def test_simulate_json_and_csv(tmp_path, capsys):
     assert out["limits"]["min_step_time"] < 0.65
 
 
-def test_bad_option_is_a_clean_error(capsys):
+def test_bad_option_is_a_clean_error(capsys, tmp_path):
     assert main(["simulate", "--step-mm", "nan"]) == 2
     assert "--step-mm" in capsys.readouterr().err
+    # an output path in a missing directory is refused before the run
+    bad = tmp_path / "missing" / "run.csv"
+    assert main(["simulate", "--csv", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "--csv" in err and str(bad) in err
+    assert main(["simulate", "--write-profile", str(tmp_path)]) == 2
+    assert "--write-profile" in capsys.readouterr().err
 
 
 def test_simulated_actuator_is_an_actuator():
@@ -48,5 +55,5 @@ def test_simulated_actuator_is_an_actuator():
     act.command(MotorCommand(0.5, enabled=False))
     for _ in range(3):
         act.advance()
-    # released: the bridge stops driving, the current decays with L/R ≈ 0.18 ms
+    # released: the bridge stops driving, the current decays with L/R ≈ 0.26 ms
     assert i_on > 0.1 and abs(act.state[2]) < 0.01 * i_on

@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 import pytest
 
 from nseca.actuator import HardwareProfile, MassSpringLoad, Plant, PrescribedEnd
 from nseca.actuator import kernels as kn
+from nseca.control.pid import CompiledController
 from nseca.control.position import MotorPositionController, gains_for_bandwidth
 from nseca.errors import DomainError, FileFormatError, ParameterError
 from nseca.interface import MotorCommand, SensorSample
@@ -176,6 +178,32 @@ def test_runlog_csv_round_trip_is_lossless(tmp_path):
         RunLog.from_csv(bad)
 
 
+def test_runlog_round_trip_of_awkward_values(tmp_path):
+    # Every float class a run log can hold comes back bit for bit: NaN, ±inf, −0.0,
+    # subnormals, the extremes, 17-digit values; metadata (nested, NaN, None) too.
+    rng = np.random.default_rng(0)
+    special = np.array([np.nan, np.inf, -np.inf, -0.0, 0.0, 5e-324, -2.2250738585072014e-308,
+                        1.7976931348623157e308, 0.1, 1 / 3, 2.0**-1074 * 3])
+    cols = {"t": np.arange(special.size, dtype=float), "x": special,
+            "y": rng.standard_normal(special.size) * 10.0 ** rng.integers(-300, 300,
+                                                                           special.size)}
+    meta = {"dt": 1e-3, "nested": {"a": [1, 2.5, None], "b": "é, ü"}, "bad": float("nan")}
+    path = tmp_path / "awkward.csv"
+    RunLog(cols, meta).to_csv(path)
+    back = RunLog.from_csv(path)
+    for name, v in cols.items():
+        np.testing.assert_array_equal(back[name], v)
+        assert np.array_equal(np.signbit(back[name]), np.signbit(v))  # −0.0 kept
+    assert back.meta["nested"] == meta["nested"] and math.isnan(back.meta["bad"])
+    # NumPy metadata reads back as numbers; a key the header cannot hold is refused
+    # before the file is written
+    RunLog(cols, {"n": np.int64(5), "v": np.arange(3.0)}).to_csv(path)
+    assert RunLog.from_csv(path).meta == {"n": 5, "v": [0.0, 1.0, 2.0]}
+    with pytest.raises(ParameterError, match="meta key"):
+        RunLog(cols, {"a: b": 1}).to_csv(tmp_path / "never.csv")
+    assert not (tmp_path / "never.csv").exists()
+
+
 def test_bad_run_inputs():
     plant = Plant()
     ctl = _position_ctl(plant, 0.0)
@@ -190,3 +218,22 @@ def test_bad_run_inputs():
 
     with pytest.raises(DomainError, match="non-finite"):
         simulate(plant, NaNCtl(np.zeros(2), 1, 0, 1e-3), 0.01)
+
+
+@nb.njit
+def _inf_kernel(t, k, meas, state, params, table, out):
+    out[0] = np.inf if k == 5 else 0.1
+    out[1] = 1.0
+
+
+@nb.njit
+def _noop_reset(t, k, meas, state, params, table):
+    pass
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_infinite_command_stops_both_paths(compiled):
+    # ±inf is not clamped to the current limit silently: both loops stop at tick 5
+    ctl = CompiledController(_inf_kernel, _noop_reset, np.zeros(1), 1, 1e-3)
+    with pytest.raises(DomainError, match=r"non-finite current inf A at t = 0\.005"):
+        simulate(Plant(), ctl, 0.01, compiled=compiled)

@@ -77,15 +77,25 @@ def test_engine_matches_radau_on_full_plant_within_tolerance():
 
 
 def test_closed_loop_reference_tracks_engine():
-    # The same controller in the loop, plant by Radau: with ideal sensors the closed loops
-    # stay within the integration error (tension within 2e-3 N over 40 ms).
+    # The same controller in the loop, plant by Radau, for 0.3 s: a 6 mm cable step that
+    # saturates the supply voltage and drives the pulley through stick–slip (full plant,
+    # ideal sensors so the loops see the same numbers). Tension within 2e-3 N (0.01 % of
+    # the 20 N scale) at the default step, and it converges as the step is halved.
     plant = Plant().ideal_sensors()
     pr = plant.profile
     kp, ki, kd = gains_for_bandwidth(pr.motor_inertia_total, pr.motor.torque_constant, 30.0)
     th0 = plant.initial_state(0.6)[kn.Y_THETA]
+    ref = np.full(301, th0)
+    ref[20:] = th0 - 6e-3 * pr.reducer.ratio / pr.wheel.radius
     ctl = MotorPositionController(kp, ki, kd, dt=pr.control_period, current_limit=3.0,
-                                  reference=th0 - 100.0)
-    a = simulate(plant, ctl, 0.04, initial_tension=0.6)
-    b = simulate_reference(plant, ctl, 0.04, initial_tension=0.6)
-    assert np.max(np.abs(a["tension"] - b["tension"])) < 2e-3
+                                  reference=ref)
+    b = simulate_reference(plant, ctl, 0.3, initial_tension=0.6)
     assert b.meta["integrator"].startswith("solve_ivp Radau")
+    errs = []
+    for n in (3, 6):
+        a = simulate(plant, ctl, 0.3, initial_tension=0.6, substeps=n)
+        errs.append(np.max(np.abs(a["tension"] - b["tension"])))
+    assert np.max(np.abs(a["voltage"])) == pr.driver.supply_voltage  # the clamp was hit
+    assert a["tension"].max() > 8.0
+    assert errs[0] < 2e-3
+    assert errs[1] < errs[0] / 4  # ≥ 2nd order through the kinks (≈ 3.8 observed)

@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 
-from nseca.actuator import kernels as kn
 from nseca.actuator.profile import HardwareProfile
 from nseca.errors import ParameterError
 from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
@@ -58,8 +57,8 @@ def _loading_path(profile: HardwareProfile, mech: TriangularSpringMechanism,
     for _ in range(50):
         fsc = np.clip(target, 0.0, mech.peak_tension)
         xi = np.asarray(mech.xi_from_tension(fsc), dtype=float)
-        cs = np.array([kn.mech_cos_sum(x, mech.a, mech.c) for x in np.atleast_1d(xi)])
-        new = np.clip(fs - coulomb / cs.reshape(np.shape(xi)), 0.0, None)
+        cs = np.asarray(mech.cos_alpha(xi) + mech.cos_beta(xi), dtype=float)  # −dΔl/dξ
+        new = np.clip(fs - coulomb / cs, 0.0, None)
         if np.allclose(new, target, rtol=0, atol=1e-13):
             break
         target = new

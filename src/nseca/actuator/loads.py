@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from nseca.errors import DomainError, ParameterError
+from nseca.errors import DomainError, ParameterError, finite_real
 
 TimeFunction = Callable[[np.ndarray], np.ndarray]
 
@@ -134,8 +134,8 @@ class FixedEnd(Load):
     position: float = 0.0
 
     def __post_init__(self) -> None:
-        if not math.isfinite(float(self.position)):
-            raise ParameterError("position", self.position, "finite, in m", owner="FixedEnd")
+        object.__setattr__(self, "position",
+                           finite_real("FixedEnd", "position", self.position, "in m"))
 
     def initial_position(self) -> float:
         return float(self.position)
@@ -251,8 +251,11 @@ class MassSpringLoad(Load):
                     or not math.isfinite(v) or (v <= lo if open_ else v < lo)):
                 raise ParameterError(name, v, f"finite, {'>' if open_ else '≥'} {lo}",
                                      owner=owner)
-        if not math.isfinite(float(self.rest_position)):
-            raise ParameterError("rest_position", self.rest_position, "finite", owner=owner)
+        object.__setattr__(self, "rest_position",
+                           finite_real(owner, "rest_position", self.rest_position, "in m"))
+        if self.start_position is not None:
+            object.__setattr__(self, "start_position", finite_real(
+                owner, "start_position", self.start_position, "in m, or None"))
         if not isinstance(self.force, ForceProfile):
             object.__setattr__(self, "force", ForceProfile(self.force))
 

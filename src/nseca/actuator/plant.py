@@ -402,6 +402,9 @@ class Plant:
     def check_load(self, duration: float) -> None:
         """Raise before a run if the load leaves the rig's stroke or cannot be evaluated."""
         self.load.validate(duration)
+        self._check_travel(duration)
+
+    def _check_travel(self, duration: float) -> None:
         lo, hi = self.load.position_range(duration)
         rig = self.profile.rig
         if lo < rig.end_travel_min or hi > rig.end_travel_max:
@@ -438,6 +441,8 @@ class SimulatedActuator:
                  seed: int = 0, duration_hint: float = 10.0) -> None:
         from nseca.sim.engine import PlantStepper  # the engine owns the stepping machinery
 
+        if isinstance(plant, Plant):  # a trajectory leaving the rig's travel: refuse now
+            plant._check_travel(duration_hint)
         self.plant = plant
         self._stepper = PlantStepper(plant, dt=dt, substeps=substeps,
                                      initial_tension=initial_tension, state=state,

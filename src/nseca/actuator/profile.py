@@ -8,8 +8,8 @@ field below carries its unit, its allowed range and the *reason* for its default
 carries them as comments). Every value can be replaced from a TOML file.
 
 Physical limits come first (SPEC.md): the motor values make the paper's step result
-possible. With k_t = 0.0215 N·m/A at 24 V the motor's no-load speed is ≈ 10 100 rpm,
-so the cable can move at ≈ 32 mm/s through the 100:1 reducer and the r = 3 mm wheel; the
+possible. With k_t = 0.0215 N·m/A at 24 V the motor's no-load speed is ≈ 10 570 rpm,
+so the cable can move at ≈ 33 mm/s through the 100:1 reducer and the r = 3 mm wheel; the
 0.6 N → 20 N step then needs ≥ ≈ 0.4–0.5 s (see :mod:`nseca.actuator.limits`), below the
 paper's 0.65 s.
 
@@ -44,25 +44,33 @@ def _f(default: float, unit: str, lo: float, hi: float, reason: str, *,
                                             "reason": reason})
 
 
+def _delay_field() -> Any:
+    """A sensor's sample delay (same default and reason for every sensor)."""
+    return _f(0, "samples", 0, 1000,
+              "sample delay in control periods; 0: the MCU converts and reads it within "
+              "the same tick (ADC/bus latency ≪ 1 ms); raise it to study latency",
+              integer=True)
+
+
 def _validate(obj: Any, owner: str) -> None:
     for f in dataclasses.fields(obj):
         m = f.metadata
         v = getattr(obj, f.name)
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ParameterError(f.name, v, f"a number in {m['unit']}", owner=owner)
-        if m["integer"]:
-            if float(v) != math.floor(float(v)):
-                raise ParameterError(f.name, v, "an integer", owner=owner)
-            v = int(v)
-        else:
-            v = float(v)
         lo, hi = m["lo"], m["hi"]
-        ok = math.isfinite(v) and (v > lo if m["lo_open"] else v >= lo) and v <= hi
-        if not ok:
+        try:
+            x = float(v)
+        except OverflowError:  # an int beyond float range
+            x = math.inf
+        if not (math.isfinite(x) and (x > lo if m["lo_open"] else x >= lo) and x <= hi):
             bracket = "(" if m["lo_open"] else "["
-            raise ParameterError(f.name, v, f"finite, in {bracket}{lo:g}, {hi:g}] {m['unit']}",
+            kind = "an integer" if m["integer"] else "finite"
+            raise ParameterError(f.name, v, f"{kind}, in {bracket}{lo:g}, {hi:g}] {m['unit']}",
                                  owner=owner)
-        object.__setattr__(obj, f.name, v)
+        if m["integer"] and x != math.floor(x):
+            raise ParameterError(f.name, v, "an integer", owner=owner)
+        object.__setattr__(obj, f.name, int(x) if m["integer"] else x)
 
 
 class _Group:
@@ -211,7 +219,7 @@ class SpringSensorParams(_Group):
         "mounting offset: wiper position at ξ = b, so small negative deflections stay "
         "on the track; readings beyond the track ends saturate (a potentiometer cannot "
         "report more)")
-    delay: int = _f(0, "samples", 0, 1000, "sample delay in control periods", integer=True)
+    delay: int = _delay_field()
 
 
 @dataclass(frozen=True)
@@ -220,9 +228,10 @@ class EncoderParams(_Group):
 
     counts_per_rev: int = _f(
         4000, "counts/rev", 1, 2**31 - 1,
-        "1000-line quadrature encoder (×4) on the motor shaft: 0.005 mm of cable per "
-        "count", integer=True)
-    delay: int = _f(0, "samples", 0, 1000, "sample delay in control periods", integer=True)
+        "1000-line quadrature encoder (×4) on the motor shaft: 2π/4000 rad, i.e. "
+        "0.047 µm of cable per count through the 100:1 reducer and the 3 mm wheel",
+        integer=True)
+    delay: int = _delay_field()
 
 
 @dataclass(frozen=True)
@@ -233,8 +242,10 @@ class CurrentSensorParams(_Group):
                       lo_open=True)
     adc_bits: int = _f(12, "bit", 1, 32, "12-bit ADC of the driver's current sense amplifier",
                        integer=True)
-    noise: float = _f(0.005, "A", 0.0, 10.0, "RMS current-measurement noise")
-    delay: int = _f(0, "samples", 0, 1000, "sample delay in control periods", integer=True)
+    noise: float = _f(0.005, "A", 0.0, 10.0,
+                      "RMS current-measurement noise: ≈ 1.7 LSB of the 12-bit ±6 A ADC, "
+                      "typical of a PWM-sampled shunt amplifier")
+    delay: int = _delay_field()
 
 
 @dataclass(frozen=True)
@@ -248,7 +259,7 @@ class TensionSensorParams(_Group):
     precision: float = _f(0.0003, "1", 0.0, 0.1,
                           "BSLS-1: 0.03 % of full scale, used as the 2σ noise band")
     adc_bits: int = _f(16, "bit", 1, 32, "16-bit signal converter", integer=True)
-    delay: int = _f(0, "samples", 0, 1000, "sample delay in control periods", integer=True)
+    delay: int = _delay_field()
 
 
 @dataclass(frozen=True)
@@ -262,7 +273,7 @@ class ControlRateParams(_Group):
         "RK4 plant steps per control period (h = 0.333 ms at 1 kHz): the fastest plant "
         "modes (Plant.fastest_modes) are ≤ 5.9e3 /s: the step is 77 % of the stability "
         "limit with margin (|λ|·h ≤ 2.5; RK4's real-axis limit is 2.785); energy closes "
-        "to ≈ 1e-4 of the input and a 10 s run takes ≈ 15 ms (> 600× real time)",
+        "to ≈ 1e-4 of the input and a 10 s run takes ≈ 16 ms (≈ 600× real time)",
         integer=True)
 
 
@@ -273,8 +284,21 @@ class RigParams(_Group):
     end_travel_min: float = _f(
         -0.10, "m", -10.0, 0.0,
         "lowest cable-end position (actuator length change Δl_mt) the rig allows, from "
-        "the taut, unloaded, θ_m = 0 position")
-    end_travel_max: float = _f(0.10, "m", 0.0, 10.0, "highest cable-end position")
+        "the taut, unloaded, θ_m = 0 position; ±0.1 m covers the biceps' length "
+        "change over 0–90° of elbow flexion (≈ 5 cm of fibre, SPEC) with margin")
+    end_travel_max: float = _f(0.10, "m", 0.0, 10.0,
+                               "highest cable-end position (see end_travel_min)")
+
+
+def _build_group(gname: str, build: Any, source: str | None = None) -> Any:
+    """``build()`` a group; a range error is re-raised naming ``group.field`` (the key a
+    user writes in ``replace`` or in the TOML file) and the file it came from."""
+    try:
+        return build()
+    except ParameterError as exc:
+        where = f" (in {source})" if source else ""
+        raise ParameterError(f"{gname}.{exc.field}", exc.value, f"{exc.allowed}{where}",
+                             owner="HardwareProfile") from None
 
 
 _GROUPS: dict[str, type] = {
@@ -348,7 +372,8 @@ class HardwareProfile:
                                      owner="HardwareProfile")
             per_group.setdefault(gname, {})[fname] = value
         for gname, fields_ in per_group.items():
-            groups[gname] = dataclasses.replace(groups[gname], **fields_)
+            groups[gname] = _build_group(gname, lambda g=groups[gname], f=fields_:
+                                         dataclasses.replace(g, **f))
         return HardwareProfile(**groups)
 
     def to_dict(self) -> dict[str, dict[str, float]]:
@@ -377,7 +402,8 @@ class HardwareProfile:
                     raise FileFormatError(source, f"{gname}.{key}",
                                           f"expected a number, got {value!r}")
                 kwargs[key] = value
-            groups[gname] = _GROUPS[gname](**kwargs)
+            groups[gname] = _build_group(gname, lambda c=_GROUPS[gname], kw=kwargs: c(**kw),
+                                         source)
         return cls(**groups)
 
     @classmethod

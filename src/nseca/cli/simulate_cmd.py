@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
 from nseca.cli.common import print_json
 from nseca.errors import ParameterError
@@ -40,6 +41,15 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def _check_output_path(option: str, path: str | None) -> None:
+    """An output file must go into an existing directory and not be a directory."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir() or not p.parent.is_dir():
+        raise ParameterError(option, path, "a file path in an existing directory")
+
+
 def run(args: argparse.Namespace) -> int:
     """Write the profile, or run the step and print the summary."""
     import numpy as np
@@ -50,6 +60,8 @@ def run(args: argparse.Namespace) -> int:
     from nseca.control.position import MotorPositionController, gains_for_bandwidth
     from nseca.sim.engine import simulate
 
+    for opt, path in (("--write-profile", args.write_profile), ("--csv", args.csv)):
+        _check_output_path(opt, path)  # before any work: a bad path fails fast
     prof = HardwareProfile.load(args.profile) if args.profile else HardwareProfile.default()
     if args.write_profile:
         prof.save(args.write_profile)

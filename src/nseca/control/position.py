@@ -119,6 +119,10 @@ class MotorPositionController(CompiledController):
         ref = np.atleast_1d(np.asarray(reference, dtype=float))
         ff = np.atleast_1d(np.asarray(feedforward, dtype=float))
         n = max(ref.size, ff.size)
+        if ref.size > 1 and ff.size > 1 and ref.size != ff.size:
+            raise ParameterError("feedforward", f"{ff.size} values",
+                                 f"a constant or one value per tick like reference "
+                                 f"({ref.size} values)", owner="MotorPositionController")
         table = np.zeros((n, 2))
         table[:, 0] = ref if ref.size == n else ref[0]
         table[:, 1] = ff if ff.size == n else ff[0]

@@ -103,7 +103,8 @@ def _bar(total: int, desc: str, enabled: bool) -> Any:
 def perturbed_profiles(base: HardwareProfile, spread: Mapping[str, float], n: int, *,
                        seed: int = 0) -> list[HardwareProfile]:
     """``n`` profiles with ``"group.field"`` values multiplied by (1 + σ·N(0, 1)),
-    σ = ``spread[key]`` (relative), truncated at ±3σ; deterministic for ``seed``."""
+    σ = ``spread[key]`` (relative), truncated at ±3σ, integer fields rounded;
+    deterministic for ``seed``."""
     if not isinstance(n, int) or n < 1:
         raise ParameterError("n", n, "an integer ≥ 1", owner="perturbed_profiles")
     rng = np.random.default_rng(seed)
@@ -124,6 +125,8 @@ def perturbed_profiles(base: HardwareProfile, spread: Mapping[str, float], n: in
         changes = {}
         for key, zi in zip(keys, z, strict=True):
             g, _, f = key.partition(".")
-            changes[key] = base_values[g][f] * (1 + spread[key] * zi)
+            value = base_values[g][f] * (1 + spread[key] * zi)
+            # integer fields (ADC bits, encoder counts, delays, substeps) stay integers
+            changes[key] = round(value) if isinstance(base_values[g][f], int) else value
         out.append(base.replace(**changes))
     return out

@@ -6,13 +6,15 @@ the command held (zero-order hold), so the control instants are step boundaries 
 right-hand side is continuous inside every step (the slack cable's max(0, ·) and the
 supply clamp are continuous). Why RK4: the plant's fast modes (electrical L/R, driver
 current loop, pulley relaxation, friction regularization — :meth:`Plant.fastest_modes`)
-are all real and at most ≈ 5.7·10³ /s with the default profile, inside RK4's stability
-interval (|λh| ≤ 2.785) at the default h = 1/3 ms (|λh| ≤ 1.9), and RK4's 4th order
+are at most ≈ 5.9·10³ /s with the default profile (the armature–driver–rotor mode,
+complex: λ ≈ −3750 ± 2830j /s; the others real), inside RK4's stability region at the
+default h = 1/3 ms (77 % of the largest step that keeps the margin), and RK4's 4th order
 keeps the energy balance (≈ 1e-4 of the input) and the reference comparison tight at 4
 right-hand-side evaluations per step; an implicit scheme would need Newton iterations
 for no gain at this stiffness (and the quasi-static pulley was chosen precisely so that
-no stiff pulley-mass mode exists). Before a run the step is checked against
-|λ|·h ≤ 2.5 for every mode (ParameterError naming the mode), and the load against the
+no stiff pulley-mass mode exists). Before a run the step is checked against RK4's
+stability region shrunk by 2.5/2.785 for every mode (|λ|·h ≤ 2.5 for a real mode;
+ParameterError naming the step, the limit and the mode), and the load against the
 rig's stroke.
 
 Per tick k (t_k = k·dt), both for Python and compiled controllers:
@@ -165,7 +167,7 @@ def _run_compiled(kernel, reset_kernel, y, p, sp, traj, noise, hist, delays, n_t
             log_out[k, q] = out[q]
         log_iref[k] = iref
         log_x[k] = y[kn.Y_X] if p[kn.P_LOAD] == kn.LOAD_DYNAMIC else traj[j, 0]
-        if out[0] != out[0]:
+        if not abs(out[0]) < math.inf:  # NaN or ±inf: stop, as the Python path does
             return k
         if k < n_ticks:
             kn.rk4_steps(y, p, iref, traj, j, h, n_sub, work, 1.0 if out[1] >= 0.5 else 0.0)
@@ -194,6 +196,13 @@ def _python_loop(stepper: PlantStepper, controller: Controller, n_ticks: int,
         log_x[k] = stepper.x_end()
         if k < n_ticks:
             act.advance()
+
+
+def _log_buffers(n_rows: int, n_diag: int) -> tuple[np.ndarray, ...]:
+    """Zeroed per-tick buffers: states, measurements, controller outputs (current,
+    enabled, diagnostics), applied current reference, end position."""
+    return (np.zeros((n_rows, kn.NY)), np.zeros((n_rows, kn.NMEAS)),
+            np.zeros((n_rows, 2 + n_diag)), np.zeros(n_rows), np.zeros(n_rows))
 
 
 def _diag_names(controller: Any) -> tuple[str, ...]:
@@ -248,12 +257,7 @@ def simulate(plant: Plant, controller: Controller, duration: float, *,
                            state=initial_state, seed=seed, duration_hint=n_ticks * dt_)
     stepper._ensure(n_ticks + 1)
     diag = _diag_names(controller)
-    n_rows = n_ticks + 1
-    log_y = np.zeros((n_rows, kn.NY))
-    log_meas = np.zeros((n_rows, kn.NMEAS))
-    log_out = np.zeros((n_rows, 2 + len(diag)))
-    log_iref = np.zeros(n_rows)
-    log_x = np.zeros(n_rows)
+    log_y, log_meas, log_out, log_iref, log_x = _log_buffers(n_ticks + 1, len(diag))
     wall0 = time.perf_counter()
     if use_compiled:
         c: CompiledController = controller  # type: ignore[assignment]
@@ -264,8 +268,8 @@ def simulate(plant: Plant, controller: Controller, duration: float, *,
                             n_ticks, n_sub, h, dt_, c.state, c.params, c.table, c.out,
                             log_y, log_meas, log_out, log_iref, log_x)
         if bad >= 0:
-            raise DomainError(f"the controller commanded a non-finite current at "
-                              f"t = {bad * dt_:.6g} s")
+            raise DomainError(f"the controller commanded a non-finite current "
+                              f"{float(log_out[bad, 0])!r} A at t = {bad * dt_:.6g} s")
     else:
         _python_loop(stepper, controller, n_ticks, diag, log_y, log_meas, log_out, log_iref,
                      log_x)

@@ -108,12 +108,7 @@ def simulate_reference(plant: Plant, controller: Controller, duration: float, *,
     stepper.rtol = rtol
     stepper.method = method
     diag = engine._diag_names(controller)
-    n_rows = n_ticks + 1
-    log_y = np.zeros((n_rows, kn.NY))
-    log_meas = np.zeros((n_rows, kn.NMEAS))
-    log_out = np.zeros((n_rows, 2 + len(diag)))
-    log_iref = np.zeros(n_rows)
-    log_x = np.zeros(n_rows)
+    log_y, log_meas, log_out, log_iref, log_x = engine._log_buffers(n_ticks + 1, len(diag))
     wall0 = time.perf_counter()
     engine._python_loop(stepper, controller, n_ticks, diag, log_y, log_meas, log_out,
                         log_iref, log_x)

@@ -53,6 +53,16 @@ from nseca.io.atomic import atomic_write
 MAGIC = "# nseca-runlog 1"
 
 
+def _json_default(obj: Any) -> Any:
+    """JSON form of metadata values json cannot write: NumPy scalars/arrays as numbers
+    and lists (so they read back as numbers), result objects by ``to_dict()``, else str."""
+    if isinstance(obj, (np.generic, np.ndarray)):
+        return obj.tolist()
+    if hasattr(obj, "to_dict"):
+        return obj.to_dict()
+    return str(obj)
+
+
 class RunLog:
     """Named columns (1-D float arrays of equal length) and metadata."""
 
@@ -99,15 +109,22 @@ class RunLog:
 
     def energy_balance(self) -> dict[str, float]:
         """Energy balance over the run [J]: input, output, dissipation, Δstored and the
-        residual input − (output + dissipation + Δstored)."""
+        residual input − (output + dissipation + Δstored).
+
+        ``relative_residual`` = residual/input (the SPEC measure, for motor-driven runs);
+        ``flow`` = |input| + |output| and ``relative_to_flow`` = residual/flow, the
+        meaningful scale when the load, not the motor, supplies most of the energy
+        (a moving arm back-driving the actuator: the input may then be ≈ 0)."""
         e_in = float(self["e_in"][-1] - self["e_in"][0])
         w_out = float(self["w_out"][-1] - self["w_out"][0])
         diss = sum(float(self[c][-1] - self[c][0])
                    for c in ("d_copper", "d_motor", "d_gear", "d_pulley"))
         d_stored = float(self["stored"][-1] - self["stored"][0])
         resid = e_in - (w_out + diss + d_stored)
+        flow = abs(e_in) + abs(w_out)
         return {"input": e_in, "output": w_out, "dissipated": diss, "stored_change": d_stored,
-                "residual": resid, "relative_residual": resid / e_in if e_in else float("nan")}
+                "residual": resid, "relative_residual": resid / e_in if e_in else float("nan"),
+                "flow": flow, "relative_to_flow": resid / flow if flow else float("nan")}
 
     def to_dict(self) -> dict[str, Any]:
         """Metadata, column names and length (not the data)."""
@@ -119,10 +136,15 @@ class RunLog:
         """Write atomically: ``# nseca-runlog 1``, ``# key: json`` lines, names, rows."""
         names = self.names
         data = np.column_stack([self.columns[n] for n in names]) if names else np.zeros((0, 0))
+        for key in self.meta:  # checked before the file is touched
+            if not isinstance(key, str) or not key or ": " in key or any(
+                    ch in key for ch in "\r\n"):
+                raise ParameterError("meta key", key, "a non-empty str without ': ' or "
+                                     "line breaks", owner="RunLog.to_csv")
         with atomic_write(path) as fh:
             fh.write(MAGIC + "\n")
             for key, value in self.meta.items():
-                fh.write(f"# {key}: {json.dumps(value, allow_nan=True, default=str)}\n")
+                fh.write(f"# {key}: {json.dumps(value, allow_nan=True, default=_json_default)}\n")
             fh.write(",".join(names) + "\n")
             for row in data.tolist():
                 fh.write(",".join(map(repr, row)) + "\n")
