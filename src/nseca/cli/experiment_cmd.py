@@ -14,7 +14,8 @@ from pathlib import Path
 from nseca.cli.common import print_json
 from nseca.errors import ParameterError
 
-NAMES = ("limits", "friction", "step", "sine", "passive", "bode", "table")
+NAMES = ("limits", "friction", "step", "sine", "passive", "bode", "contraction", "isometric",
+         "quick-release", "table")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -33,6 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--plot", metavar="DIR", help="write figure (PNG, SVG, CSV) and logs")
+    p.add_argument("--activation", metavar="FILE",
+                   help="activation profile for 'contraction' (CSV or OpenSim .sto with fiber "
+                        "lengths; default: the built-in BIClong elbow 0°→90°→0° in 4 s)")
     p.set_defaults(func=run)
 
 
@@ -70,7 +74,10 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(table.format())
         return 0
-    result = run_experiment(args.name, setup, args.controller)
+    if args.activation and args.name != "contraction":
+        raise ParameterError("--activation", args.activation, "given only with 'contraction'")
+    kw = {"activation": args.activation} if args.activation else {}
+    result = run_experiment(args.name, setup, args.controller, **kw)
     rows = []
     if args.name != "limits":
         rows = rows_for(args.name, {args.controller: result}, setup, run_limits(setup))

@@ -172,12 +172,21 @@ _PLOTS = {"friction": plot_friction, "step": plot_step, "sine": plot_sine,
           "passive": plot_passive, "bode": plot_bode, "limits": plot_limits}
 
 
+def plot_function(name: str) -> Any:
+    """The plotting function of experiment ``name`` (force or virtual-muscle experiment)."""
+    if name in _PLOTS:
+        return _PLOTS[name]
+    from nseca.report import fig_emulation
+
+    return fig_emulation._PLOTS[name]
+
+
 def write_experiment_figure(name: str, result: Any, directory: str | Path) -> list[Path]:
     """Figure, run logs and result JSON of experiment ``name`` into ``directory``."""
     directory = Path(directory)
     ctl = getattr(result, "controller", None)
     stem = f"{name}_{ctl}" if ctl else name
-    files = _PLOTS[name](result, directory, stem)
+    files = plot_function(name)(result, directory, stem)
     paths = list(files.files.values())
     for j, log in enumerate(getattr(result, "logs", ()) or ()):
         p = directory / f"{stem}_log{j}.csv"

@@ -113,7 +113,7 @@ def _experiment(name: str, *, both: bool = True):
     """A stage running experiment ``name`` for both controllers (or once)."""
 
     def run(ctx: Context, out: Path) -> StageOutput:
-        from nseca.report.fig_control import _PLOTS
+        from nseca.report.fig_control import plot_function
         from nseca.sim.experiments import run_experiment
         from nseca.sim.experiments.limits import run_limits
         from nseca.sim.experiments.setup import CONTROLLERS
@@ -134,7 +134,7 @@ def _experiment(name: str, *, both: bool = True):
         figs, metrics = [], {}
         for ctl, res in runs.items():
             stem = f"{name}_{ctl}" if ctl else name
-            figs.append(_PLOTS[name](res, out / "figures", stem))
+            figs.append(plot_function(name)(res, out / "figures", stem))
             for j, log in enumerate(getattr(res, "logs", ()) or ()):
                 log.to_csv(out / "data" / f"{stem}_log{j}.csv")
             d = res.to_dict()
@@ -143,9 +143,38 @@ def _experiment(name: str, *, both: bool = True):
         rows = rows_for(name, results, setup, lim)
         metrics["table_rows"] = [r.to_dict() for r in rows]
         notes = [n for n in NOTES if n.split(":")[0].split()[0] in (name, "paper")]
+        if name == "contraction":
+            notes += _contraction_extra(setup, results, metrics)
         return StageOutput(metrics, figs, notes)
 
     return run
+
+
+def _contraction_extra(setup: Any, results: dict[str, Any], metrics: dict[str, Any]
+                       ) -> list[str]:
+    """The sensors-only virtual muscle beside the paper's reference-length mode."""
+    from nseca.sim.experiments.contraction import run_contraction
+
+    sensed = run_contraction(setup, "improved", length_source="sensors")
+    metrics["improved_sensors_only"] = {"rmse_n": sensed.metrics["rmse_n"],
+                                        "max_error_n": sensed.metrics["max_error_n"]}
+    metrics["table_rows"].append({
+        "experiment": "contraction", "metric": "rmse_n, sensors-only virtual muscle",
+        "unit": "N", "paper_reported": None, "paper": None,
+        "improved": sensed.metrics["rmse_n"], "bound": None})
+    d = results["improved"].to_dict()
+    return [
+        f"Muscle force scaled by {d['force_scale']:.3g} (peak {d['peak_reference_n']:.0f} N, "
+        "the actuator's ~50 N design force) and the motion played "
+        f"{d['time_scale']:.3g}× slower (the motor's cable speed cannot follow the 4 s "
+        "motion; the muscle's v_max is scaled alike, so the forces are unchanged).",
+        "Default mode as the paper's Fig. 7a: the Hill model gives the controller the "
+        "length reference. From the sensors alone (length by Eq. 18 from encoder and "
+        f"spring sensor) the improved controller's RMSE is {sensed.metrics['rmse_n']:.3g} N: "
+        "while the pulley sticks, the friction band hides the tension change of an "
+        "unknown end motion.",
+        f"Reference force: {d['reference']}; measured by the {d['metric_source']}.",
+    ]
 
 
 STAGES: tuple[Stage, ...] = (
@@ -163,6 +192,12 @@ STAGES: tuple[Stage, ...] = (
           _experiment("bode")),
     Stage("passive", "Passive elasticity, motor held", "§5.3, Fig. 13",
           _experiment("passive", both=False)),
+    Stage("contraction", "Active contraction: OpenSim activation in, muscle-like force out",
+          "§5.4, Fig. 14–15", _experiment("contraction")),
+    Stage("isometric", "Isometric contractions against the force–length curve",
+          "§6 (future work)", _experiment("isometric")),
+    Stage("quick-release", "Quick release against the force–velocity curve",
+          "§6 (future work)", _experiment("quick-release")),
 )
 
 

@@ -126,6 +126,11 @@ def rows_for(experiment: str, results: dict[str, Any], setup: ExperimentSetup,
     if experiment == "bode":
         return [TableRow("bode", "bandwidth_hz", "Hz", None, vals("bandwidth_hz")),
                 TableRow("bode", "peak_gain_db", "dB", None, vals("peak_gain_db"))]
+    if experiment == "contraction":
+        return [TableRow("contraction", "rmse_n", "N", 3.3483, vals("rmse_n")),
+                TableRow("contraction", "max_error_n", "N", None, vals("max_error_n"))]
+    if experiment in ("isometric", "quick-release"):
+        return [TableRow(experiment, "rmse_n", "N", None, vals("rmse_n"))]
     if experiment == "limits":
         return [TableRow("limits", k, u, p, {}, float(getattr(limits, k)), "profile")
                 for k, u, p in (("max_cable_speed_m_s", "m/s", None),

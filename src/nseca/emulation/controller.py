@@ -1,0 +1,283 @@
+"""The virtual-muscle controller: activation in, the muscle's force out (paper §4.2, §5.4).
+
+Each control tick, from the :class:`~nseca.interface.SensorSample` only:
+
+1. **length and velocity** of the actuator from the sensors
+   (:mod:`nseca.emulation.estimator`: Eq. 18 with the controller's model, filtered);
+2. **Hill force** at that state and this tick's activation
+   (:func:`nseca.emulation.hill.hill_total`: F = s_F·(F_CE + F_PE), force–length and
+   force–velocity);
+3. the **online reference** of the wrapped :class:`~nseca.control.force.ForceController`:
+   its table has one row, written here before its ``step()`` (``table_row`` clamps the
+   tick to that row): F_ref = the Hill force; Δl_mt,ref = the length from the sensors
+   (Eq. 18, r·θ_m/k_gear + Δl(ξ), filtered) — or, when the controller is told the end
+   position (``end_position``, the paper's Fig. 7a Δl_mt,ref for a commanded motion),
+   that position; and with ``feedforward`` the improved terms computed online —
+   Δl_ff = Δl(ξ(F_c)) [+ F/k_c with a known end] with F_c the stick-band (play operator)
+   spring-side tension of F on the model's loading/unloading branches, and
+   i_ff = (F·r/k_gear − nominal motor and reducer friction at the measured motor speed −
+   J·θ̈_m)/k_t (Eq. 17, 23). From the sensors the cable stretch F/k_c stays out of both
+   Δl_mt,ref and Δl_ff (it cancels in Eq. 18), so the observer's stuck-pulley prediction
+   sees no end motion it cannot measure (it holds); the Hill model sees the length with
+   the stretch of the force being rendered;
+4. the force controller's cascade (force PID → passive displacement → Eq. 18 → position
+   loop → current) and its safety supervisor.
+
+Division of labour (as the paper intends): the spring mechanism supplies the passive part
+— at motor rest the spring alone gives F_c(Δl_mt) — and the motor winds in (or pays out)
+the difference, the active part; the loop simply renders the total.
+
+Limit (measured, see the ``contraction`` experiment): with the end moving and unknown, a
+stuck pulley hides the tension from the displacement sensor (T = k_c·(x_end − r·θ_m/k_gear
+− Δl(ξ)) with x_end unknown), so from the sensors alone the render is only as good as the
+friction band allows; told the end position, the observer predicts the stuck phases.
+
+The controller is a plain Python :class:`~nseca.interface.Controller` (``reset``/``step``)
+whose arithmetic is compiled (≈ 20 µs per tick). Diagnostics (RunLog ``ctrl_*``): the
+force controller's and ``length_est``, ``velocity_est``, ``activation``, ``hill_active``,
+``hill_passive``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+from nseca.control.force import OUTPUT_NAMES as FORCE_OUTPUTS
+from nseca.control.force import ForceController, ForceGains
+from nseca.control.model import ControllerModel
+from nseca.control.reference import FRICTION_SPEED
+from nseca.control.safety import SafetyLimits
+from nseca.emulation.estimator import E_NOUT, E_NSTATE, EstimatorSettings, estimator_update
+from nseca.emulation.hill import VirtualMuscle, hill_total
+from nseca.errors import ParameterError
+from nseca.interface import MotorCommand, SensorSample
+
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+#: Grid points of the online feedforward tables.
+FF_POINTS = 2049
+# feedforward header layout
+F_ON, F_KC, F_RN, F_KT, F_VISC, F_COUL, F_ETA, F_J, F_FMAX, F_FCMAX, F_WEPS = range(11)
+F_NHEAD = 11
+#: diagnostics added to the force controller's
+EXTRA_OUTPUTS = ("length_est", "velocity_est", "activation", "hill_active", "hill_passive")
+
+
+@nb.njit(**_JIT)
+def _interp_grid(grid, xmax, x):
+    n = grid.shape[0]
+    if x <= 0.0:
+        return grid[0]
+    u = x / xmax * (n - 1)
+    if u >= n - 1:
+        return grid[n - 1]
+    j = int(u)
+    f = u - j
+    return grid[j] + f * (grid[j + 1] - grid[j])
+
+
+@nb.njit(**_JIT)
+def vm_update(es, ep, hc, fh, lo, hi, dl, vm, meas_defl, meas_theta, f_est, x_known, a,
+              init, row, diag):
+    """One tick of steps 1–3 (module docstring): writes the force controller's table
+    ``row`` (F_ref, Δl_mt,ref, Δl_ff, i_ff) and ``diag`` (length, velocity, activation,
+    F_CE, F_PE). ``vm`` = (previous F, spring-side play state F_c)."""
+    eo = np.zeros(E_NOUT)
+    estimator_update(es, ep, meas_defl, meas_theta, f_est, x_known, init, eo)
+    x, v, acc, w = eo[0], eo[1], eo[2], eo[3]
+    h = np.zeros(3)
+    hill_total(hc, x, v, a, h)
+    f = h[2]
+    if f < 0.0:
+        f = 0.0
+    known = x_known == x_known
+    row[0] = f
+    # Eq. 18's total displacement: with a known end its position; from the sensors the
+    # length without the cable stretch (the stretch then stays out of Δl_ff too), so the
+    # observer's stuck-pulley prediction sees no motion it cannot measure
+    row[1] = eo[5]
+    row[2] = 0.0
+    row[3] = 0.0
+    if fh[F_ON] > 0.5:
+        flo = _interp_grid(lo, fh[F_FMAX], f)
+        fhi = _interp_grid(hi, fh[F_FMAX], f)
+        fc = vm[1] if init == 0 else f
+        if fc < flo:
+            fc = flo
+        if fc > fhi:
+            fc = fhi
+        vm[1] = fc
+        row[2] = _interp_grid(dl, fh[F_FCMAX], fc)
+        if known:
+            row[2] += f / fh[F_KC]
+        s = math.tanh(w / fh[F_WEPS])
+        tau_load = f * fh[F_RN]
+        tau_fric = fh[F_VISC] * w + fh[F_COUL] * s
+        tau_gear = (1.0 / fh[F_ETA] - 1.0) * tau_load * s
+        alpha = acc / fh[F_RN]
+        row[3] = (tau_load - tau_fric - tau_gear - fh[F_J] * alpha) / fh[F_KT]
+    vm[0] = f
+    diag[0] = x
+    diag[1] = v
+    diag[2] = a
+    diag[3] = h[0]
+    diag[4] = h[1]
+
+
+def _activation_series(activation: Any, owner: str) -> np.ndarray:
+    a = np.ascontiguousarray(activation, dtype=float)
+    if a.ndim != 1 or a.size < 1:
+        raise ParameterError("activation", a.shape, "a 1-D per-tick array", owner=owner)
+    bad = ~np.isfinite(a) | (a < 0.0) | (a > 1.0)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ParameterError(f"activation[{i}]", float(a[i]), "in [0, 1]", owner=owner)
+    return a
+
+
+class VirtualMuscleController:
+    """The actuator as a virtual muscle (module docstring); a
+    :class:`~nseca.interface.Controller`.
+
+    Parameters
+    ----------
+    muscle:
+        the :class:`~nseca.emulation.hill.VirtualMuscle` to render.
+    activation:
+        activation per control tick (tick k = round(t/dt); the last value holds after
+        the end), each in [0, 1]; or use ``emg=`` instead.
+    model:
+        the controller's :class:`~nseca.control.model.ControllerModel`.
+    gains:
+        :class:`~nseca.control.force.ForceGains` of the wrapped force controller.
+    dt:
+        control period [s].
+    observer, feedforward:
+        the ``improved`` configuration uses both; ``paper`` neither (Eq. 21 estimate,
+        no feedforward).
+    safety:
+        :class:`~nseca.control.safety.SafetyLimits`.
+    estimator:
+        :class:`~nseca.emulation.estimator.EstimatorSettings`.
+    emg:
+        normalized EMG u ∈ [0, 1] per tick instead of ``activation`` (Eq. 4 with the
+        muscle's ``emg_shape``).
+    """
+
+    def __init__(self, muscle: VirtualMuscle, activation: Any = None, *,
+                 model: ControllerModel, gains: ForceGains, dt: float,
+                 observer: bool = False, feedforward: bool = False,
+                 safety: SafetyLimits | None = None,
+                 estimator: EstimatorSettings | None = None, emg: Any = None,
+                 end_position: Any = None, name: str = "virtual_muscle") -> None:
+        own = "VirtualMuscleController"
+        if not isinstance(muscle, VirtualMuscle):
+            raise ParameterError("muscle", muscle, "a VirtualMuscle", owner=own)
+        if (activation is None) == (emg is None):
+            raise ParameterError("activation/emg", None, "exactly one of activation= or emg=",
+                                 owner=own)
+        if emg is not None:
+            u = np.ascontiguousarray(emg, dtype=float)
+            bad = ~np.isfinite(u) | (u < 0.0) | (u > 1.0)
+            if u.ndim != 1 or bad.any():
+                i = int(np.argmax(bad)) if u.ndim == 1 else 0
+                raise ParameterError(f"emg[{i}]", float(u.ravel()[i]), "in [0, 1]", owner=own)
+            activation = np.asarray(muscle.activation_from_emg(u), dtype=float)
+        self.activation = _activation_series(activation, own)
+        self.muscle = muscle
+        self.end_position = None
+        if end_position is not None:
+            xe = np.ascontiguousarray(end_position, dtype=float)
+            if xe.ndim != 1 or xe.size < 1 or not np.all(np.isfinite(xe)):
+                raise ParameterError("end_position", xe.shape, "a 1-D per-tick array of "
+                                     "finite positions [m]", owner=own)
+            self.end_position = xe
+        self.estimator = EstimatorSettings() if estimator is None else estimator
+        self.feedforward = bool(feedforward)
+        self.name = name
+        self.dt = float(dt)
+        self.force = ForceController(model, np.zeros((1, 4)), gains, dt=dt, observer=observer,
+                                     safety=safety, name=name)
+        self.model = model
+        self._ep = self.estimator.params(model, self.dt)
+        self._hc = np.ascontiguousarray(muscle.kernel_constants(), dtype=float)
+        self._setup_feedforward(model)
+        self._es = np.zeros(E_NSTATE)
+        self._vm = np.zeros(2)
+        self._diag = np.zeros(len(EXTRA_OUTPUTS))
+        self.diagnostic_names = tuple(FORCE_OUTPUTS) + EXTRA_OUTPUTS
+        self._n = self.activation.size
+
+    def _setup_feedforward(self, model: ControllerModel) -> None:
+        fh = np.zeros(F_NHEAD)
+        fh[F_ON] = 1.0 if self.feedforward else 0.0
+        fh[F_KC] = model.cable_stiffness
+        fh[F_RN] = model.wheel_radius / model.gear_ratio
+        fh[F_KT] = model.torque_constant
+        fh[F_VISC] = model.motor_viscous
+        fh[F_COUL] = model.motor_coulomb
+        fh[F_ETA] = model.gear_efficiency
+        fh[F_J] = model.inertia
+        fh[F_WEPS] = FRICTION_SPEED
+        fcmax = model.max_spring_tension
+        fmax = 1.5 * fcmax
+        fh[F_FMAX] = fmax
+        fh[F_FCMAX] = fcmax
+        fg = np.linspace(0.0, fmax, FF_POINTS)
+        self._lo = np.ascontiguousarray(
+            np.clip(model.load_spring_side(fg), 0.0, fcmax), dtype=float)
+        self._hi = np.ascontiguousarray(
+            np.clip(model.unload_spring_side(fg), 0.0, fcmax), dtype=float)
+        self._dl = np.ascontiguousarray(
+            model.extension_for_spring_tension(np.linspace(0.0, fcmax, FF_POINTS)),
+            dtype=float)
+        self._fh = fh
+
+    # -- Controller protocol --------------------------------------------------------
+    def _activation_at(self, t: float) -> float:
+        k = math.floor(t / self.dt + 0.5)
+        return float(self.activation[min(max(k, 0), self._n - 1)])
+
+    def _update(self, sample: SensorSample, init: int) -> None:
+        d, th = sample.spring_deflection, sample.motor_angle
+        if not (d == d and th == th):
+            return  # invalid reading: keep the row; the safety supervisor releases
+        vm_update(self._es, self._ep, self._hc, self._fh, self._lo, self._hi, self._dl,
+                  self._vm, float(d), float(th), self._f_est(init), self._known(sample.t),
+                  self._activation_at(sample.t), init,
+                  self.force.table[0], self._diag)
+
+    def _known(self, t: float) -> float:
+        if self.end_position is None:
+            return math.nan
+        k = math.floor(t / self.dt + 0.5)
+        return float(self.end_position[min(max(k, 0), self.end_position.size - 1)])
+
+    def _f_est(self, init: int) -> float:
+        """The tension the cable stretch of Eq. 18 uses: the force controller's estimate
+        of the previous tick (its reference at the first tick)."""
+        return float(self._vm[0])
+
+    def reset(self, sample: SensorSample) -> None:
+        self._es[:] = 0.0
+        self._vm[:] = 0.0
+        self._diag[:] = math.nan
+        self._update(sample, 1)  # F without the cable stretch ...
+        self._update(sample, 1)  # ... then the length with it
+        self.force.reset(sample)
+
+    def step(self, sample: SensorSample) -> MotorCommand:
+        self._update(sample, 0)
+        return self.force.step(sample)
+
+    def last_diagnostics(self) -> tuple[float, ...]:
+        return self.force.last_diagnostics() + tuple(float(x) for x in self._diag)
+
+    def describe(self) -> dict[str, Any]:
+        return {"name": self.name, "muscle": self.muscle.to_dict(),
+                "feedforward": self.feedforward, "estimator": self.estimator.to_dict(),
+                "force_controller": self.force.describe()}

@@ -1,0 +1,244 @@
+"""Experiment ``contraction`` (paper §5.4, Fig. 14–15): the actuator as a virtual muscle.
+
+An activation profile (default: BIClong, elbow 0° → 90° → 0° in 4 s, OpenSim Static
+Optimization — :func:`nseca.activation.default_profile`; or a user's CSV/.sto) drives the
+:class:`~nseca.emulation.VirtualMuscleController` on the imperfect plant of the force
+experiments (:class:`~nseca.sim.experiments.setup.ExperimentSetup`). The load side follows
+the muscle's length trajectory: a :class:`~nseca.actuator.PrescribedEnd` with
+x(t) = l_fiber(t) − l_opt (fiber-only mapping, :mod:`nseca.emulation.hill`).
+
+Choices, each reported in the JSON:
+
+* ``force_scale`` (default: 50 N / the profile's peak Hill force, ≤ 1): the actuator was
+  designed for a 50 N maximum output (paper §3.3); BIClong's total fiber force along the
+  default contraction is 82–144 N, which puts the spring 1 mm from its stop, beyond the
+  safety limit, where the pulley friction band is ± 22 % (paper fit extrapolated).
+* ``time_scale`` σ (default: the smallest that the motor can follow,
+  :func:`nseca.emulation.feasibility.required_time_scale`): the default fiber shortens at
+  up to 55 mm/s, the default motor reels at most 33 mm/s; the motion is played σ times
+  slower with a σ times slower muscle (same normalized velocities, same forces).
+* ``length_source``: ``"reference"`` (default, the paper's Fig. 7a and §5.1: "the force
+  command is given first, and then the cable displacement command is determined" — the
+  controller is given the length trajectory as Δl_mt,ref) or ``"sensors"`` (the length
+  only from Eq. 18 on the sensors: the virtual muscle for motions it is not told).
+
+**Reference force** (what RMSE compares to): the Hill model at the actuator's TRUE length
+and velocity (the rig's end position and velocity, RunLog ``x_end``/``v_end``) and the
+profile's activation at that instant, total F_CE + F_PE, times ``force_scale``:
+F_ref = s_F·(a·f_l·f_v·F0 + f_PE·F0). **Measured force**: the tension sensor (BSLS-1), as
+the paper measured; not in the loop. Metrics over the profile (after a ``preroll`` hold of
+the first sample that lets the friction state settle): ``rmse_n`` (paper: 3.3483 N),
+``max_error_n``, and the same against the true cable tension.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from nseca.activation import ActivationProfile, default_profile, load_profile
+from nseca.actuator import PrescribedEnd
+from nseca.control.force import fault_summary
+from nseca.control.model import ControllerModel
+from nseca.emulation import EstimatorSettings, VirtualMuscle, VirtualMuscleController
+from nseca.emulation.feasibility import check_trajectory, required_time_scale
+from nseca.errors import DomainError, FileFormatError, ParameterError
+from nseca.muscle import ARM26_MUSCLES
+from nseca.sim.engine import simulate
+from nseca.sim.experiments.setup import (
+    IMPROVED_GAINS,
+    PAPER_GAINS,
+    ExperimentSetup,
+    check_controller,
+)
+from nseca.sim.runlog import RunLog
+
+PAPER = {"rmse_n": 3.3483}
+#: The actuator's design maximum output force (paper §3.3) [N]: the default force scale
+#: renders the profile's peak Hill force at this value.
+RATED_FORCE = 50.0
+PREROLL = 1.0
+LENGTH_SOURCES = ("reference", "sensors")
+
+
+def resolve_profile(activation: Any, muscle: str | None = None) -> ActivationProfile:
+    """``None`` → the default profile; a path → :func:`load_profile` (an OpenSim
+    ``.sto`` with several muscles: the column of ``muscle``); a profile as is."""
+    if activation is None:
+        return default_profile()
+    if isinstance(activation, ActivationProfile):
+        return activation
+    if isinstance(activation, (str, os.PathLike)):
+        p = Path(activation)
+        if p.suffix.lower() in (".sto", ".mot"):
+            try:
+                return load_profile(p)
+            except FileFormatError as exc:
+                if muscle is None or "several columns" not in str(exc):
+                    raise
+                return load_profile(p, muscle=muscle)
+        return load_profile(p)
+    raise ParameterError("activation", activation,
+                         "None, a CSV/.sto path or an ActivationProfile")
+
+
+def emulation_controller(setup: ExperimentSetup, config: str, muscle: VirtualMuscle,
+                         activation: np.ndarray, *, model: ControllerModel | None = None,
+                         end_position: np.ndarray | None = None,
+                         estimator: EstimatorSettings | None = None,
+                         force_limit: float | None = None) -> VirtualMuscleController:
+    """The ``paper`` or ``improved`` virtual-muscle controller on ``setup``: the identified
+    model of that configuration, its gains; ``improved`` adds the stick-band observer and
+    the online feedforward."""
+    check_controller(config)
+    model = setup.identified_model(config) if model is None else model
+    imp = config == "improved"
+    safety = setup.safety() if force_limit is None else setup.safety(max_tension=force_limit)
+    return VirtualMuscleController(
+        muscle, activation, model=model, gains=IMPROVED_GAINS if imp else PAPER_GAINS,
+        dt=setup.dt, observer=imp, feedforward=imp, safety=safety, estimator=estimator,
+        end_position=end_position, name=config)
+
+
+def default_force_scale(muscle: VirtualMuscle, x: np.ndarray, v: np.ndarray,
+                        a: np.ndarray) -> float:
+    """min(1, RATED_FORCE / peak rendered force at scale 1) (module docstring)."""
+    peak = float(np.max(muscle.forces(x, v, a).total))
+    return min(1.0, RATED_FORCE / peak) if peak > 0 else 1.0
+
+
+@dataclass(frozen=True)
+class ContractionResult:
+    """Result of the ``contraction`` experiment (module docstring)."""
+
+    controller: str
+    metrics: dict[str, float]
+    muscle: dict[str, Any]
+    length_source: str
+    feasibility: dict[str, Any]
+    profile: dict[str, Any]
+    preroll_s: float
+    t: np.ndarray = field(repr=False)
+    length_m: np.ndarray = field(repr=False)
+    activation: np.ndarray = field(repr=False)
+    measured_n: np.ndarray = field(repr=False)
+    hill_active_n: np.ndarray = field(repr=False)
+    hill_passive_n: np.ndarray = field(repr=False)
+    hill_total_n: np.ndarray = field(repr=False)
+    log: RunLog = field(repr=False)
+    fault: dict[str, Any] = field(default_factory=dict)
+    wall_time_s: float = math.nan
+
+    @property
+    def logs(self) -> tuple[RunLog, ...]:
+        return (self.log,)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"experiment": "contraction", "controller": self.controller, **self.metrics,
+                "rmse_ratio_to_paper": self.metrics["rmse_n"] / PAPER["rmse_n"],
+                "paper": PAPER, "muscle": self.muscle, "length_source": self.length_source,
+                "feasibility": self.feasibility, "profile": self.profile,
+                "preroll_s": self.preroll_s, "fault": self.fault,
+                "wall_time_s": self.wall_time_s,
+                "reference": "s_F·(F_CE + F_PE) of the Hill model at the actuator's true "
+                             "length and velocity (rig) and the profile's activation",
+                "metric_source": "tension sensor (BSLS-1), not in the loop"}
+
+    def plot(self, directory: str | Path) -> list:
+        from nseca.report.fig_emulation import plot_contraction
+        return [plot_contraction(self, directory)]
+
+
+def run_contraction(setup: ExperimentSetup | None = None, controller: str = "paper",
+                    activation: Any = None, *, force_scale: float | None = None,
+                    time_scale: float | None = None, length_source: str = "reference",
+                    preroll: float = PREROLL, model: ControllerModel | None = None,
+                    estimator: EstimatorSettings | None = None, seed: int | None = None
+                    ) -> ContractionResult:
+    """The ``contraction`` experiment (module docstring). Every input is checked before
+    the run: the profile (columns, activation in [0, 1]), its fiber-length trajectory
+    against the rig travel, the stroke, the force limit and the motor's speed
+    (:class:`~nseca.errors.DomainError`)."""
+    setup = ExperimentSetup() if setup is None else setup
+    check_controller(controller)
+    if length_source not in LENGTH_SOURCES:
+        raise ParameterError("length_source", length_source, f"one of {LENGTH_SOURCES}")
+    if not (isinstance(preroll, (int, float)) and math.isfinite(preroll) and 0 <= preroll <= 10):
+        raise ParameterError("preroll", preroll, "in [0, 10] s")
+    prof = resolve_profile(activation, setup.muscle)
+    if prof.fiber_length is None:
+        raise DomainError(f"activation profile for {prof.muscle} has no fiber_length "
+                          "column: the contraction needs the muscle's length trajectory")
+    # render the profile's muscle when it is a built-in one, else the setup's
+    name = prof.muscle if prof.muscle in ARM26_MUSCLES else setup.muscle
+    base = VirtualMuscle(name)
+    tp = prof.time - prof.time[0]
+    xp = base.extension(prof.fiber_length)
+    vp = np.gradient(xp, tp) if prof.fiber_velocity is None else prof.fiber_velocity
+    ap = prof.activation
+    s_f = default_force_scale(base, xp, vp, ap) if force_scale is None else force_scale
+    safety = setup.safety()
+    f_lim = safety.max_tension
+    f_prof = np.asarray(VirtualMuscle(name, force_scale=s_f).forces(xp, vp, ap).total)
+    if time_scale is None:
+        sigma = required_time_scale(setup.profile, setup.mechanism, tp, xp, f_prof)
+    else:
+        sigma = time_scale
+    vm = VirtualMuscle(name, force_scale=s_f, time_scale=sigma)
+    feas = check_trajectory(setup.profile, setup.mechanism, tp * vm.time_scale, xp, f_prof,
+                            force_limit=f_lim, what=f"{prof.muscle} fiber-length trajectory")
+    dt = setup.dt
+    duration = preroll + sigma * float(tp[-1])
+    n = round(duration / dt) + 1
+    tk = np.arange(n) * dt
+    tau = np.clip((tk - preroll) / sigma, 0.0, tp[-1])
+    act = np.interp(tau, tp, ap)
+    ts = np.concatenate([[0.0], preroll + sigma * tp]) if preroll > 0 else sigma * tp
+    xs = np.concatenate([[xp[0]], xp]) if preroll > 0 else xp
+    load = PrescribedEnd((ts, xs))
+    x_known = load.sample(tk)[:, 0] if length_source == "reference" else None
+    ctl = emulation_controller(setup, controller, vm, act, model=model, end_position=x_known,
+                               estimator=estimator)
+    plant = setup.plant(load)
+    f0 = float(vm.forces(xp[0], 0.0, act[0]).total)
+    y0 = plant.initial_state(f0, end_position=float(xp[0]))
+    w0 = time.perf_counter()
+    log = simulate(plant, ctl, duration, initial_state=y0,
+                   seed=int(setup.seed if seed is None else seed),
+                   meta={"experiment": "contraction", "config": controller,
+                         "length_source": length_source})
+    wall = time.perf_counter() - w0
+    x_true = np.asarray(log["x_end"])
+    v_true = np.asarray(log["v_end"])
+    hill = vm.forces(x_true, v_true, act)
+    meas = np.asarray(log["meas_tension"])
+    sel = tk >= preroll - 1e-12
+    e = meas[sel] - hill.total[sel]
+    et = np.asarray(log["tension"])[sel] - hill.total[sel]
+    ee = np.asarray(log["ctrl_force_est"])[sel] - np.asarray(log["tension"])[sel]
+    metrics = {"rmse_n": float(np.sqrt(np.nanmean(e**2))),
+               "max_error_n": float(np.nanmax(np.abs(e))),
+               "rmse_true_tension_n": float(np.sqrt(np.mean(et**2))),
+               "estimate_rmse_n": float(np.sqrt(np.nanmean(ee**2))),
+               "length_estimate_rmse_m": float(np.sqrt(np.nanmean(
+                   (np.asarray(log["ctrl_length_est"]) - x_true)[sel] ** 2))),
+               "velocity_estimate_rmse_m_s": float(np.sqrt(np.nanmean(
+                   (np.asarray(log["ctrl_velocity_est"]) - v_true)[sel] ** 2))),
+               "peak_reference_n": float(np.max(hill.total[sel])),
+               "force_scale": float(s_f), "time_scale": float(sigma)}
+    summary = prof.summary()
+    return ContractionResult(
+        controller=controller, metrics=metrics, muscle=vm.to_dict(),
+        length_source=length_source, feasibility=feas.to_dict(),
+        profile={k: summary[k] for k in ("muscle", "coordinate_name", "source", "n_samples",
+                                         "duration_s", "activation_peak", "activation_min")},
+        preroll_s=float(preroll), t=tk[sel] - preroll, length_m=x_true[sel],
+        activation=act[sel], measured_n=meas[sel], hill_active_n=hill.active[sel],
+        hill_passive_n=hill.passive[sel], hill_total_n=hill.total[sel], log=log,
+        fault=fault_summary(log), wall_time_s=wall)

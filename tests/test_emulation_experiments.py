@@ -1,0 +1,184 @@
+"""The virtual-muscle experiments on the imperfect plant: contraction (Fig. 14–15),
+isometric (force–length) and quick release (force–velocity); bad inputs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nseca.activation import ActivationProfile, default_profile
+from nseca.emulation import VirtualMuscle, VirtualMuscleController
+from nseca.errors import DomainError, FileFormatError, ParameterError
+from nseca.interface import Controller
+from nseca.report.fig_control import write_experiment_figure
+from nseca.sim.experiments import contraction as contraction_mod
+from nseca.sim.experiments.contraction import PAPER, run_contraction
+from nseca.sim.experiments.isometric import run_isometric
+from nseca.sim.experiments.quick_release import run_quick_release
+from nseca.sim.experiments.setup import IMPROVED_GAINS, ExperimentSetup
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return ExperimentSetup()
+
+
+@pytest.fixture(scope="module")
+def contraction(setup):
+    return {c: run_contraction(setup, c) for c in ("paper", "improved")}
+
+
+def test_contraction_rmse(contraction):
+    """Fig. 15 on the imperfect plant (paper friction + unmodelled rod friction, noisy
+    sensors, spring rate 5 % off, friction identified on the plant): the improved
+    controller's RMSE against the Hill model (at the true length and velocity, the
+    profile's activation) is ≤ 1 N (issue 6); the paper controller's is reported beside
+    it and beside the paper's 3.3483 N and must be worse (its Eq. 21 estimate uses the
+    loading branch also while the tension falls)."""
+    imp, pap = contraction["improved"], contraction["paper"]
+    assert imp.metrics["rmse_n"] <= 1.0
+    assert imp.fault["fault"] == "ok"
+    assert pap.metrics["rmse_n"] > imp.metrics["rmse_n"]
+    for r in (imp, pap):
+        d = r.to_dict()
+        assert d["paper"] == PAPER and d["rmse_ratio_to_paper"] == pytest.approx(
+            d["rmse_n"] / 3.3483)
+        assert d["max_error_n"] >= d["rmse_n"] > 0
+        # the default scales: 50 N peak and a motion slow enough for the motor
+        assert d["peak_reference_n"] == pytest.approx(50.0, abs=0.5)
+        assert d["feasibility"]["cable_speed_required"] <= d["feasibility"]["cable_speed_limit"]
+        # the reference is the Hill model at the rig's true state (recomputed here)
+        vm = VirtualMuscle("BIClong", force_scale=d["force_scale"], time_scale=d["time_scale"])
+        sel = r.log.t >= r.preroll_s
+        want = vm.forces(r.log["x_end"][sel], r.log["v_end"][sel], r.activation).total
+        np.testing.assert_allclose(r.hill_total_n, want, rtol=1e-12)
+
+
+def test_contraction_from_sensors_only(setup, contraction):
+    """The same run with the length only from the sensors (Eq. 18): stable (no fault) and
+    within the friction band's reach, but worse than with the length trajectory given —
+    while the pulley sticks, the tension is unobservable from ξ when the end moves
+    unknown (documented limit)."""
+    r = run_contraction(setup, "improved", length_source="sensors")
+    assert r.fault["fault"] == "ok"
+    assert contraction["improved"].metrics["rmse_n"] < r.metrics["rmse_n"] < 10.0
+    assert r.metrics["length_estimate_rmse_m"] < 1e-3
+
+
+def test_figures_written(contraction, tmp_path):
+    paths = write_experiment_figure("contraction", contraction["improved"], tmp_path)
+    names = {p.name for p in paths}
+    assert {"contraction_improved.png", "contraction_improved.svg",
+            "contraction_improved.csv", "contraction_improved.json"} <= names
+    assert all(p.stat().st_size > 0 for p in paths)
+
+
+@pytest.fixture(scope="module")
+def isometric(setup):
+    return {c: run_isometric(setup, c) for c in ("paper", "improved")}
+
+
+def test_isometric(isometric, tmp_path):
+    """Fixed lengths 0.8–1.3·l_opt × activations 0.25–1: the measured forces follow the
+    Hill force–length curves (correlation > 0.999); improved RMSE ≤ 0.3 N (measured
+    ≈ 0.1 N: sensor noise averaged over 0.2 s, the stick band's residual), paper's
+    reported and larger."""
+    imp, pap = isometric["improved"], isometric["paper"]
+    assert imp.metrics["rmse_n"] <= 0.3
+    assert pap.metrics["rmse_n"] > imp.metrics["rmse_n"]
+    c = np.corrcoef(imp.measured_n.ravel(), imp.reference_n.ravel())[0, 1]
+    assert c > 0.999
+    assert np.all(np.diff(imp.measured_n, axis=1) > 0)  # more activation, more force
+    files = imp.plot(tmp_path)
+    assert files[0].files["png"].stat().st_size > 0
+
+
+@pytest.fixture(scope="module")
+def quick_release(setup):
+    return {c: run_quick_release(setup, c) for c in ("paper", "improved")}
+
+
+def test_quick_release_force_velocity(quick_release, tmp_path):
+    """After each release the actuator shortens (v < 0) at a force below its isometric
+    force, and faster for a smaller load (the Hill curve: F/F_iso = f_v(v) < 1 for v < 0);
+    improved RMSE against s_F·F0·(f_l·f_v + f_PE) at the measured plateau ≤ 2 N (measured
+    ≈ 1 N; the loop's ringing around the plateau and the stick band)."""
+    imp = quick_release["improved"]
+    assert np.all(imp.velocity_m_s < 0)
+    assert np.all(imp.force_n < imp.isometric_n)
+    assert np.corrcoef(imp.force_n, imp.velocity_m_s)[0, 1] > 0.8
+    assert imp.metrics["rmse_n"] <= 2.0
+    for r in quick_release.values():
+        assert np.isfinite(r.metrics["rmse_n"]) and np.isfinite(r.metrics["velocity_rmse_m_s"])
+    files = imp.plot(tmp_path)
+    assert files[0].files["csv"].stat().st_size > 0
+
+
+# -- bad inputs: each a clear error before anything runs ------------------------------
+
+@pytest.fixture
+def no_run(monkeypatch):
+    def boom(*a, **k):
+        raise AssertionError("simulate() ran on bad input")
+    monkeypatch.setattr(contraction_mod, "simulate", boom)
+
+
+def test_activation_file_wrong_columns(tmp_path, no_run):
+    p = tmp_path / "bad.csv"
+    p.write_text("time_s,activaton\n0,0.1\n1,0.2\n")
+    with pytest.raises(FileFormatError, match="activaton"):
+        run_contraction(None, "paper", p)
+
+
+def test_activation_out_of_range(tmp_path, no_run):
+    p = tmp_path / "bad.csv"
+    p.write_text("time_s,activation,fiber_length_m\n0,0.1,0.12\n1,1.2,0.12\n")
+    with pytest.raises(FileFormatError, match=r"activation.*1\.2"):
+        run_contraction(None, "paper", p)
+    with pytest.raises(ParameterError, match="activation"):
+        ActivationProfile(time=[0, 1], activation=[0.1, -0.2], muscle="BIClong")
+
+
+def test_length_beyond_stroke(no_run):
+    """A fiber 60 mm beyond l_opt needs the cable end 60 mm out: beyond the mechanism's
+    48.7 mm stroke."""
+    d = default_profile()
+    bad = ActivationProfile(time=d.time, activation=d.activation, muscle="BIClong",
+                            fiber_length=0.1157 + np.linspace(0.0, 0.06, d.n_samples))
+    with pytest.raises(DomainError, match="stroke"):
+        run_contraction(None, "paper", bad, time_scale=10.0)
+
+
+def test_motion_too_fast(no_run):
+    """The default profile at real speed needs ≈ 66 mm/s of cable, the motor reels 33."""
+    with pytest.raises(DomainError, match=r"mm/s.*time_scale"):
+        run_contraction(None, "paper", time_scale=1.0)
+
+
+def test_controller_inputs():
+    setup = ExperimentSetup()
+    model = setup.nominal_model()
+    vm = VirtualMuscle("BIClong", force_scale=0.1)
+    ctl = VirtualMuscleController(vm, np.full(10, 0.3), model=model, gains=IMPROVED_GAINS,
+                                  dt=setup.dt)
+    assert isinstance(ctl, Controller)
+    u = np.linspace(0.0, 1.0, 10)
+    via_emg = VirtualMuscleController(vm, emg=u, model=model, gains=IMPROVED_GAINS,
+                                      dt=setup.dt)
+    np.testing.assert_allclose(via_emg.activation, vm.activation_from_emg(u), rtol=0, atol=0)
+    with pytest.raises(ParameterError, match=r"activation\[2\]"):
+        VirtualMuscleController(vm, [0.1, 0.2, 1.5], model=model, gains=IMPROVED_GAINS,
+                                dt=setup.dt)
+    with pytest.raises(ParameterError, match="length_source"):
+        run_contraction(setup, "paper", length_source="magic")
+
+
+def test_sto_without_lengths(no_run):
+    """OpenSim's own Static Optimization activation file has activations only: the
+    contraction needs the length trajectory, and says so."""
+    sto = (Path(__file__).resolve().parents[2] / "shared" / "data" / "opensim"
+           / "std_Thelen2003Muscle_arm26_StaticOptimization_activation.sto")
+    with pytest.raises(DomainError, match="fiber_length"):
+        run_contraction(None, "paper", sto)
