@@ -68,7 +68,7 @@ def stage_design(ctx: Context, out: Path) -> StageOutput:
     figs = [
         plot_l9(l9, out / "figures", muscle=m),
         plot_design(best, m, out / "figures", stem="fig13_passive_design_optimized"),
-        plot_tradeoff(trade, out / "figures"),
+        _captioned(plot_tradeoff(trade, out / "figures"), "tradeoff", ""),
     ]
     best.save(out / "data" / "design_optimized.toml")
     g7 = l9.groups[6]
@@ -109,6 +109,23 @@ def _setup(ctx: Context):
     return ctx.shared["setup"]
 
 
+#: What each experiment's figure answers in the paper, where it has no figure number.
+_ANSWERS = {"limits": "SPEC: physical limits (no paper figure)",
+            "bode": "§5.2's bandwidth remark (no paper figure)",
+            "isometric": "§6, future work (no paper figure)",
+            "tradeoff": "§3.3's size remark (no paper figure)",
+            "quick-release": "§6, future work (no paper figure)"}
+
+
+def _captioned(fig: Any, name: str, controller: str) -> Any:
+    """``fig`` with a caption naming its controller and what in the paper it answers."""
+    from dataclasses import replace
+
+    who = f"`{controller}` controller. " if controller else ""
+    answers = fig.paper_figure or _ANSWERS.get(name, "")
+    return replace(fig, paper_figure=answers, caption=f"{who}{fig.caption}")
+
+
 def _experiment(name: str, *, both: bool = True):
     """A stage running experiment ``name`` for both controllers (or once)."""
 
@@ -134,7 +151,8 @@ def _experiment(name: str, *, both: bool = True):
         figs, metrics = [], {}
         for ctl, res in runs.items():
             stem = f"{name}_{ctl}" if ctl else name
-            figs.append(plot_function(name)(res, out / "figures", stem))
+            fig = plot_function(name)(res, out / "figures", stem)
+            figs.append(_captioned(fig, name, ctl))
             for j, log in enumerate(getattr(res, "logs", ()) or ()):
                 log.to_csv(out / "data" / f"{stem}_log{j}.csv")
             d = res.to_dict()
