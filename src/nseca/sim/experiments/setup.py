@@ -38,7 +38,7 @@ from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
 CONTROLLERS = ("paper", "improved")
 
 #: Gains of the ``paper`` configuration: force PI (m/N, m/(N·s)) tuned on the simulated
-#: plant for a fast step without sustained oscillation (see nseca.control.tuning), and a
+#: plant for a fast step without sustained oscillation (see nseca.sim.tuning), and a
 #: 30 Hz motor position loop (gains_for_bandwidth).
 PAPER_GAINS = ForceGains(kp=5.0e-5, ki=3.0e-3, kd=0.0, pos_kp=0.2314, pos_ki=4.361,
                          pos_kd=1.718e-3, filter_time=0.0)

@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from nseca.control.tuning import evaluate_step, tune_force_gains
 from nseca.errors import ParameterError
 from nseca.sim.engine import simulate
 from nseca.sim.experiments.setup import ExperimentSetup
+from nseca.sim.tuning import evaluate_step, tune_force_gains
 
 SETUP = ExperimentSetup()
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from nseca.control.force import ForceGains, fault_summary
 from nseca.errors import ParameterError
+from nseca.sim.engine import simulate
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,6 @@ def tune_force_gains(setup: Any, config: str = "paper", *, target_bandwidth_hz: 
                      kp_ratios: Sequence[float] = (0.0, 0.02, 0.05),
                      f_base: float = 2.0, step: float = 10.0) -> TuningResult:
     """Tune the force PI of ``config`` on ``setup``'s plant (module docstring)."""
-    from nseca.sim.engine import simulate
     from nseca.sim.experiments.setup import IMPROVED_GAINS, PAPER_GAINS
 
     if not (math.isfinite(target_bandwidth_hz) and target_bandwidth_hz > 0):
