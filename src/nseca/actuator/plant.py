@@ -439,7 +439,7 @@ class SimulatedActuator:
     def __init__(self, plant: Plant, *, dt: float | None = None, substeps: int | None = None,
                  initial_tension: float = 0.0, state: np.ndarray | None = None,
                  seed: int = 0, duration_hint: float = 10.0) -> None:
-        from nseca.sim.engine import PlantStepper  # the engine owns the stepping machinery
+        from nseca.actuator.stepper import PlantStepper
 
         if isinstance(plant, Plant):  # a trajectory leaving the rig's travel: refuse now
             plant._check_travel(duration_hint)
@@ -451,7 +451,7 @@ class SimulatedActuator:
 
     @classmethod
     def from_stepper(cls, stepper: Any) -> SimulatedActuator:
-        """Wrap an existing :class:`~nseca.sim.engine.PlantStepper`."""
+        """Wrap an existing :class:`~nseca.actuator.stepper.PlantStepper`."""
         act = cls.__new__(cls)
         act.plant = stepper.plant
         act._stepper = stepper
