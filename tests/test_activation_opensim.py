@@ -26,29 +26,15 @@ from nseca.activation import (
 from nseca.cli import main
 from nseca.errors import FileFormatError, ParameterError
 from nseca.io.sto import read_sto
+from shared_data import OPENSIM_DATA
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data" / "opensim"
+DATA = OPENSIM_DATA
 MODEL = DATA / "arm26.osim"
 MUSCLES = ("TRIlong", "TRIlat", "TRImed", "BIClong", "BICshort", "BRA")
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _opensim_quiet():
-    """No opensim.log in the working directory and no OpenSim chatter in the test log."""
-    import opensim as osim
-
-    osim.Logger.removeFileSink()
-    old = osim.Logger.getLevel()
-    osim.Logger.setLevel(osim.Logger.Level_Off)
-    yield
-    osim.Logger.setLevel(old)
-
-
-@pytest.fixture(scope="module")
-def data_dir() -> Path:
-    assert DATA.is_dir(), f"OpenSim test data missing: {DATA} (see its NOTICE.md)"
-    return DATA
+pytestmark = pytest.mark.usefixtures("opensim_quiet")
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,6 @@ import json
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,8 +26,9 @@ from nseca.activation import (
 )
 from nseca.cli import main
 from nseca.errors import DomainError, FileFormatError, ParameterError
+from shared_data import OPENSIM_DATA
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "opensim"
+DATA = OPENSIM_DATA
 REF_ACT = DATA / "std_Thelen2003Muscle_arm26_StaticOptimization_activation.sto"
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,8 +21,9 @@ from nseca.design import (
 )
 from nseca.muscle import ARM26_MUSCLES, get_muscle
 from nseca.report import fig_design
+from shared_data import OPENSIM_DATA
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "opensim"
+DATA = OPENSIM_DATA
 
 
 def run(capsys, *argv):

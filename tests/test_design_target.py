@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,8 +23,9 @@ from nseca.design import (
 from nseca.design.arm26_ranges import ARM26_LENGTHS
 from nseca.errors import ParameterError
 from nseca.muscle import ARM26_MUSCLES, get_muscle, load_osim
+from shared_data import OPENSIM_DATA
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "opensim"
+DATA = OPENSIM_DATA
 OSIM = DATA / "arm26.osim"
 
 

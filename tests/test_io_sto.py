@@ -6,8 +6,6 @@ Storage class) and OpenSim 4.6 reading the files we write.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -16,28 +14,14 @@ from hypothesis.extra.numpy import arrays
 
 from nseca.errors import FileFormatError, ParameterError
 from nseca.io.sto import read_sto, write_sto
+from shared_data import OPENSIM_DATA
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "opensim"
+DATA = OPENSIM_DATA
 REF_ACT = DATA / "std_Thelen2003Muscle_arm26_StaticOptimization_activation.sto"
 IK_MOT = DATA / "arm26_InverseKinematics.mot"
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _opensim_quiet():
-    """No opensim.log in the working directory and no OpenSim chatter in the test log."""
-    import opensim as osim
-
-    osim.Logger.removeFileSink()
-    old = osim.Logger.getLevel()
-    osim.Logger.setLevel(osim.Logger.Level_Off)
-    yield
-    osim.Logger.setLevel(old)
-
-
-@pytest.fixture(scope="module")
-def data_dir() -> Path:
-    assert DATA.is_dir(), f"OpenSim test data missing: {DATA} (see its NOTICE.md)"
-    return DATA
+pytestmark = pytest.mark.usefixtures("opensim_quiet")
 
 
 def test_reads_opensim_static_optimization_file_like_opensim(data_dir):

@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from nseca.cli import main
 from nseca.muscle import get_muscle
-
-ARM26 = Path(__file__).resolve().parents[2] / "shared" / "data" / "opensim" / "arm26.osim"
+from shared_data import ARM26
 
 
 def test_table_has_fig2_columns_and_numbers(capsys):

@@ -24,8 +24,9 @@ import opensim as osim  # a test dependency (pyproject [test]); the reference im
 import pytest
 
 from nseca.muscle import load_osim
+from shared_data import OPENSIM_DATA
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "opensim"
+DATA = OPENSIM_DATA
 ARM26 = DATA / "arm26.osim"
 
 #: Curves are closed forms evaluated in double precision on both sides: 1e-6 relative is

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from pathlib import Path
 
 import pytest
 
@@ -17,8 +16,7 @@ from nseca.muscle import (
     get_muscle,
     load_osim,
 )
-
-ARM26 = Path(__file__).resolve().parents[2] / "shared" / "data" / "opensim" / "arm26.osim"
+from shared_data import ARM26
 
 
 def test_opensim_defaults_for_absent_values():

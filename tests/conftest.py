@@ -1,0 +1,28 @@
+"""Fixtures shared by the test modules."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from shared_data import OPENSIM_DATA
+
+
+@pytest.fixture(scope="module")
+def opensim_quiet():
+    """No opensim.log in the working directory and no OpenSim chatter in the test log."""
+    import opensim as osim
+
+    osim.Logger.removeFileSink()
+    old = osim.Logger.getLevel()
+    osim.Logger.setLevel(osim.Logger.Level_Off)
+    yield
+    osim.Logger.setLevel(old)
+
+
+@pytest.fixture(scope="module")
+def data_dir() -> Path:
+    """The OpenSim data folder; its absence is a failure with a clear message, not a skip."""
+    assert OPENSIM_DATA.is_dir(), f"OpenSim test data missing: {OPENSIM_DATA} (see NOTICE.md)"
+    return OPENSIM_DATA
