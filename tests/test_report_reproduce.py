@@ -9,6 +9,7 @@ import pytest
 
 from browser import dump_dom, screenshot
 from nseca.cli import main
+from nseca.errors import ParameterError
 from nseca.report.pipeline import Context, Stage, StageOutput, run_stages
 from nseca.report.reproduce import reproduce
 from nseca.report.stages import STAGES
@@ -87,3 +88,16 @@ def test_interrupted_run_leaves_previous_report(tmp_path):
         reproduce(target, stages=[Stage("k", "K", "§0", interrupt)])
     assert (target / "summary.json").read_text() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
+
+
+def test_two_workers_split_the_stages_and_keep_every_one():
+    from nseca.report.reproduce import SECOND_LANE, _lanes
+
+    names = [s.name for s in STAGES]
+    first, second = _lanes(names, 2)
+    assert sorted(first + second) == sorted(names)
+    assert set(second) == set(SECOND_LANE) & set(names)
+    assert first == [n for n in names if n not in SECOND_LANE]  # order kept
+    assert _lanes(names, 1) == [names]
+    with pytest.raises(ParameterError, match="workers"):
+        reproduce("unused", workers=0)

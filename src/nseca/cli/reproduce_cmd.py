@@ -24,6 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--osim", metavar="FILE", help="read the muscle from this OpenSim model")
     p.add_argument("--profile", metavar="FILE", help="hardware profile TOML (default: paper's)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--workers", type=int, default=2, choices=(1, 2),
+                   help="processes to run the stages in (default 2; the numbers are the same)")
     p.add_argument("--json", action="store_true", help="print summary.json's content")
     p.set_defaults(func=run)
 
@@ -62,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"[{res.status:>6}] {res.title} ({res.seconds:.1f} s)", file=sys.stderr)
 
     result = reproduce(args.out, muscle=args.muscle, osim=args.osim, profile=args.profile,
-                       seed=args.seed, on_stage=on_stage)
+                       seed=args.seed, on_stage=on_stage,
+                       workers=args.workers)
     if bar is not None:
         bar.close()
     if args.json:

@@ -60,6 +60,62 @@ def _relative(summary: Any, root: Path) -> Any:
     return summary
 
 
+#: Stages run in the second worker when two are used (the rest, in order, in the first):
+#: the virtual-muscle experiments and the passive test, which need no result of the
+#: others. Each worker identifies the plant's friction itself (deterministic per seed), so
+#: the numbers are those of a serial run.
+SECOND_LANE = ("passive", "contraction", "isometric", "quick-release")
+
+
+def _lanes(names: Sequence[str], workers: int) -> list[list[str]]:
+    if workers < 2:
+        return [list(names)]
+    second = [n for n in names if n in SECOND_LANE]
+    first = [n for n in names if n not in SECOND_LANE]
+    return [lane for lane in (first, second) if lane]
+
+
+def _run_lane(names: list[str], ctx_args: dict[str, Any], outdir: Path,
+              queue: Any) -> list[StageResult]:
+    """Worker: run the named built-in stages, reporting each as it finishes."""
+    from nseca.report.stages import STAGES
+
+    by_name = {s.name: s for s in STAGES}
+    return run_stages([by_name[n] for n in names], Context(**ctx_args), outdir,
+                      on_done=queue.put)
+
+
+def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, workers: int,
+                  on_stage: Callable[[StageResult], None] | None) -> list[StageResult]:
+    """The built-in stages in up to two processes; results in ``names``' order."""
+    import multiprocessing as mp
+    import queue as queue_mod
+    from concurrent.futures import ProcessPoolExecutor
+
+    lanes = _lanes(names, workers)
+    ctx = mp.get_context("spawn")
+    with ctx.Manager() as manager, ProcessPoolExecutor(len(lanes), mp_context=ctx) as pool:
+        q = manager.Queue()
+        futures = [pool.submit(_run_lane, lane, ctx_args, outdir, q) for lane in lanes]
+        pending = len(names)
+        while pending and not all(f.done() for f in futures):
+            try:
+                res = q.get(timeout=0.2)
+            except queue_mod.Empty:
+                continue
+            pending -= 1
+            if on_stage is not None:
+                on_stage(res)
+        results = [r for f in futures for r in f.result()]
+        while pending:  # stages that finished after the last look at the queue
+            res = q.get()
+            pending -= 1
+            if on_stage is not None:
+                on_stage(res)
+    order = {n: i for i, n in enumerate(names)}
+    return sorted(results, key=lambda r: order[r.name])
+
+
 def reproduce(
     out: str | Path = "nseca-report",
     *,
@@ -69,19 +125,35 @@ def reproduce(
     seed: int = 0,
     stages: Sequence[Stage] | None = None,
     on_stage: Callable[[StageResult], None] | None = None,
+    workers: int = 2,
 ) -> ReproduceResult:
-    """Run every stage and write the report to ``out`` (replaced whole at the end)."""
+    """Run every stage and write the report to ``out`` (replaced whole at the end).
+
+    The built-in stages run in ``workers`` processes (1 or 2: the machine nseca targets
+    has two cores); custom ``stages`` always run in this process, in order.
+    """
     from nseca.report.stages import STAGES, paper_table
 
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        from nseca.errors import ParameterError
+
+        raise ParameterError("workers", workers, "an integer ≥ 1")
+    builtin = stages is None
     stages = list(STAGES if stages is None else stages)
-    ctx = Context(muscle=muscle, osim=Path(osim) if osim else None,
-                  profile=Path(profile) if profile else None, seed=seed)
+    ctx_args = {"muscle": muscle, "osim": Path(osim) if osim else None,
+                "profile": Path(profile) if profile else None, "seed": seed}
+    ctx = Context(**ctx_args)
     settings = {"muscle": muscle, "osim": str(osim) if osim else None,
-                "profile": str(profile) if profile else None, "seed": seed}
+                "profile": str(profile) if profile else None, "seed": seed,
+                "workers": workers if builtin else 1}
     out = Path(out)
     t0 = time.perf_counter()
     with atomic_directory(out) as tmp:
-        results = run_stages(stages, ctx, tmp, on_done=on_stage)
+        if builtin and workers > 1:
+            results = _run_parallel([s.name for s in stages], ctx_args, tmp, workers,
+                                    on_stage)
+        else:
+            results = run_stages(stages, ctx, tmp, on_done=on_stage)
         table = paper_table(results)
         seconds = time.perf_counter() - t0
         result = ReproduceResult(tmp, results, table, seconds, settings)

@@ -238,7 +238,7 @@ def paper_table(results: Sequence[StageResult]) -> list[dict[str, Any]]:
         {"quantity": "design: RMSE vs the muscle's passive curve (paper ctl column: best "
                      "L9 group; improved: optimizer)",
          "paper": None, "nseca_paper": m("design", "l9_best_rmse_n"),
-         "nseca_improved": m("design", "optimized", "rmse"), "unit": "N",
+         "nseca_improved": m("design", "optimized", "rmse"), "bound": None, "unit": "N",
          "section": "§3.3, Table 1, Fig. 6"},
     ]
     sections = {s.name: s.paper_ref for s in STAGES}
