@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -79,3 +81,79 @@ def test_bad_settings():
     model = ControllerModel.from_profile(setup.profile, setup.mechanism)
     with pytest.raises(ParameterError, match="velocity_bandwidth"):
         EstimatorSettings(velocity_bandwidth=90.0).params(model, 1e-3)
+
+
+def _stuck_pulley_motion(model, dt, n):
+    """Noise-free sensors of a stuck pulley (ξ fixed) with a moving end: the end
+    x_e(t) = x0 + v0·t + ½·A·t² and the motor θ_m(t) quadratic too, so the tension
+    T = k_c·(x_e − r·θ_m/k_gear − Δl(ξ0)) changes while the KSF50 reads a constant; the
+    current from the motor equation (Eq. 17, 23) with the model's own constants."""
+    mech = model.mechanism
+    t = np.arange(n) * dt
+    xi0 = float(mech.xi_from_tension(20.0))
+    rn = model.wheel_radius / model.gear_ratio
+    x0, v0, acc = 0.01, -0.004, 0.002
+    x = x0 + v0 * t + 0.5 * acc * t**2
+    # the motor follows the end but not quite: T = 20 N + 30 N/s·t − 15 N/s²·t²
+    tension = 20.0 + 30.0 * t - 15.0 * t**2
+    dl0 = float(mech.extension(xi0))
+    theta = (x - dl0 - tension / model.cable_stiffness) / rn
+    om = np.gradient(theta, dt, edge_order=2)
+    al = np.gradient(om, dt, edge_order=2)
+    z = om / model.motor_friction_speed
+    sg = z / np.sqrt(1.0 + z * z)
+    tau_l = tension * rn
+    g = 1.0 / model.gear_efficiency - 1.0
+    cur = (tau_l * (1.0 - g * sg) - model.motor_viscous * om - model.motor_coulomb * sg
+           - model.inertia * al) / model.torque_constant
+    defl = np.full(n, mech.b - xi0)
+    return t, x, acc * t + v0, tension, defl, theta, cur
+
+
+def test_end_observer_sees_a_stuck_pulley_through_the_current():
+    """Closed-form check of the current path: noise-free sensors of a stuck pulley whose
+    end moves (the case Eq. 18 cannot see: the KSF50 is constant). The disturbance
+    observer inverts the motor equation exactly for a quadratic θ_m (its second
+    difference is exact), and the Kalman filter's lag-aware measurement row is exact for
+    a constant-acceleration end, so after the transient (≫ the filter's ≈ 0.2 s time
+    scale) the end position is recovered to 10 nm (measured 0.4 nm: round-off and the
+    decayed transient; 0.3 mN of cable stretch) and the velocity to 1 µm/s (measured
+    5 nm/s) — through a motor speed reversal (θ̇_m from −167 to +233 rad/s). The lagged
+    current tension matches T(t − 2τ_q − dt) to 0.05 N (measured 0.013 N: Q is not a
+    pure delay, its second-order term × T̈ = 30 N/s²). Eq. 18 on the same sensors misses
+    the end motion entirely (it sees only θ_m)."""
+    from nseca.emulation.end_observer import EndObserverSettings, observe_series
+
+    setup = ExperimentSetup()
+    model = ControllerModel.from_profile(setup.profile, setup.mechanism)
+    dt = 1e-3
+    t, x, v, tension, defl, theta, cur = _stuck_pulley_motion(model, dt, 4001)
+    st = EndObserverSettings(bias_time=0.0)
+    o = observe_series(model, st, dt, defl, theta, cur, float(tension[0]))
+    late = t > 2.5
+    assert np.max(np.abs(o["position"][late] - x[late])) < 1e-8
+    assert np.max(np.abs(o["velocity"][late] - v[late])) < 1e-6
+    # the current-path tension lags by Q (2τ_q) and one tick: compare with T(t − 2τ − dt)
+    lag = 2 * st.dob_time + dt
+    want = np.interp(t - lag, t, tension)
+    assert np.max(np.abs(o["current_tension"][late] - want[late])) < 0.05
+    # Eq. 18 alone: the length moves only with θ_m, off by the tension change / k_c
+    eq18 = estimate_series(model, EstimatorSettings(), dt, defl, theta, np.zeros_like(t))
+    miss = np.max(np.abs(eq18["raw_length"] - x))
+    assert miss > 0.5 * (tension.max() - tension.min()) / model.cable_stiffness
+
+
+def test_end_observer_bad_settings():
+    from nseca.emulation.end_observer import EndObserverSettings, observe_series
+
+    with pytest.raises(ParameterError, match="dob_time"):
+        EndObserverSettings(dob_time=0.0)
+    with pytest.raises(ParameterError, match="jerk_density"):
+        EndObserverSettings(jerk_density=-1.0)
+    with pytest.raises(ParameterError, match="fusion_time"):
+        EndObserverSettings(fusion_time=math.nan)
+    setup = ExperimentSetup()
+    model = ControllerModel.from_profile(setup.profile, setup.mechanism)
+    with pytest.raises(ParameterError, match="spring_deflection"):
+        observe_series(model, EndObserverSettings(), 1e-3, np.zeros(3), np.zeros(4),
+                       np.zeros(3), 0.0)

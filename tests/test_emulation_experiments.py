@@ -32,12 +32,17 @@ def contraction(setup):
 
 def test_contraction_rmse(contraction):
     """Fig. 15 on the imperfect plant (paper friction + unmodelled rod friction, noisy
-    sensors, spring rate 5 % off, friction identified on the plant): the improved
-    controller's RMSE against the Hill model (at the true length and velocity, the
-    profile's activation) is ≤ 1 N (issue 6); the paper controller's is reported beside
-    it and beside the paper's 3.3483 N and must be worse (its Eq. 21 estimate uses the
-    loading branch also while the tension falls)."""
+    sensors, spring rate 5 % off, friction identified on the plant), in the default mode:
+    the virtual muscle from its SENSORS only (issue 6: "from its measured length and
+    velocity"; the improved controller estimates the end with the current-based end
+    observer). The improved controller's RMSE against the Hill model (at the true length
+    and velocity, the profile's activation) is ≤ 1 N (issue 6; measured 0.64–0.68 N on
+    seeds 0–3); the paper controller's is reported beside it and beside the paper's
+    3.3483 N and must be worse (its Eq. 21 estimate uses the loading branch also while the
+    tension falls)."""
     imp, pap = contraction["improved"], contraction["paper"]
+    assert imp.length_source == pap.length_source == "sensors"
+    assert imp.end_observer is not None and pap.end_observer is None
     assert imp.metrics["rmse_n"] <= 1.0
     assert imp.fault["fault"] == "ok"
     assert pap.metrics["rmse_n"] > imp.metrics["rmse_n"]
@@ -56,15 +61,46 @@ def test_contraction_rmse(contraction):
         np.testing.assert_allclose(r.hill_total_n, want, rtol=1e-12)
 
 
-def test_contraction_from_sensors_only(setup, contraction):
-    """The same run with the length only from the sensors (Eq. 18): stable (no fault) and
-    within the friction band's reach, but worse than with the length trajectory given —
-    while the pulley sticks, the tension is unobservable from ξ when the end moves
-    unknown (documented limit)."""
-    r = run_contraction(setup, "improved", length_source="sensors")
+def test_contraction_end_estimate_vs_true_state(contraction):
+    """The improved controller's length and velocity from the sensors (end observer) vs
+    the rig's true end: length RMS error ≤ 0.15 mm (measured ≈ 81 µm, mostly the KSF50's
+    0.1 % bow through Δl(ξ), which shifts the length but cancels in the tension) and
+    velocity RMS error ≤ 0.6 mm/s (measured ≈ 0.38 mm/s, < 2 % of the 22 mm/s peak;
+    the Hill force–velocity slope turns it into ≈ 0.1–0.4 N)."""
+    m = contraction["improved"].metrics
+    assert m["length_estimate_rmse_m"] <= 1.5e-4
+    assert m["velocity_estimate_rmse_m_s"] <= 6e-4
+    # the tension the force controller works with, against the true cable tension
+    assert m["estimate_rmse_n"] <= 1.0
+
+
+def test_contraction_length_sources(setup, contraction):
+    """The variants beside the default: told the planned length trajectory (the paper's
+    Fig. 7a Δl_mt,ref) the improved render stays ≤ 1 N (measured 0.48 N); from Eq. 18 on
+    encoder and KSF50 alone (no current) it is stable but far worse (measured 5.8 N):
+    while the pulley sticks an unknown end motion changes the tension invisibly and the
+    loop limit-cycles across the friction band — the unobservability that the current
+    path of the end observer removes."""
+    told = run_contraction(setup, "improved", length_source="reference")
+    assert told.fault["fault"] == "ok" and told.end_observer is None
+    assert told.metrics["rmse_n"] <= 1.0
+    eq18 = run_contraction(setup, "improved", end_observer=False)
+    assert eq18.fault["fault"] == "ok" and eq18.end_observer is None
+    assert eq18.metrics["rmse_n"] > 3.0 * contraction["improved"].metrics["rmse_n"]
+    assert eq18.metrics["length_estimate_rmse_m"] < 1e-3
+
+
+def test_contraction_depends_on_motor_model(setup, contraction):
+    """Documented limit of the current path: the nominal motor Coulomb friction carries
+    τ_c·k_gear/r ≈ 40 N of tension, so a controller model with τ_c 10 % off renders
+    worse (measured ≈ 3.6 N) than the nominal one; the run stays stable (no fault)."""
+    from dataclasses import replace
+
+    model = setup.identified_model("improved")
+    off = replace(model, motor_coulomb=1.1 * model.motor_coulomb)
+    r = run_contraction(setup, "improved", model=off)
     assert r.fault["fault"] == "ok"
-    assert contraction["improved"].metrics["rmse_n"] < r.metrics["rmse_n"] < 10.0
-    assert r.metrics["length_estimate_rmse_m"] < 1e-3
+    assert r.metrics["rmse_n"] > 2.0 * contraction["improved"].metrics["rmse_n"]
 
 
 def test_figures_written(contraction, tmp_path):
@@ -173,6 +209,8 @@ def test_controller_inputs():
                                 dt=setup.dt)
     with pytest.raises(ParameterError, match="length_source"):
         run_contraction(setup, "paper", length_source="magic")
+    with pytest.raises(ParameterError, match="end_observer"):
+        run_contraction(setup, "paper", end_observer="kalman")
 
 
 def test_sto_without_lengths(no_run):

@@ -16,7 +16,11 @@ Per control tick (sensor sample only — the tension sensor is never read):
      ξ̂ with a low-pass gain (time constant ``filter_time``), the cable stretch following.
      The noisy reading never drives T̂ directly, which keeps its noise from ratcheting the
      estimate along the band edges (a play operator rectifies noise), and the motion
-     itself is tracked without the filter's lag.
+     itself is tracked without the filter's lag. Optionally (``ForceGains.fusion_time``
+     > 0, for a Δl_mt,ref that is an independent estimate of the end — the virtual
+     muscle's current-based end observer — rather than a plan), the stuck estimate
+     relaxes towards the absolute T = k_c·(Δl_mt,ref − r·θ_m/k_gear − Δl(ξ̂)). The
+     sliding state (+1 loading, −1 unloading, 0 stuck) is kept in the state (``S_SLIDE``).
 2. **Force loop**: a PID on F_ref − F̂ gives the passive displacement reference
    Δl_ref = Δl_ff + PID (Δl_ff = 0 in ``paper``; the inverse mechanism with the
    friction band in ``improved``, see :mod:`nseca.control.reference`).
@@ -75,7 +79,7 @@ _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 # parameter layout ---------------------------------------------------------------------
 C_DT, C_K, C_A, C_B, C_C, C_KC, C_N, C_RW = 0, 1, 2, 3, 4, 5, 6, 7
-C_OBS, C_ALPHA, C_GMAX, C_GN, C_DLMIN, C_DLMAX, C_SLIDE = 8, 9, 10, 11, 12, 13, 14
+C_OBS, C_ALPHA, C_GMAX, C_GN, C_DLMIN, C_DLMAX, C_SLIDE, C_FUSE = 8, 9, 10, 11, 12, 13, 14, 15
 C_NHEAD = 16
 C_FPID = C_NHEAD
 C_PPID = C_FPID + PID_NPARAM
@@ -87,7 +91,8 @@ S_PPID = S_FPID + PID_NSTATE
 S_TEST = S_PPID + PID_NSTATE
 S_DEFL, S_THPREV, S_DLPREV, S_XPREV, S_ICMD = S_TEST + 1, S_TEST + 2, S_TEST + 3, S_TEST + 4, \
     S_TEST + 5
-S_SAFE = S_TEST + 6
+S_SLIDE = S_TEST + 6   # the observer's last sliding state: +1 loading, −1 unloading, 0 stuck
+S_SAFE = S_TEST + 7
 NSTATE = S_SAFE + SAFETY_NSTATE
 
 #: Observer correction of ξ̂ per tick [m] above which the spring is taken to be sliding
@@ -175,6 +180,13 @@ def _estimate(state, params, defl, theta, x_ref, init):
         est = lo
     else:
         est = t_try + kc * cs * dxc
+        if params[C_FUSE] > 0.0:
+            # 4. (optional) pull the stuck estimate towards the absolute tension that
+            #    Δl_mt,ref implies, T = k_c·(Δl_mt,ref − r·θ_m/k_gear − Δl(ξ̂)), when
+            #    Δl_mt,ref is an independent estimate of the end (ForceGains.fusion_time)
+            t_abs = kc * (x_ref - params[C_RW] * theta / params[C_N]
+                          - kn.mech_extension(xi, params[C_A], b, params[C_C]))
+            est += params[C_FUSE] * (t_abs - est)
     if est < lo:
         est = lo
     if est > hi:
@@ -183,6 +195,7 @@ def _estimate(state, params, defl, theta, x_ref, init):
         est = 0.0
     state[S_DEFL] = xi
     state[S_TEST] = est
+    state[S_SLIDE] = sliding
     return est
 
 
@@ -268,7 +281,10 @@ class ForceGains:
     displacement); ``pos_kp`` [A/rad], ``pos_ki`` [A/(rad·s)], ``pos_kd`` [A·s/rad]:
     motor position PID; ``filter_time`` [s]: observer correction time constant (0: none);
     ``pos_derivative_on_error``: the position PID's D acts on the error (tracks a moving
-    reference without the D term fighting the reference speed) instead of the measurement.
+    reference without the D term fighting the reference speed) instead of the measurement;
+    ``fusion_time`` [s]: while the pulley sticks, the observer's estimate relaxes with
+    this time constant towards the tension Δl_mt,ref implies (step 4 of the observer;
+    0: off — for a Δl_mt,ref that is an independent end estimate, not a plan).
     """
 
     kp: float = 2.0e-4
@@ -279,6 +295,7 @@ class ForceGains:
     pos_kd: float = 3.0e-3
     filter_time: float = 0.0
     pos_derivative_on_error: bool = False
+    fusion_time: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.pos_derivative_on_error, bool):
@@ -354,6 +371,7 @@ class ForceController(CompiledController):
         dl_max = mech.stroke + mech.peak_tension / model.cable_stiffness
         head[C_DLMIN], head[C_DLMAX] = -0.005, dl_max
         head[C_SLIDE] = SLIDE_DETECT
+        head[C_FUSE] = dt / (gains.fusion_time + dt) if gains.fusion_time > 0 else 0.0
         fpid = pid_params(gains.kp, gains.ki, gains.kd, dt=dt, output_limits=(-0.005, dl_max),
                           owner="ForceController")
         ppid = pid_params(gains.pos_kp, gains.pos_ki, gains.pos_kd, dt=dt,

@@ -64,6 +64,10 @@ class ControllerModel:
         nominal motor friction [N·m, N·m·s/rad] and reducer efficiency (current feedforward).
     max_motor_speed:
         motor speed the reference shaping may plan with [rad/s] (no-load speed).
+    motor_friction_speed:
+        speed scale ω_ε of the motor friction's smooth sign z/√(1 + z²), z = ω/ω_ε
+        [rad/s] (the profile's ``motor.friction_speed``; used by the current-based
+        tension of :mod:`nseca.emulation.end_observer`).
     """
 
     mechanism: TriangularSpringMechanism
@@ -79,6 +83,7 @@ class ControllerModel:
     motor_viscous: float = 1.0e-6
     gear_efficiency: float = 0.73
     max_motor_speed: float = 1100.0
+    motor_friction_speed: float = 7.0
     notes: tuple[str, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
@@ -90,7 +95,8 @@ class ControllerModel:
             if v is not None and not isinstance(v, PulleyFriction):
                 raise ParameterError(name, v, "a PulleyFriction or None", owner="ControllerModel")
         for name in ("cable_stiffness", "gear_ratio", "wheel_radius", "torque_constant",
-                     "inertia", "current_limit", "max_motor_speed", "gear_efficiency"):
+                     "inertia", "current_limit", "max_motor_speed", "gear_efficiency",
+                     "motor_friction_speed"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                     math.isfinite(v) and v > 0):
@@ -125,7 +131,8 @@ class ControllerModel:
                    motor_coulomb=profile.motor.coulomb_friction,
                    motor_viscous=profile.motor.viscous_friction,
                    gear_efficiency=profile.reducer.efficiency,
-                   max_motor_speed=profile.no_load_speed)
+                   max_motor_speed=profile.no_load_speed,
+                   motor_friction_speed=profile.motor.friction_speed)
 
     def with_friction(self, friction: PulleyFriction | None,
                       unloading_friction: PulleyFriction | None = None) -> ControllerModel:
@@ -202,4 +209,5 @@ class ControllerModel:
                 "cable_stiffness": self.cable_stiffness, "gear_ratio": self.gear_ratio,
                 "wheel_radius": self.wheel_radius, "torque_constant": self.torque_constant,
                 "inertia": self.inertia, "current_limit": self.current_limit,
-                "max_motor_speed": self.max_motor_speed, "notes": list(self.notes)}
+                "max_motor_speed": self.max_motor_speed,
+                "motor_friction_speed": self.motor_friction_speed, "notes": list(self.notes)}

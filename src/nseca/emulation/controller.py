@@ -3,7 +3,10 @@
 Each control tick, from the :class:`~nseca.interface.SensorSample` only:
 
 1. **length and velocity** of the actuator from the sensors
-   (:mod:`nseca.emulation.estimator`: Eq. 18 with the controller's model, filtered);
+   (:mod:`nseca.emulation.estimator`: Eq. 18 with the controller's model, filtered) — or,
+   with ``end_observer``, from the current-based end observer
+   (:mod:`nseca.emulation.end_observer`: motor-current disturbance observer + Kalman
+   filter on the end motion), which then also provides the velocity;
 2. **Hill force** at that state and this tick's activation
    (:func:`nseca.emulation.hill.hill_total`: F = s_F·(F_CE + F_PE), force–length and
    force–velocity);
@@ -12,7 +15,10 @@ Each control tick, from the :class:`~nseca.interface.SensorSample` only:
    tick to that row): F_ref = the Hill force; Δl_mt,ref = the length from the sensors
    (Eq. 18, r·θ_m/k_gear + Δl(ξ), filtered) — or, when the controller is told the end
    position (``end_position``, the paper's Fig. 7a Δl_mt,ref for a commanded motion),
-   that position; and with ``feedforward`` the improved terms computed online —
+   that position, or with ``end_observer`` its estimate x̂_e (treated like a told end:
+   the cable stretch enters Δl_ff, and the force controller's stuck estimate relaxes
+   towards k_c·(x̂_e − r·θ_m/k_gear − Δl(ξ̂)), ``ForceGains.fusion_time``); and with
+   ``feedforward`` the improved terms computed online —
    Δl_ff = Δl(ξ(F_c)) [+ F/k_c with a known end] with F_c the stick-band (play operator)
    spring-side tension of F on the model's loading/unloading branches, and
    i_ff = (F·r/k_gear − nominal motor and reducer friction at the measured motor speed −
@@ -29,8 +35,10 @@ the difference, the active part; the loop simply renders the total.
 
 Limit (measured, see the ``contraction`` experiment): with the end moving and unknown, a
 stuck pulley hides the tension from the displacement sensor (T = k_c·(x_end − r·θ_m/k_gear
-− Δl(ξ)) with x_end unknown), so from the sensors alone the render is only as good as the
-friction band allows; told the end position, the observer predicts the stuck phases.
+− Δl(ξ)) with x_end unknown): with Eq. 18 alone the observer holds a stale tension while
+the motor moves and the loop limit-cycles across the friction band (RMSE 5.8 N). The
+motor current is the sensor that sees T then; the end observer uses it, and is only as
+good as the nominal motor model (its docstring).
 
 The controller is a plain Python :class:`~nseca.interface.Controller` (``reset``/``step``)
 whose arithmetic is compiled (≈ 20 µs per tick). Diagnostics (RunLog ``ctrl_*``): the
@@ -47,10 +55,16 @@ import numba as nb
 import numpy as np
 
 from nseca.control.force import OUTPUT_NAMES as FORCE_OUTPUTS
-from nseca.control.force import ForceController, ForceGains
+from nseca.control.force import S_SLIDE, S_TEST, ForceController, ForceGains
 from nseca.control.model import ControllerModel
 from nseca.control.reference import FRICTION_SPEED
 from nseca.control.safety import SafetyLimits
+from nseca.emulation.end_observer import (
+    O_NOUT,
+    O_NSTATE,
+    EndObserverSettings,
+    end_observer_update,
+)
 from nseca.emulation.estimator import E_NOUT, E_NSTATE, EstimatorSettings, estimator_update
 from nseca.emulation.hill import VirtualMuscle, hill_total
 from nseca.errors import ParameterError
@@ -82,13 +96,15 @@ def _interp_grid(grid, xmax, x):
 
 @nb.njit(**_JIT)
 def vm_update(es, ep, hc, fh, lo, hi, dl, vm, meas_defl, meas_theta, f_est, x_known, a,
-              init, row, diag):
+              init, row, diag, v_known=math.nan):
     """One tick of steps 1–3 (module docstring): writes the force controller's table
     ``row`` (F_ref, Δl_mt,ref, Δl_ff, i_ff) and ``diag`` (length, velocity, activation,
     F_CE, F_PE). ``vm`` = (previous F, spring-side play state F_c)."""
     eo = np.zeros(E_NOUT)
     estimator_update(es, ep, meas_defl, meas_theta, f_est, x_known, init, eo)
     x, v, acc, w = eo[0], eo[1], eo[2], eo[3]
+    if v_known == v_known:
+        v = v_known
     h = np.zeros(3)
     hill_total(hc, x, v, a, h)
     f = h[2]
@@ -166,6 +182,11 @@ class VirtualMuscleController:
     emg:
         normalized EMG u ∈ [0, 1] per tick instead of ``activation`` (Eq. 4 with the
         muscle's ``emg_shape``).
+    end_position:
+        the end position per tick if the controller is told it (the paper's Fig. 7a).
+    end_observer:
+        :class:`~nseca.emulation.end_observer.EndObserverSettings`: estimate the end from
+        the motor current (ignored with ``end_position``); ``None``: Eq. 18 only.
     """
 
     def __init__(self, muscle: VirtualMuscle, activation: Any = None, *,
@@ -173,7 +194,8 @@ class VirtualMuscleController:
                  observer: bool = False, feedforward: bool = False,
                  safety: SafetyLimits | None = None,
                  estimator: EstimatorSettings | None = None, emg: Any = None,
-                 end_position: Any = None, name: str = "virtual_muscle") -> None:
+                 end_position: Any = None, end_observer: EndObserverSettings | None = None,
+                 name: str = "virtual_muscle") -> None:
         own = "VirtualMuscleController"
         if not isinstance(muscle, VirtualMuscle):
             raise ParameterError("muscle", muscle, "a VirtualMuscle", owner=own)
@@ -200,6 +222,8 @@ class VirtualMuscleController:
         self.feedforward = bool(feedforward)
         self.name = name
         self.dt = float(dt)
+        if end_observer is not None and end_position is None and gains.fusion_time == 0.0:
+            gains = gains.replace(fusion_time=end_observer.fusion_time)
         self.force = ForceController(model, np.zeros((1, 4)), gains, dt=dt, observer=observer,
                                      safety=safety, name=name)
         self.model = model
@@ -211,6 +235,11 @@ class VirtualMuscleController:
         self._diag = np.zeros(len(EXTRA_OUTPUTS))
         self.diagnostic_names = tuple(FORCE_OUTPUTS) + EXTRA_OUTPUTS
         self._n = self.activation.size
+        self.end_observer = end_observer if end_position is None else None
+        if self.end_observer is not None:
+            self._op = self.end_observer.params(model, self.dt)
+            self._os = np.zeros(O_NSTATE)
+            self._oo = np.zeros(O_NOUT)
 
     def _setup_feedforward(self, model: ControllerModel) -> None:
         fh = np.zeros(F_NHEAD)
@@ -246,10 +275,20 @@ class VirtualMuscleController:
         d, th = sample.spring_deflection, sample.motor_angle
         if not (d == d and th == th):
             return  # invalid reading: keep the row; the safety supervisor releases
+        x_known = self._known(sample.t)
+        v_known = math.nan
+        if self.end_observer is not None:
+            i = sample.motor_current
+            i = 0.0 if i != i else float(i)
+            fs = self.force.state
+            t_obs = math.nan if init else float(fs[S_TEST])
+            end_observer_update(self._os, self._op, float(d), float(th), i,
+                                self._t0, init, self._oo, t_obs, float(fs[S_SLIDE]))
+            x_known, v_known = float(self._oo[0]), float(self._oo[1])
         vm_update(self._es, self._ep, self._hc, self._fh, self._lo, self._hi, self._dl,
-                  self._vm, float(d), float(th), self._f_est(init), self._known(sample.t),
+                  self._vm, float(d), float(th), self._f_est(init), x_known,
                   self._activation_at(sample.t), init,
-                  self.force.table[0], self._diag)
+                  self.force.table[0], self._diag, v_known)
 
     def _known(self, t: float) -> float:
         if self.end_position is None:
@@ -262,10 +301,22 @@ class VirtualMuscleController:
         of the previous tick (its reference at the first tick)."""
         return float(self._vm[0])
 
+    def _initial_tension(self, sample: SensorSample) -> float:
+        """The end observer's starting tension: Eq. 21 (loading branch) at the first
+        displacement reading."""
+        d = sample.spring_deflection
+        if d != d:
+            return 0.0
+        mech = self.model.mechanism
+        xi = min(max(mech.b - float(d), 0.0), mech.b)
+        fc = float(mech.tension(xi))
+        return float(self.model.end_tension_loading(fc))
+
     def reset(self, sample: SensorSample) -> None:
         self._es[:] = 0.0
         self._vm[:] = 0.0
         self._diag[:] = math.nan
+        self._t0 = self._initial_tension(sample)
         self._update(sample, 1)  # F without the cable stretch ...
         self._update(sample, 1)  # ... then the length with it
         self.force.reset(sample)

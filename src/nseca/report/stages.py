@@ -170,27 +170,34 @@ def _experiment(name: str, *, both: bool = True):
 
 def _contraction_extra(setup: Any, results: dict[str, Any], metrics: dict[str, Any]
                        ) -> list[str]:
-    """The sensors-only virtual muscle beside the paper's reference-length mode."""
+    """The virtual muscle's other length sources beside its default (sensors + observer):
+    told the planned length (the paper's Fig. 7a), and Eq. 18 alone (no end observer)."""
     from nseca.sim.experiments.contraction import run_contraction
 
-    sensed = run_contraction(setup, "improved", length_source="sensors")
-    metrics["improved_sensors_only"] = {"rmse_n": sensed.metrics["rmse_n"],
-                                        "max_error_n": sensed.metrics["max_error_n"]}
-    metrics["table_rows"].append({
-        "experiment": "contraction", "metric": "rmse_n, sensors-only virtual muscle",
-        "unit": "N", "paper_reported": None, "paper": None,
-        "improved": sensed.metrics["rmse_n"], "bound": None})
+    told = run_contraction(setup, "improved", length_source="reference")
+    eq18 = run_contraction(setup, "improved", end_observer=False)
+    for key, res, label in (("improved_reference_length", told,
+                             "rmse_n, told the planned length (Fig. 7a)"),
+                            ("improved_eq18_only", eq18,
+                             "rmse_n, Eq. 18 only (no end observer)")):
+        metrics[key] = {"rmse_n": res.metrics["rmse_n"],
+                        "max_error_n": res.metrics["max_error_n"]}
+        metrics["table_rows"].append({
+            "experiment": "contraction", "metric": label, "unit": "N",
+            "paper_reported": None, "paper": None, "improved": res.metrics["rmse_n"],
+            "bound": None})
     d = results["improved"].to_dict()
     return [
         f"Muscle force scaled by {d['force_scale']:.3g} (peak {d['peak_reference_n']:.0f} N, "
         "the actuator's ~50 N design force) and the motion played "
         f"{d['time_scale']:.3g}× slower (the motor's cable speed cannot follow the 4 s "
         "motion; the muscle's v_max is scaled alike, so the forces are unchanged).",
-        "Default mode as the paper's Fig. 7a: the Hill model gives the controller the "
-        "length reference. From the sensors alone (length by Eq. 18 from encoder and "
-        f"spring sensor) the improved controller's RMSE is {sensed.metrics['rmse_n']:.3g} N: "
-        "while the pulley sticks, the friction band hides the tension change of an "
-        "unknown end motion.",
+        "The virtual muscle renders the Hill force at its measured length and velocity: "
+        "length by Eq. 18 from encoder and spring sensor, with an end observer that reads "
+        "the tension from the motor current (Eq. 17, 23) while the pulley sticks. Told the "
+        f"planned length instead (the paper's Fig. 7a): {told.metrics['rmse_n']:.3g} N; "
+        f"Eq. 18 alone: {eq18.metrics['rmse_n']:.3g} N. The observer needs the motor's "
+        "constants to about 2 % (a 10 % error in its Coulomb friction gives ≈ 3.5 N).",
         f"Reference force: {d['reference']}; measured by the {d['metric_source']}.",
     ]
 

@@ -17,10 +17,22 @@ Choices, each reported in the JSON:
   :func:`nseca.emulation.feasibility.required_time_scale`): the default fiber shortens at
   up to 55 mm/s, the default motor reels at most 33 mm/s; the motion is played σ times
   slower with a σ times slower muscle (same normalized velocities, same forces).
-* ``length_source``: ``"reference"`` (default, the paper's Fig. 7a and §5.1: "the force
-  command is given first, and then the cable displacement command is determined" — the
-  controller is given the length trajectory as Δl_mt,ref) or ``"sensors"`` (the length
-  only from Eq. 18 on the sensors: the virtual muscle for motions it is not told).
+* ``length_source``: ``"sensors"`` (default: the virtual muscle of issue 6, which renders
+  the force "from its measured length and velocity" — the controller is told nothing
+  about the motion) or ``"reference"`` (the paper's Fig. 7a and §5.1: "the force command
+  is given first, and then the cable displacement command is determined" — the
+  controller is given the planned length trajectory as Δl_mt,ref).
+  From the sensors, ``improved`` estimates the end with the current-based end observer
+  (:mod:`nseca.emulation.end_observer`: a disturbance observer on the motor current
+  fused with the end motion in a Kalman filter, and the force observer's stuck estimate
+  pulled towards the tension it implies); ``paper`` takes Eq. 18 on the encoder and the
+  KSF50 (:mod:`nseca.emulation.estimator`), as the paper's Fig. 7 has no such observer.
+  Why sensors is the default: with the end observer the improved render from the
+  sensors alone meets the issue's ≤ 1 N (0.64–0.68 N on seeds 0–3, against 0.48–0.67 N
+  told the trajectory and 5.8–6.2 N with Eq. 18 alone), so the default is the mode the
+  issue asks for. Its limit: the current path relies on the nominal motor model (motor
+  Coulomb friction, k_t, η right to ≈ 2 %: τ_c 10 % off gives ≈ 3.6 N; see the end
+  observer's docstring). ``end_observer=False`` gives the Eq. 18-only render.
 
 **Reference force** (what RMSE compares to): the Hill model at the actuator's TRUE length
 and velocity (the rig's end position and velocity, RunLog ``x_end``/``v_end``) and the
@@ -47,6 +59,7 @@ from nseca.actuator import PrescribedEnd
 from nseca.control.force import fault_summary
 from nseca.control.model import ControllerModel
 from nseca.emulation import EstimatorSettings, VirtualMuscle, VirtualMuscleController
+from nseca.emulation.end_observer import EndObserverSettings
 from nseca.emulation.feasibility import check_trajectory, required_time_scale
 from nseca.errors import DomainError, FileFormatError, ParameterError
 from nseca.muscle import ARM26_MUSCLES
@@ -92,7 +105,9 @@ def emulation_controller(setup: ExperimentSetup, config: str, muscle: VirtualMus
                          activation: np.ndarray, *, model: ControllerModel | None = None,
                          end_position: np.ndarray | None = None,
                          estimator: EstimatorSettings | None = None,
-                         force_limit: float | None = None) -> VirtualMuscleController:
+                         force_limit: float | None = None,
+                         end_observer: EndObserverSettings | None = None
+                         ) -> VirtualMuscleController:
     """The ``paper`` or ``improved`` virtual-muscle controller on ``setup``: the identified
     model of that configuration, its gains; ``improved`` adds the stick-band observer and
     the online feedforward."""
@@ -103,7 +118,7 @@ def emulation_controller(setup: ExperimentSetup, config: str, muscle: VirtualMus
     return VirtualMuscleController(
         muscle, activation, model=model, gains=IMPROVED_GAINS if imp else PAPER_GAINS,
         dt=setup.dt, observer=imp, feedforward=imp, safety=safety, estimator=estimator,
-        end_position=end_position, name=config)
+        end_position=end_position, end_observer=end_observer, name=config)
 
 
 def default_force_scale(muscle: VirtualMuscle, x: np.ndarray, v: np.ndarray,
@@ -134,6 +149,7 @@ class ContractionResult:
     log: RunLog = field(repr=False)
     fault: dict[str, Any] = field(default_factory=dict)
     wall_time_s: float = math.nan
+    end_observer: dict[str, Any] | None = None
 
     @property
     def logs(self) -> tuple[RunLog, ...]:
@@ -143,6 +159,7 @@ class ContractionResult:
         return {"experiment": "contraction", "controller": self.controller, **self.metrics,
                 "rmse_ratio_to_paper": self.metrics["rmse_n"] / PAPER["rmse_n"],
                 "paper": PAPER, "muscle": self.muscle, "length_source": self.length_source,
+                "end_observer": self.end_observer,
                 "feasibility": self.feasibility, "profile": self.profile,
                 "preroll_s": self.preroll_s, "fault": self.fault,
                 "wall_time_s": self.wall_time_s,
@@ -157,18 +174,33 @@ class ContractionResult:
 
 def run_contraction(setup: ExperimentSetup | None = None, controller: str = "paper",
                     activation: Any = None, *, force_scale: float | None = None,
-                    time_scale: float | None = None, length_source: str = "reference",
+                    time_scale: float | None = None, length_source: str = "sensors",
                     preroll: float = PREROLL, model: ControllerModel | None = None,
-                    estimator: EstimatorSettings | None = None, seed: int | None = None
+                    estimator: EstimatorSettings | None = None, seed: int | None = None,
+                    end_observer: EndObserverSettings | bool | None = None
                     ) -> ContractionResult:
     """The ``contraction`` experiment (module docstring). Every input is checked before
     the run: the profile (columns, activation in [0, 1]), its fiber-length trajectory
     against the rig travel, the stroke, the force limit and the motor's speed
-    (:class:`~nseca.errors.DomainError`)."""
+    (:class:`~nseca.errors.DomainError`). ``end_observer`` (sensors mode only): settings
+    of the current-based end observer; ``None``: the default settings for ``improved``,
+    none for ``paper``; ``False``: none (Eq. 18 on encoder and KSF50 only); ``True``: the
+    default settings for either controller."""
     setup = ExperimentSetup() if setup is None else setup
     check_controller(controller)
     if length_source not in LENGTH_SOURCES:
         raise ParameterError("length_source", length_source, f"one of {LENGTH_SOURCES}")
+    if isinstance(end_observer, bool):
+        observer = EndObserverSettings() if end_observer else None
+    elif end_observer is None:
+        observer = EndObserverSettings() if controller == "improved" else None
+    elif isinstance(end_observer, EndObserverSettings):
+        observer = end_observer
+    else:
+        raise ParameterError("end_observer", end_observer,
+                             "None, True, False or an EndObserverSettings")
+    if length_source == "reference":
+        observer = None
     if not (isinstance(preroll, (int, float)) and math.isfinite(preroll) and 0 <= preroll <= 10):
         raise ParameterError("preroll", preroll, "in [0, 10] s")
     prof = resolve_profile(activation, setup.muscle)
@@ -204,7 +236,7 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
     load = PrescribedEnd((ts, xs))
     x_known = load.sample(tk)[:, 0] if length_source == "reference" else None
     ctl = emulation_controller(setup, controller, vm, act, model=model, end_position=x_known,
-                               estimator=estimator)
+                               estimator=estimator, end_observer=observer)
     plant = setup.plant(load)
     f0 = float(vm.forces(xp[0], 0.0, act[0]).total)
     y0 = plant.initial_state(f0, end_position=float(xp[0]))
@@ -236,6 +268,7 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
     return ContractionResult(
         controller=controller, metrics=metrics, muscle=vm.to_dict(),
         length_source=length_source, feasibility=feas.to_dict(),
+        end_observer=None if observer is None else observer.to_dict(),
         profile={k: summary[k] for k in ("muscle", "coordinate_name", "source", "n_samples",
                                          "duration_s", "activation_peak", "activation_min")},
         preroll_s=float(preroll), t=tk[sel] - preroll, length_m=x_true[sel],
