@@ -3,8 +3,6 @@ isometric (force–length) and quick release (force–velocity); bad inputs."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -18,6 +16,7 @@ from nseca.sim.experiments.contraction import PAPER, run_contraction
 from nseca.sim.experiments.isometric import run_isometric
 from nseca.sim.experiments.quick_release import run_quick_release
 from nseca.sim.experiments.setup import IMPROVED_GAINS, ExperimentSetup
+from shared_data import OPENSIM_DATA
 
 
 @pytest.fixture(scope="module")
@@ -216,7 +215,6 @@ def test_controller_inputs():
 def test_sto_without_lengths(no_run):
     """OpenSim's own Static Optimization activation file has activations only: the
     contraction needs the length trajectory, and says so."""
-    sto = (Path(__file__).resolve().parents[2] / "shared" / "data" / "opensim"
-           / "std_Thelen2003Muscle_arm26_StaticOptimization_activation.sto")
+    sto = OPENSIM_DATA / "std_Thelen2003Muscle_arm26_StaticOptimization_activation.sto"
     with pytest.raises(DomainError, match="fiber_length"):
         run_contraction(None, "paper", sto)

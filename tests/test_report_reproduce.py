@@ -101,3 +101,24 @@ def test_two_workers_split_the_stages_and_keep_every_one():
     assert _lanes(names, 1) == [names]
     with pytest.raises(ParameterError, match="workers"):
         reproduce("unused", workers=0)
+
+
+def test_physical_limits_are_computed_once_per_run(tmp_path, monkeypatch):
+    # every experiment stage reports its ratio to the limits: they come from ctx.shared,
+    # computed by the first stage that needs them, not again by each stage
+    import nseca.sim.experiments.limits as limits_mod
+    from nseca.report.stages import _experiment
+
+    calls = []
+    real = limits_mod.run_limits
+
+    def counting(setup):
+        calls.append(setup)
+        return real(setup)
+
+    monkeypatch.setattr(limits_mod, "run_limits", counting)
+    ctx = Context()
+    for _ in range(3):
+        out = _experiment("limits")(ctx, tmp_path)
+        assert out.metrics["limits"]["min_step_time_s"] > 0
+    assert len(calls) == 1

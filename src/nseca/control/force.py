@@ -3,8 +3,8 @@
 Per control tick (sensor sample only — the tension sensor is never read):
 
 1. **Tension estimate** from the displacement sensor: ξ = b − reading, spring-side
-   tension F_c(ξ) (Eq. 9–13 with the controller's own k, a, b, c) and the friction
-   compensation of Eq. 21.
+   tension F_c(ξ) (Eq. 9–12, not the misprinted Eq. 13; with the controller's own k, a,
+   b, c) and the friction compensation of Eq. 21.
    * ``paper``: F_c1 = compensate(F_c) — the loading branch, as in the paper.
    * ``improved``: a stick-band observer with state (T̂, ξ̂). The identified loading
      (Eq. 21) and unloading branches bound the band T_unload(F_c(ξ)) ≤ T ≤ T_load(F_c(ξ)).

@@ -137,7 +137,9 @@ def _experiment(name: str, *, both: bool = True):
         from nseca.sim.experiments.table import NOTES, rows_for
 
         setup = _setup(ctx)
-        lim = ctx.shared.setdefault("limits", run_limits(setup))
+        if "limits" not in ctx.shared:  # once per run (setdefault would compute it each time)
+            ctx.shared["limits"] = run_limits(setup)
+        lim = ctx.shared["limits"]
         if name == "limits":
             results: dict[str, Any] = {}
             runs = {"": lim}

@@ -5,8 +5,8 @@ Definitions (all times measured from the command instant ``t_cmd``):
 * **rise time** — 10 % → 90 % of the step f0 → f1 (first crossings);
 * **time to target** — first time the tension reaches the command's 2 % band
   (|T − f1| ≤ 0.02·f1), the paper's "reaches 20 N";
-* **settling time** — the last time the tension is outside that band (it stays inside
-  afterwards; NaN if it never settles before the end of the run);
+* **settling time** — the first sample from which the tension stays inside that band
+  to the end of the run (NaN if it is outside at the last sample);
 * **overshoot** — max(0, max T − f1) after the command [N] (the paper's 0.166 N);
 * **steady-state error** — mean of T − f1 over the last ``tail`` seconds [N];
 * **overshoot vs final** — max(0, max T − T_final)/(T_final − f0) [%], T_final that mean:
@@ -86,25 +86,34 @@ def step_metrics(t: np.ndarray, tension: np.ndarray, t_cmd: float, f0: float, f1
 
 def tracking_metrics(t: np.ndarray, reference: np.ndarray, tension: np.ndarray,
                      t_from: float = 0.0, max_lag: float = 0.5) -> dict[str, float]:
-    """Peak and RMS tracking error [N] for t ≥ ``t_from`` and the phase lag [s] (the
-    delay maximizing the cross-correlation of the mean-removed signals, refined by a
-    parabola through the three best lags)."""
+    """Peak and RMS tracking error [N] for t ≥ ``t_from`` and the phase lag [s]: the delay
+    of ``tension`` behind ``reference`` (positive: the tension lags) maximizing their
+    correlation coefficient over the overlapping samples (means removed per overlap),
+    refined by a parabola through the three best lags.
+
+    The coefficient is normalized per lag on purpose: a raw cross-correlation sum over a
+    shrinking overlap favours lags near zero, which for the 4 s sine hid lags of 0.1 s.
+    """
     t = np.asarray(t, dtype=float)
     r = np.asarray(reference, dtype=float)
     y = np.asarray(tension, dtype=float)
     sel = t >= t_from - 1e-12
     e = y[sel] - r[sel]
     dt = float(t[1] - t[0])
-    rs = r[sel] - r[sel].mean()
-    ys = y[sel] - y[sel].mean()
+    rs, ys = r[sel], y[sel]
     n = rs.size
-    lags = np.arange(0, round(max_lag / dt) + 1)
-    lags = np.concatenate([-lags[:0:-1], lags])
-    c = np.array([np.dot(rs[:n - L], ys[L:]) if L >= 0 else np.dot(rs[-L:], ys[:n + L])
-                  for L in lags])
+    lags = np.arange(-round(max_lag / dt), round(max_lag / dt) + 1)
+
+    def coefficient(lag: int) -> float:
+        a, b = (rs[:n - lag], ys[lag:]) if lag >= 0 else (rs[-lag:], ys[:n + lag])
+        a, b = a - a.mean(), b - b.mean()
+        den = math.sqrt(float(np.dot(a, a) * np.dot(b, b)))
+        return float(np.dot(a, b)) / den if den > 0 else -math.inf
+
+    c = np.array([coefficient(int(L)) for L in lags])
     j = int(np.argmax(c))
     frac = 0.0
-    if 0 < j < c.size - 1:
+    if 0 < j < c.size - 1 and np.all(np.isfinite(c[j - 1:j + 2])):
         d = c[j - 1] - 2 * c[j] + c[j + 1]
         frac = 0.5 * (c[j - 1] - c[j + 1]) / d if d != 0 else 0.0
     return {"peak_error_n": float(np.nanmax(np.abs(e))),

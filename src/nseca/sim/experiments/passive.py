@@ -91,7 +91,8 @@ def run_passive(setup: ExperimentSetup | None = None, *, f_max: float = F_MAX,
     mech = setup.mechanism
     defl = np.clip(np.asarray(log["meas_spring_deflection"]), 0.0, mech.b)
     ext = (np.asarray(mech.extension(mech.b - defl))
-           + pr.wheel.radius * np.asarray(log["meas_motor_angle"]) / pr.reducer.ratio)
+           + pr.wheel.radius * (np.asarray(log["meas_motor_angle"]) - theta0)
+           / pr.reducer.ratio)
     ten = np.asarray(log["meas_tension"])
     ext_m, ten_m = [], []
     for j in range(forces.size):
