@@ -77,3 +77,17 @@ def test_pulley_friction_opposes_sliding_and_matches_eq21_while_loading():
                     + p[kn.P_CP] * v / cs)
         # remaining: the dead zone's smoothing, δ²/(8·c_p·v) ≈ 3e-6 N at 40 N: < 1e-4 N
         assert abs(f_end - expected) < 1e-4
+
+
+def test_sensed_length_is_eq18_from_the_readings():
+    from nseca.mechanism import TriangularSpringMechanism
+    from nseca.mechanism import kernels as mk
+
+    m = TriangularSpringMechanism.paper_group7()
+    rn = 0.003 / 100.0
+    for defl, theta in ((0.004, -12.0), (-1e-4, 3.0), (m.b + 1e-3, 0.0)):
+        xi = min(max(m.b - defl, 0.0), m.b)  # readings outside [0, b] are clipped
+        assert mk.xi_from_reading(defl, m.b) == xi
+        # Eq. 18: Δl_mt = r·θ/k_gear + Δl(ξ), against the NumPy mechanism (1e-15 m: rounding)
+        expect = rn * theta + float(m.extension(xi))
+        assert abs(mk.sensed_mt_length(defl, theta, rn, m.a, m.b, m.c) - expect) < 1e-15

@@ -114,19 +114,10 @@ def _band(params, xi):
 
 
 @nb.njit(**_JIT)
-def _clip_xi(xi, b):
-    if xi < 0.0:
-        return 0.0
-    if xi > b:
-        return b
-    return xi
-
-
-@nb.njit(**_JIT)
 def _estimate(state, params, defl, theta, x_ref, init):
     """Tension estimate [N] (module docstring, step 1); updates the observer state."""
     b = params[C_B]
-    xi_m = _clip_xi(b - defl, b)
+    xi_m = kn.xi_from_reading(defl, b)
     if params[C_OBS] < 0.5:  # paper: Eq. 21 on the measured ξ
         fc = kn.mech_tension(xi_m, params[C_K], params[C_A], b, params[C_C])
         est = interp_uniform(params, C_GRID, int(params[C_GN]), params[C_GMAX], fc)
@@ -159,13 +150,13 @@ def _estimate(state, params, defl, theta, x_ref, init):
         cs = kn.mech_cos_sum(xi, params[C_A], params[C_C])
         den = de - kc * cs
         dxi = (t_try - edge) / den if den < 0.0 else 0.0
-        xi = _clip_xi(xi + dxi, b)
+        xi = kn.clip_xi(xi + dxi, b)
     # 2. correct ξ towards the reading (low-pass, gain α): while sliding T stays on the
     #    edge; while stuck the cable stretch follows the corrected ξ
     cs = kn.mech_cos_sum(xi, params[C_A], params[C_C])
     alpha = params[C_ALPHA] if params[C_ALPHA] > 0.0 else 1.0
     dxc = alpha * (xi_m - xi)
-    xi = _clip_xi(xi + dxc, b)
+    xi = kn.clip_xi(xi + dxc, b)
     fc, lo, hi = _band(params, xi)
     # 3. a spring that visibly moves is sliding whatever the prediction said (an end
     #    pulled or released by the load): compressing → loading edge, extending → unloading
@@ -218,7 +209,7 @@ def force_kernel(t, k, meas, state, params, table, out):
         est = _estimate(state, params, defl, theta, x_ref, 0)
         # the safety check uses the largest tension consistent with the reading (the
         # loading edge of the band), whatever the observer believes
-        fc = kn.mech_tension(_clip_xi(params[C_B] - defl, params[C_B]), params[C_K],
+        fc = kn.mech_tension(kn.xi_from_reading(defl, params[C_B]), params[C_K],
                             params[C_A], params[C_B], params[C_C])
         reading = interp_uniform(params, C_GRID, int(params[C_GN]), params[C_GMAX], fc)
         upper = max(est, reading)

@@ -110,13 +110,7 @@ def end_observer_update(s, p, defl, theta, current, t_init, init, out, t_obs=mat
     (the controller's first estimate) [N]; ``t_obs``, ``sliding``: the force controller's
     stick-band estimate [N] and sliding state (±1, 0: stuck) of the previous tick (bias
     calibration; NaN: none). ``out`` = (x̂_e, v̂_e, â_e, T_d, m)."""
-    b = p[O_B]
-    xi_m = b - defl
-    if xi_m < 0.0:
-        xi_m = 0.0
-    if xi_m > b:
-        xi_m = b
-    m = p[O_RN] * theta + kn.mech_extension(xi_m, p[O_A], b, p[O_C])
+    m = kn.sensed_mt_length(defl, theta, p[O_RN], p[O_A], p[O_B], p[O_C])
     dt = p[O_DT]
     if init == 1:
         for q in range(O_NSTATE):

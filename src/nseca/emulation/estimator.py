@@ -46,9 +46,9 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from nseca.actuator import kernels as kn
 from nseca.control.model import ControllerModel
 from nseca.errors import ParameterError
+from nseca.mechanism import kernels as kn
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
@@ -66,13 +66,7 @@ E_NOUT = 6
 def raw_length(p, defl, theta, force):
     """Eq. 18 solved for Δl_mt [m] from the KSF50 reading ``defl`` [m], the encoder angle
     ``theta`` [rad] and the rendered force [N] (cable stretch F/k_c if enabled)."""
-    b = p[E_B]
-    xi = b - defl
-    if xi < 0.0:
-        xi = 0.0
-    if xi > b:
-        xi = b
-    x = p[E_RN] * theta + kn.mech_extension(xi, p[E_A], b, p[E_C])
+    x = kn.sensed_mt_length(defl, theta, p[E_RN], p[E_A], p[E_B], p[E_C])
     if force > 0.0:
         x += force / p[E_KC]
     return x

@@ -56,3 +56,28 @@ def friction_loss(tension, u, v, w, k1max):
     elif k1 > k1max:
         k1 = k1max
     return k1 * tension
+
+
+@nb.njit(**_JIT)
+def clip_xi(xi, b):
+    """ξ clipped to the mechanism's domain [0, b] [m]."""
+    if xi < 0.0:
+        return 0.0
+    if xi > b:
+        return b
+    return xi
+
+
+@nb.njit(**_JIT)
+def xi_from_reading(deflection, b):
+    """Spring state ξ [m] from a displacement-sensor reading of the spring's deflection
+    b − ξ, clipped to [0, b] (noise and the sensor's bow may push it outside)."""
+    return clip_xi(b - deflection, b)
+
+
+@nb.njit(**_JIT)
+def sensed_mt_length(deflection, theta, rn, a, b, c):
+    """Eq. 18 solved for the total displacement Δl_mt = r·θ_m/k_gear + Δl(ξ) [m] from the
+    spring-deflection reading [m] and the motor angle θ_m [rad]; ``rn`` = r/k_gear [m/rad].
+    The cable's own stretch is not included."""
+    return rn * theta + mech_extension(xi_from_reading(deflection, b), a, b, c)
