@@ -13,19 +13,20 @@ from pathlib import Path
 
 from nseca.cli.common import print_json
 from nseca.errors import ParameterError
+from nseca.sim.experiments import EXPERIMENTS
 
-NAMES = ("limits", "friction", "step", "sine", "passive", "bode", "contraction", "isometric",
-         "quick-release", "table")
+NAMES = (*EXPERIMENTS, "table")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "experiment", help="run a force experiment of the paper on the simulated plant",
         description="Run one of the paper's force experiments (friction Fig. 9–10, step "
-        "Fig. 11, sine Fig. 12, passive Fig. 13, bode, limits; 'table' runs all for both "
-        "controllers) on the imperfect plant: paper friction plus unmodelled Coulomb "
-        "friction, noisy quantized sensors, the controller's spring rate 5 %% off and its "
-        "friction identified on the plant.")
+        "Fig. 11, sine Fig. 12, passive Fig. 13, bode, limits; the virtual muscle's "
+        "contraction Fig. 14–15, isometric and quick-release; 'table' runs the force "
+        "experiments for both controllers) on the imperfect plant: paper friction plus "
+        "unmodelled Coulomb friction, noisy quantized sensors, the controller's spring "
+        "rate 5 %% off and its friction identified on the plant.")
     p.add_argument("name", choices=NAMES, help="experiment")
     p.add_argument("--controller", choices=("paper", "improved"), default="paper",
                    help="controller configuration (default: paper)")
