@@ -23,6 +23,10 @@ def opensim_quiet():
 
 @pytest.fixture(scope="module")
 def data_dir() -> Path:
-    """The OpenSim data folder; its absence is a failure with a clear message, not a skip."""
-    assert OPENSIM_DATA.is_dir(), f"OpenSim test data missing: {OPENSIM_DATA} (see NOTICE.md)"
+    """The OpenSim data folder (``tests/data/opensim``, part of the repository).
+
+    Its absence is a failure with a clear message, not a skip: the data ships with the tests.
+    """
+    assert OPENSIM_DATA.is_dir(), (f"OpenSim test data missing: {OPENSIM_DATA} (it is part of "
+                                   "the repository; see tests/data/opensim/NOTICE.md)")
     return OPENSIM_DATA
