@@ -4,9 +4,10 @@ The paper gets the biceps long head's activation from OpenSim for the elbow movi
 0° → 90° → 0° in 4 s. This module does the same with OpenSim's own tools (the optional
 ``opensim`` package, ``pip install nseca[opensim]``):
 
-1. :func:`load_model` reads an ``.osim`` file and fixes what OpenSim 4.6 rejects in older
-   models (``minimum_activation`` and ``min_control`` of muscles below 0.01 are raised
-   to 0.01), reporting each fix (:class:`ModelFix`).
+1. :func:`load_model` reads an ``.osim`` file (or a built-in model by name, ``"arm26"``)
+   and fixes what OpenSim 4.6 rejects in older models (``minimum_activation`` and
+   ``min_control`` of muscles below 0.01 are raised to 0.01), reporting each fix
+   (:class:`ModelFix`).
 2. :func:`run_static_optimization` runs an AnalyzeTool setup file with its
    StaticOptimization analysis in a temporary directory on the fixed model and reads the
    result files back with :mod:`nseca.io.sto`.
@@ -37,6 +38,7 @@ from nseca.activation.motion import JointMotion
 from nseca.activation.profile import ActivationProfile
 from nseca.errors import ConvergenceError, FileFormatError, NsecaError, ParameterError
 from nseca.io.sto import StoTable, read_sto, write_sto
+from nseca.muscle.osim import missing_model_hint, resolve_model
 
 __all__ = [
     "OPENSIM_ACTIVATION_FLOOR",
@@ -188,11 +190,15 @@ def fix_activation_floor(model, floor: float = OPENSIM_ACTIVATION_FLOOR) -> tupl
 
 def load_model(path: str | os.PathLike[str], *, activation_floor: float =
                OPENSIM_ACTIVATION_FLOOR, quiet: bool = True):
-    """Load an ``.osim`` model, apply :func:`fix_activation_floor`; ``(model, fixes)``."""
+    """Load an ``.osim`` model, apply :func:`fix_activation_floor`; ``(model, fixes)``.
+
+    ``path`` is a file or the name of a model that ships with nseca (``"arm26"``; see
+    :func:`nseca.muscle.osim.resolve_model`).
+    """
     osim = import_opensim()
-    p = Path(path)
+    p = resolve_model(path)
     if not p.is_file():
-        raise FileFormatError(str(p), "file", "does not exist")
+        raise FileFormatError(str(p), "file", "does not exist" + missing_model_hint(p))
     with _quiet_opensim(osim, quiet):
         try:
             model = osim.Model(str(p))
@@ -372,7 +378,8 @@ def generate_profile(model: str | os.PathLike[str], muscle: str, coordinate: str
                      quiet: bool = True, progress=None) -> GeneratedProfile:
     """A muscle's activation and lengths from OpenSim Static Optimization on a motion.
 
-    ``model`` is an ``.osim`` file; ``coordinate`` (rotational) moves from ``start_deg``
+    ``model`` is an ``.osim`` file or a built-in model's name (``"arm26"``;
+    :func:`nseca.muscle.osim.resolve_model`); ``coordinate`` (rotational) moves from ``start_deg``
     to ``end_deg`` (and back with ``round_trip``) over ``duration_s`` with a smooth
     ``shape`` sampled at ``rate_hz``; every other coordinate stays at its default value.
     Static Optimization (activation exponent 2, muscle physiology on, the model's force
@@ -385,7 +392,7 @@ def generate_profile(model: str | os.PathLike[str], muscle: str, coordinate: str
                          round_trip=bool(round_trip), shape=shape, rate_hz=float(rate_hz))
     osim = import_opensim()
     t_start = _time.perf_counter()
-    model_path = Path(model).resolve()
+    model_path = resolve_model(model).resolve()
     osim_model, fixes = load_model(model_path, activation_floor=activation_floor, quiet=quiet)
     own = "generate_profile"
     forces = osim_model.getForceSet()

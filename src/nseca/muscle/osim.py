@@ -6,11 +6,22 @@ one, else OpenSim 4.6's default. Values OpenSim 4.6 rejects (minimum_activation 
 min_control below 0.01 or below minimum_activation — common in older files such as
 arm26.osim) are kept as they are in the file, listed in each muscle's ``notes`` and
 reported with :func:`warnings.warn` (:class:`OsimCompatibilityWarning`).
+
+A model is named by a path or by the name of a model that ships with nseca
+(:data:`BUILTIN_MODELS`, resolved by :func:`resolve_model`): ``load_osim("arm26")`` reads
+the packaged copy of OpenSim's arm26 model.
+
+Parsing is bounded: a file larger than :data:`MAX_OSIM_BYTES` is refused before it is
+read, and parsing that takes longer than :data:`MAX_PARSE_SECONDS` is stopped; both give
+a :class:`~nseca.errors.FileFormatError` naming the file and the limit.
 """
 
 from __future__ import annotations
 
+import importlib.resources
 import os
+import stat
+import time
 import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -48,6 +59,135 @@ OTHER_MUSCLES = ("Millard2012EquilibriumMuscle", "Millard2012AccelerationMuscle"
                  "RigidTendonMuscle", "McKibbenActuator", "ContDerivMuscle_Deprecated")
 
 
+#: Models that ship with nseca (package data, ``nseca/data/models``), by name. A bare
+#: name (no directory, no suffix) that is a key here means the packaged file; see
+#: :func:`resolve_model`. arm26 is an unmodified copy of OpenSim's arm26.osim (Apache-2.0;
+#: see ``nseca/data/models/NOTICE.md``).
+BUILTIN_MODELS: dict[str, Path] = {
+    "arm26": Path(str(importlib.resources.files("nseca") / "data" / "models" / "arm26.osim")),
+}
+
+#: Largest ``.osim`` file :func:`load_osim` reads [bytes]: 32 MiB. An arm-scale model is
+#: under 1 MB (arm26.osim: 79 kB) and the biggest published full-body models are a few MB
+#: (meshes live in separate files), so this leaves a margin of about ten. It also bounds
+#: the cost of a hostile file: the element tree of 32 MiB of XML needs at most about
+#: 0.75 GB, and a 32 MiB comment parses in well under a second.
+MAX_OSIM_BYTES = 32 * 1024 * 1024
+
+#: Longest time :func:`load_osim` spends parsing one file [s]: 10 s. arm26.osim parses in
+#: milliseconds and a few-MB model in well under a second; a file that needs longer is not
+#: a model this reader is for. Checked after every chunk fed to the parser.
+MAX_PARSE_SECONDS = 10.0
+
+#: First and largest chunk fed to the XML parser [bytes]. Chunks double in size: expat
+#: re-scans a token that spans chunks (one huge comment or text) on every feed, so a fixed
+#: small chunk would make that quadratic; doubling keeps it linear while the time limit
+#: is still checked at least every 4 MiB.
+_FIRST_CHUNK = 64 * 1024
+_MAX_CHUNK = 4 * 1024 * 1024
+
+
+def _separators() -> tuple[str, ...]:
+    return tuple(s for s in ("/", os.sep, os.altsep) if s)
+
+
+def _is_bare_name(text: str) -> bool:
+    return bool(text) and not any(s in text for s in _separators()) and not Path(text).suffix
+
+
+def resolve_model(spec: str | os.PathLike[str]) -> Path:
+    """The file an OpenSim model ``spec`` names: a built-in model's name or a path.
+
+    A ``spec`` with no path separator and no suffix that is a key of
+    :data:`BUILTIN_MODELS` (``"arm26"``) resolves to the packaged file, even if a file of
+    that name exists in the working directory (write ``./arm26`` for that one). Anything
+    else is a path and is returned as given (``Path(spec)``, not checked here; the loader
+    reports a missing file) — except a bare name (no separator, no suffix) that is neither
+    a built-in model nor an existing file, which raises
+    :class:`~nseca.errors.FileFormatError` ("no such file, and not a built-in model")
+    listing the built-in names, so a misspelt built-in name does not read as a missing
+    file only.
+    """
+    if not isinstance(spec, (str, os.PathLike)):
+        raise ParameterError("model", spec, "a path to an .osim file or the name of a "
+                             f"built-in model ({', '.join(BUILTIN_MODELS)})",
+                             owner="resolve_model")
+    text = os.fspath(spec)
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    if _is_bare_name(text):
+        builtin = BUILTIN_MODELS.get(text)
+        if builtin is not None:
+            return builtin
+        if not Path(text).exists():
+            raise FileFormatError(text, "<file>", "no such file, and not a built-in model "
+                                  f"name (built-in models: {', '.join(BUILTIN_MODELS)})")
+    return Path(text)
+
+
+def missing_model_hint(path: str | os.PathLike[str]) -> str:
+    """A hint to add to "no such file" when ``path`` looks like a built-in model's file.
+
+    For a missing ``arm26.osim`` it is " (the built-in model is named 'arm26', without a
+    suffix)"; empty unless ``path``'s file name is a built-in model's name plus a suffix.
+    """
+    p = Path(path)
+    if p.stem in BUILTIN_MODELS and p.suffix:
+        return f" (the built-in model is named {p.stem!r}, without a suffix)"
+    return ""
+
+
+def _parse_bounded(p: Path, spath: str) -> ET.Element:
+    """Parse ``p`` as XML within :data:`MAX_OSIM_BYTES` and :data:`MAX_PARSE_SECONDS`."""
+    limit = MAX_OSIM_BYTES
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        raise FileFormatError(spath, "<file>", "no such file" + missing_model_hint(p)) from None
+    except OSError as exc:
+        raise FileFormatError(spath, "<file>", f"cannot be read ({exc.strerror or exc})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise FileFormatError(spath, "<file>", "is a directory, not an .osim file")
+
+    def too_big(size: str) -> FileFormatError:
+        return FileFormatError(spath, "<file>", f"is {size}, larger than the limit of "
+                               f"{limit} bytes ({limit / 2**20:g} MiB) for an .osim model; "
+                               "refused without reading it")
+
+    if st.st_size > limit:
+        raise too_big(f"{st.st_size} bytes ({st.st_size / 2**20:.1f} MiB)")
+    seconds = MAX_PARSE_SECONDS
+    parser = ET.XMLParser(target=ET.TreeBuilder())
+    t0 = time.perf_counter()
+    done = 0
+    chunk = _FIRST_CHUNK
+    try:
+        with open(p, "rb") as f:
+            while True:
+                data = f.read(min(chunk, limit + 1 - done))
+                if not data:
+                    break
+                done += len(data)
+                if done > limit:  # grew after stat, or not a regular file
+                    raise too_big(f"more than {limit} bytes")
+                parser.feed(data)
+                chunk = min(2 * chunk, _MAX_CHUNK)
+                if time.perf_counter() - t0 > seconds:
+                    raise FileFormatError(
+                        spath, "<file>", f"parsing took longer than the limit of {seconds:g} s "
+                        f"(stopped after {done} of {st.st_size} bytes); not an .osim model "
+                        "this reader accepts")
+            return parser.close()
+    except ET.ParseError as exc:
+        line, col = exc.position
+        raise FileFormatError(spath, f"XML at line {line}, column {col}",
+                              f"malformed or truncated XML ({exc})") from None
+    except IsADirectoryError:
+        raise FileFormatError(spath, "<file>", "is a directory, not an .osim file") from None
+    except OSError as exc:
+        raise FileFormatError(spath, "<file>", f"cannot be read ({exc.strerror or exc})") from None
+
+
 class OsimCompatibilityWarning(UserWarning):
     """A model file holds values OpenSim 4.6 would reject; they were kept, not changed."""
 
@@ -69,28 +209,19 @@ def _read_properties(path: str, el: ET.Element, where: str) -> dict[str, float]:
 
 
 def load_osim(path: str | os.PathLike[str]) -> dict[str, Muscle]:
-    """Every Thelen2003Muscle of the ``.osim`` model at ``path``, by name, in file order.
+    """Every Thelen2003Muscle of the ``.osim`` model ``path``, by name, in file order.
 
+    ``path`` is a file or the name of a built-in model (``"arm26"``; :func:`resolve_model`).
     Raises :class:`~nseca.errors.FileFormatError` (naming the file and the element) for a
-    missing, malformed or truncated file, a file that is not an OpenSim model, one with no
-    Thelen2003Muscle, a non-numeric property, or a property value outside its allowed
-    range. Values OpenSim 4.6 rejects are reported, not changed (see the module doc).
+    missing, malformed or truncated file, a file larger than :data:`MAX_OSIM_BYTES` or
+    slower to parse than :data:`MAX_PARSE_SECONDS`, a file that is not an OpenSim model,
+    one with no Thelen2003Muscle, a non-numeric property, or a property value outside its
+    allowed range. Values OpenSim 4.6 rejects are reported, not changed (see the module
+    doc).
     """
-    p = Path(path)
+    p = resolve_model(path)
     spath = str(p)
-    try:
-        tree = ET.parse(p)
-    except FileNotFoundError:
-        raise FileFormatError(spath, "<file>", "no such file") from None
-    except IsADirectoryError:
-        raise FileFormatError(spath, "<file>", "is a directory, not an .osim file") from None
-    except OSError as exc:
-        raise FileFormatError(spath, "<file>", f"cannot be read ({exc.strerror or exc})") from None
-    except ET.ParseError as exc:
-        line, col = exc.position
-        raise FileFormatError(spath, f"XML at line {line}, column {col}",
-                              f"malformed or truncated XML ({exc})") from None
-    root = tree.getroot()
+    root = _parse_bounded(p, spath)
     if root.tag != "OpenSimDocument":
         raise FileFormatError(spath, f"<{root.tag}>",
                               "not an OpenSim model: the root element must be OpenSimDocument")
