@@ -33,7 +33,8 @@ def register(subparsers) -> None:
         "--input: read an existing OpenSim .sto activation file or an nseca CSV. With "
         "neither: the built-in BIClong default (no OpenSim needed).")
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--osim", metavar="MODEL", help="OpenSim model (.osim) to analyse")
+    src.add_argument("--osim", metavar="MODEL", help="OpenSim model to analyse: an .osim "
+                     "file, or arm26 (the built-in copy of OpenSim's arm26 model)")
     src.add_argument("--input", metavar="FILE", help="existing activation file (.sto/.mot/.csv)")
     p.add_argument("--muscle", metavar="NAME",
                    help="muscle name (default BIClong with --osim; needed for a .sto with "

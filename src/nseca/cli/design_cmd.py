@@ -27,7 +27,7 @@ examples:
   nseca design BIClong --envelope table1 --out design.toml --plot figs/
   nseca design BIClong --range 0:0.03 --envelope k_max=10000,a_max=0.03,height_max=0.05
   nseca design BIClong --tradeoff --plot figs/
-  nseca design --all --osim arm26.osim --out designs/
+  nseca design --all --osim arm26 --out designs/
 
 --envelope is [realistic|table1][,KEY=VALUE...] in SI units, KEY one of k_min k_max a_min
 a_max b_min b_max c_min c_max c height_max max_deflection capacity. The size envelope is
@@ -47,7 +47,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("name", nargs="?", metavar="NAME",
                    help="muscle name (built-in arm26 muscle, or one in --osim)")
     p.add_argument("--all", action="store_true", help="design every muscle of the model")
-    p.add_argument("--osim", metavar="FILE", help="read the muscle(s) from this OpenSim model")
+    p.add_argument("--osim", metavar="FILE", help="read the muscle(s) from this OpenSim model "
+                   "(an .osim file, or arm26 for the built-in one)")
     p.add_argument("--range", dest="fit_range", metavar="LO:HI",
                    help="fit range of actuator extension in m (default: the arm26 motion, or "
                         "the documented fallback)")
@@ -57,7 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=METHODS, default="optimize",
                    help="optimize (default), l9 or tradeoff")
     p.add_argument("--tradeoff", action="store_true", help="same as --method tradeoff")
-    p.add_argument("--envelope", metavar="SPEC",
+    p.add_argument("--envelope", metavar="ENVELOPE",
                    help="design bounds for optimize/tradeoff, see below (l9 uses Table 1)")
     p.add_argument("--free-c", action="store_true",
                    help="also optimize c within [c_min, c_max] (default 0.005-0.02 m)")

@@ -24,7 +24,8 @@ def register(subparsers) -> None:
     p.add_argument("name", metavar="NAME",
                    help="muscle name: built-in arm26 (BIClong, BICshort, BRA, TRIlong, TRIlat, "
                    "TRImed) or one in --osim")
-    p.add_argument("--osim", metavar="FILE", help="read the muscle from this OpenSim .osim model")
+    p.add_argument("--osim", metavar="FILE", help="read the muscle from this OpenSim model "
+                   "(an .osim file, or arm26 for the built-in one)")
     p.add_argument("--points", type=int, default=27,
                    help=f"number of fiber lengths in the table, {MIN_POINTS} to {MAX_POINTS} "
                    "(default 27: step 0.05 l_opt)")
