@@ -21,7 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="nseca-report", metavar="DIR",
                    help="report folder (replaced whole at the end; default nseca-report)")
     p.add_argument("--muscle", default="BIClong", help="muscle name (default BIClong)")
-    p.add_argument("--osim", metavar="FILE", help="read the muscle from this OpenSim model")
+    p.add_argument("--osim", metavar="FILE", help="read the muscle from this OpenSim model "
+                   "(an .osim file, or arm26 for the built-in one)")
     p.add_argument("--profile", metavar="FILE", help="hardware profile TOML (default: paper's)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--workers", type=int, default=2, choices=(1, 2),
