@@ -53,6 +53,6 @@ def test_negative_seed_is_a_clean_error(capsys):
 
 
 def test_unknown_experiment_is_rejected(capsys):
-    with pytest.raises(SystemExit):
-        main(["experiment", "nope"])
-    assert "invalid choice" in capsys.readouterr().err
+    assert main(["experiment", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert "invalid choice" in err and err.count("\n") == 1

@@ -12,6 +12,7 @@ from nseca.cli import build_parser
 from nseca.cli.common import to_jsonable
 from nseca.errors import ParameterError
 from nseca.io.atomic import atomic_directory, atomic_write
+from nseca.io.outguard import MARKER
 
 
 def test_parser_has_help(capsys):
@@ -52,7 +53,7 @@ def test_atomic_directory_replaces_whole(tmp_path):
     with pytest.raises(KeyboardInterrupt), atomic_directory(target) as d:
         (d / "b.txt").write_text("2")
         raise KeyboardInterrupt
-    assert sorted(p.name for p in target.iterdir()) == ["a.txt"]
+    assert sorted(p.name for p in target.iterdir()) == [MARKER, "a.txt"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
 
 

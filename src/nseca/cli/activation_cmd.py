@@ -12,8 +12,15 @@ import argparse
 import sys
 from pathlib import Path
 
+from nseca.cli.args import add_force
 from nseca.cli.common import print_json, progress
 from nseca.errors import ParameterError
+from nseca.io.outguard import check_output
+
+#: Library field → the flag the user wrote.
+FLAGS = {"start_deg": "--from", "end_deg": "--to", "duration_s": "--duration",
+         "rate_hz": "--rate", "shape": "--shape", "coordinate": "--coordinate",
+         "muscle": "--muscle", "path": "--out"}
 
 #: argparse dest → flag, for the options that only make sense with --osim.
 _MOTION_ARGS = {"coordinate": "--coordinate", "start": "--from", "end": "--to",
@@ -55,22 +62,21 @@ def register(subparsers) -> None:
                    help="sampling rate of the motion [Hz] (default 50)")
     p.add_argument("--out", metavar="FILE", help="write the profile (.csv or .sto)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.set_defaults(func=run)
+    add_force(p)
+    p.set_defaults(func=run, flags=FLAGS)
 
 
-def _check_out(out: str | None) -> Path | None:
+def _check_out(out: str | None, force: bool) -> Path | None:
     if out is None:
         return None
     path = Path(out)
     if path.suffix.lower() not in (".csv", ".sto", ".mot"):
         raise ParameterError("--out", out, "a file name ending in .csv, .sto or .mot")
-    if path.is_dir():
-        raise ParameterError("--out", out, "a file, not a directory")
-    return path
+    return check_output(path, flag="--out", kind="file", force=force)
 
 
 def run(args: argparse.Namespace) -> int:
-    out = _check_out(args.out)
+    out = _check_out(args.out, args.force)
     fixes: list = []
     result: dict = {}
     if args.osim is None:

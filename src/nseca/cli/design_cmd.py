@@ -14,9 +14,18 @@ import math
 import os
 from pathlib import Path
 
+from nseca.cli.args import add_force, add_seed, int_in
 from nseca.cli.common import print_json, progress
 from nseca.errors import DomainError, ParameterError
-from nseca.io.atomic import atomic_directory
+from nseca.io.atomic import output_directory
+from nseca.io.outguard import check_output
+
+#: Multi-start counts worth running: each start is one SLSQP solve (≈ 0.1 s).
+STARTS = (1, 64)
+
+#: Library field → the flag the user wrote.
+FLAGS = {"n_starts": "--starts", "seed": "--seed", "sizes": "--sizes",
+         "get_muscle.name": "NAME"}
 
 METHODS = ("optimize", "l9", "tradeoff")
 
@@ -64,13 +73,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="also optimize c within [c_min, c_max] (default 0.005-0.02 m)")
     p.add_argument("--sizes", metavar="S1,S2,...",
                    help="envelope sizes in m for the trade-off (default 0.030-0.080 m)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the multi-start (default 0)")
-    p.add_argument("--starts", type=int, default=4, help="SLSQP starts (default 4)")
+    add_seed(p, "seed of the multi-start")
+    p.add_argument("--starts", type=int_in(*STARTS), default=4,
+                   help=f"SLSQP starts, {STARTS[0]} to {STARTS[1]} (default 4)")
     p.add_argument("--out", metavar="PATH",
                    help="write the design TOML here (with --all: a directory of NAME.toml)")
     p.add_argument("--plot", metavar="DIR", help="write the figures (PNG, SVG, CSV) here")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.set_defaults(func=run)
+    add_force(p)
+    p.set_defaults(func=run, flags=FLAGS)
 
 
 # -- input -------------------------------------------------------------------------------
@@ -122,11 +133,6 @@ def _sizes(text: str | None):
     if not sizes or any(not math.isfinite(s) or s <= 0 for s in sizes):
         raise ParameterError("sizes", text, "comma-separated positive lengths in m")
     return tuple(sorted(sizes))
-
-
-def _check_int(name: str, value: int, lo: int) -> None:
-    if value < lo:
-        raise ParameterError(name, value, f"an integer >= {lo}")
 
 
 # -- output ------------------------------------------------------------------------------
@@ -208,12 +214,8 @@ def _write_outputs(name: str, muscle, result, args, out_path: Path | None,
 
 
 def _new_directory(stack: contextlib.ExitStack, final: Path) -> Path:
-    """Where to write the files of directory ``final``: a temporary directory that becomes
-    ``final`` only when every file is written (if ``final`` does not exist yet), else
-    ``final`` itself (each file is still written atomically)."""
-    if final.exists():
-        return final
-    return stack.enter_context(atomic_directory(final))
+    """Where to write the files of directory ``final`` (:func:`output_directory`)."""
+    return stack.enter_context(output_directory(final))
 
 
 def _write_all(results: dict, muscles: dict, args) -> dict[str, dict]:
@@ -270,8 +272,6 @@ def run(args) -> int:
                                                   "evaluates Table 1's levels)")
     if args.sizes is not None and args.method != "tradeoff":
         raise ParameterError("--sizes", args.sizes, "omitted unless --method tradeoff")
-    _check_int("starts", args.starts, 1)
-    _check_int("seed", args.seed, 0)
     user_range = parse_range(args.fit_range) if args.fit_range is not None else None
     bounds = _bounds(args)
     if args.method == "tradeoff":
@@ -280,13 +280,10 @@ def run(args) -> int:
             raise ParameterError("--out", args.out, "not used with --method tradeoff "
                                                     "(use --plot for the table's CSV)")
     if args.out is not None:
-        out = Path(args.out)
-        if args.all and out.exists() and not out.is_dir():
-            raise ParameterError("--out", args.out, "a directory with --all (NAME.toml inside)")
-        if not args.all and out.is_dir():
-            raise ParameterError("--out", args.out, "a file path for the design TOML")
-    if args.plot is not None and Path(args.plot).exists() and not Path(args.plot).is_dir():
-        raise ParameterError("--plot", args.plot, "a directory for the figures")
+        check_output(args.out, flag="--out", kind="dir" if args.all else "file",
+                     force=args.force)
+    if args.plot is not None:
+        check_output(args.plot, flag="--plot", kind="dir", force=args.force)
     muscles = _muscles(args)
     ranges = {n: user_range or default_fit_range(m, args.target) for n, m in muscles.items()}
     if args.method == "optimize":  # detect an unreachable range before any work

@@ -11,11 +11,16 @@ import argparse
 import sys
 from pathlib import Path
 
+from nseca.cli.args import add_force, add_seed
 from nseca.cli.common import print_json
-from nseca.errors import ParameterError
+from nseca.errors import FileFormatError, ParameterError
 from nseca.sim.experiments import EXPERIMENTS
 
 NAMES = (*EXPERIMENTS, "table")
+#: The experiments that render a muscle (the virtual muscle).
+EMULATION = ("contraction", "isometric", "quick-release")
+
+FLAGS = {"seed": "--seed", "controller": "--controller", "activation": "--activation"}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -26,19 +31,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "contraction Fig. 14–15, isometric and quick-release; 'table' runs the force "
         "experiments for both controllers) on the imperfect plant: paper friction plus "
         "unmodelled Coulomb friction, noisy quantized sensors, the controller's spring "
-        "rate 5 %% off and its friction identified on the plant.")
+        "rate 5 % off and its friction identified on the plant.")
     p.add_argument("name", choices=NAMES, help="experiment")
     p.add_argument("--controller", choices=("paper", "improved"), default="paper",
                    help="controller configuration (default: paper)")
     p.add_argument("--profile", metavar="FILE", help="hardware profile (TOML)")
     p.add_argument("--design", metavar="FILE", help="design file (mechanism, muscle)")
-    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    add_seed(p, "sensor-noise seed")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--plot", metavar="DIR", help="write figure (PNG, SVG, CSV) and logs")
+    p.add_argument("--plot", metavar="DIR", help="write figure (PNG, SVG, CSV) and logs into "
+                   "this folder (new, or one nseca wrote)")
     p.add_argument("--activation", metavar="FILE",
                    help="activation profile for 'contraction' (CSV or OpenSim .sto with fiber "
                         "lengths; default: the built-in BIClong elbow 0°→90°→0° in 4 s)")
-    p.set_defaults(func=run)
+    add_force(p)
+    p.set_defaults(func=run, flags=FLAGS)
 
 
 def _print_text(name: str, result, rows) -> None:
@@ -59,15 +66,40 @@ def _print_text(name: str, result, rows) -> None:
         print(ComparisonTable(tuple(rows)).format())
 
 
+def _check_muscle(muscle: str, design: str | None) -> None:
+    """The virtual muscle must be able to render ``muscle`` (the design file's)."""
+    from nseca.emulation.hill import VirtualMuscle
+
+    try:
+        VirtualMuscle(muscle)
+    except ParameterError as exc:
+        if design is None:
+            raise
+        raise FileFormatError(design, "design.muscle",
+                              f"{muscle!r} cannot be emulated: must be {exc.allowed}") from None
+
+
 def run(args: argparse.Namespace) -> int:
+    from nseca.io.atomic import output_directory
+    from nseca.io.outguard import check_output
     from nseca.sim.experiments import run_experiment
     from nseca.sim.experiments.limits import run_limits
     from nseca.sim.experiments.setup import load_setup
     from nseca.sim.experiments.table import comparison_table, rows_for
 
-    if args.seed < 0:
-        raise ParameterError("--seed", args.seed, "an integer ≥ 0")
+    if args.plot is not None:
+        if args.name == "table":
+            raise ParameterError("--plot", args.plot, "omitted with 'table' (it has no figure)")
+        check_output(args.plot, flag="--plot", kind="dir", force=args.force)
+    if args.activation and args.name != "contraction":
+        raise ParameterError("--activation", args.activation, "given only with 'contraction'")
     setup = load_setup(args.profile, args.design, seed=args.seed)
+    if args.name in EMULATION:
+        _check_muscle(setup.muscle, args.design)
+    if args.activation:
+        from nseca.activation import load_profile
+
+        load_profile(args.activation)
     if args.name == "table":
         table = comparison_table(setup)
         if args.json:
@@ -75,8 +107,6 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(table.format())
         return 0
-    if args.activation and args.name != "contraction":
-        raise ParameterError("--activation", args.activation, "given only with 'contraction'")
     kw = {"activation": args.activation} if args.activation else {}
     result = run_experiment(args.name, setup, args.controller, **kw)
     rows = []
@@ -84,8 +114,11 @@ def run(args: argparse.Namespace) -> int:
         rows = rows_for(args.name, {args.controller: result}, setup, run_limits(setup))
     if args.plot:
         from nseca.report.fig_control import write_experiment_figure
-        paths = write_experiment_figure(args.name, result, Path(args.plot))
-        print(f"wrote {', '.join(str(p) for p in paths)}", file=sys.stderr)
+
+        with output_directory(args.plot) as tmp:
+            paths = write_experiment_figure(args.name, result, tmp)
+        names = ", ".join(p.name for p in paths)
+        print(f"wrote {Path(args.plot)}/: {names}", file=sys.stderr)
     if args.json:
         d = result.to_dict()
         if rows:

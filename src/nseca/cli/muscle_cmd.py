@@ -7,8 +7,10 @@ import sys
 import warnings
 from pathlib import Path
 
+from nseca.cli.args import add_force, int_in
 from nseca.cli.common import print_json
 from nseca.errors import ParameterError
+from nseca.io.outguard import check_output
 
 #: Allowed number of table rows (``--points``).
 MIN_POINTS, MAX_POINTS = 2, 10_001
@@ -26,25 +28,30 @@ def register(subparsers) -> None:
                    "TRImed) or one in --osim")
     p.add_argument("--osim", metavar="FILE", help="read the muscle from this OpenSim model "
                    "(an .osim file, or arm26 for the built-in one)")
-    p.add_argument("--points", type=int, default=27,
+    p.add_argument("--points", type=int_in(MIN_POINTS, MAX_POINTS), default=27,
                    help=f"number of fiber lengths in the table, {MIN_POINTS} to {MAX_POINTS} "
                    "(default 27: step 0.05 l_opt)")
     p.add_argument("--json", action="store_true", help="print the same fields as JSON")
-    p.add_argument("--plot", metavar="FILE.png", help="write the Fig. 2 plot to this PNG file")
-    p.set_defaults(func=run)
+    p.add_argument("--plot", metavar="FILE.png", help="write the Fig. 2 plot to this PNG file "
+                   "(new, or one nseca wrote)")
+    add_force(p)
+    p.set_defaults(func=run, flags={"get_muscle.name": "NAME"})
 
 
 def _muscle(args: argparse.Namespace):
-    from nseca.muscle import get_muscle, load_osim
+    from nseca.muscle import ARM26_MUSCLES, get_muscle, load_osim
 
     if args.osim is None:
+        if args.name not in ARM26_MUSCLES:
+            raise ParameterError("NAME", args.name, f"one of the built-in muscles "
+                                 f"{', '.join(ARM26_MUSCLES)} (or a muscle of --osim FILE)")
         return get_muscle(args.name)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         muscles = load_osim(args.osim)
     if not args.json:
         for w in caught:
-            print(f"nseca muscle: warning: {w.message}", file=sys.stderr)
+            print(f"nseca muscle: note: {' '.join(str(w.message).split())}", file=sys.stderr)
     if args.name not in muscles:
         raise ParameterError("NAME", args.name, f"one of the muscles in {args.osim}: "
                              f"{', '.join(muscles)}")
@@ -55,13 +62,11 @@ def run(args: argparse.Namespace) -> int:
     """Print the table (or JSON) and optionally write the plot."""
     from nseca.muscle.composition import force_composition
 
-    if not MIN_POINTS <= args.points <= MAX_POINTS:
-        raise ParameterError("--points", args.points,
-                             f"an integer in [{MIN_POINTS}, {MAX_POINTS}]")
     if args.plot is not None:
         target = Path(args.plot)
-        if target.suffix.lower() != ".png" or target.is_dir():
+        if target.suffix.lower() != ".png":
             raise ParameterError("--plot", args.plot, "a file path ending in .png")
+        check_output(target, flag="--plot", kind="file", force=args.force)
     m = _muscle(args)
     comp = force_composition(m, points=args.points)
     plot = None

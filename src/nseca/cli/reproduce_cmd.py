@@ -5,7 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 
+from nseca.cli.args import add_force, add_seed
 from nseca.cli.common import print_json
+
+#: Library field → the flag the user wrote (for error messages).
+FLAGS = {"muscle": "--muscle", "get_muscle.name": "--muscle", "seed": "--seed",
+         "out": "--out", "workers": "--workers"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,19 +21,23 @@ def register(sub: argparse._SubParsersAction) -> None:
         "design (Fig. 6, 13), friction (Fig. 9–10), step (Fig. 11), sine (Fig. 12), passive "
         "(Fig. 13), contraction (Fig. 14–15), isometric and quick-release — and write "
         "DIR/index.html, DIR/summary.json and every figure as PNG, SVG and CSV. The report "
-        "is built in a temporary folder and moved into place at the end.",
+        "is built in a temporary folder and moved into place at the end. --out must be a new "
+        "folder or a report nseca wrote; if a stage fails, an existing report is kept and "
+        "the new one is written beside it.",
     )
     p.add_argument("--out", default="nseca-report", metavar="DIR",
-                   help="report folder (replaced whole at the end; default nseca-report)")
+                   help="report folder (new, or an nseca report: replaced whole at the end; "
+                   "default nseca-report)")
     p.add_argument("--muscle", default="BIClong", help="muscle name (default BIClong)")
     p.add_argument("--osim", metavar="FILE", help="read the muscle from this OpenSim model "
                    "(an .osim file, or arm26 for the built-in one)")
     p.add_argument("--profile", metavar="FILE", help="hardware profile TOML (default: paper's)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    add_seed(p)
     p.add_argument("--workers", type=int, default=2, choices=(1, 2),
                    help="processes to run the stages in (default 2; the numbers are the same)")
     p.add_argument("--json", action="store_true", help="print summary.json's content")
-    p.set_defaults(func=run)
+    add_force(p)
+    p.set_defaults(func=run, flags=FLAGS)
 
 
 def _print_table(table: list[dict]) -> None:
@@ -48,9 +57,13 @@ def _print_table(table: list[dict]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nseca.report.reproduce import reproduce
+    from nseca.io.outguard import check_output
+    from nseca.report.reproduce import check_inputs, reproduce
     from nseca.report.stages import STAGES
 
+    # every check before the first stage (reproduce repeats them; they are cheap)
+    check_inputs(muscle=args.muscle, osim=args.osim, profile=args.profile, seed=args.seed)
+    check_output(args.out, flag="--out", kind="dir", force=args.force)
     bar = None
     if not args.json and sys.stderr.isatty():
         from tqdm import tqdm
@@ -65,16 +78,20 @@ def run(args: argparse.Namespace) -> int:
             print(f"[{res.status:>6}] {res.title} ({res.seconds:.1f} s)", file=sys.stderr)
 
     result = reproduce(args.out, muscle=args.muscle, osim=args.osim, profile=args.profile,
-                       seed=args.seed, on_stage=on_stage,
-                       workers=args.workers)
+                       seed=args.seed, on_stage=on_stage, workers=args.workers,
+                       force=args.force)
     if bar is not None:
         bar.close()
     if args.json:
         print_json(result.summary)
     else:
         _print_table(result.table)
-        print(f"\nreport: {args.out}/index.html  ({result.seconds:.1f} s)")
+        print(f"\nreport: {result.out}/index.html  ({result.seconds:.1f} s)")
         for s in result.stages:
             if s.status != "ok":
                 print(f"stage {s.name} FAILED: {s.error}")
+    if result.kept_beside is not None:
+        print(f"nseca reproduce: {len(result.failed)} stage(s) failed; the report at "
+              f"{result.kept_beside} was kept and the new one written to {result.out}",
+              file=sys.stderr)
     return 1 if result.failed else 0

@@ -11,11 +11,19 @@
 from __future__ import annotations
 
 import argparse
-import math
-from pathlib import Path
 
+from nseca.cli.args import add_force, add_seed, float_in
 from nseca.cli.common import print_json
-from nseca.errors import ParameterError
+from nseca.io.outguard import check_output
+
+#: Plausible ranges of the run's options (docs/plausibility.md): at most ten minutes of
+#: simulated time (600 000 control periods; memory is checked too), a preload within the
+#: BSLS-1's range, and a reel-in shorter than the 50 mm spring sensor's stroke.
+DURATION_S = (0.2, 600.0)
+PRELOAD_N = (0.0, 196.0)
+STEP_MM = (-40.0, 40.0)
+
+FLAGS = {"duration": "--duration", "seed": "--seed", "initial_tension": "--preload"}
 
 
 def register(subparsers) -> None:
@@ -29,25 +37,32 @@ def register(subparsers) -> None:
                    "paper's parts)")
     p.add_argument("--write-profile", metavar="FILE.toml",
                    help="write the profile with units and reasons, then exit")
-    p.add_argument("--duration", type=float, default=2.0, help="simulated time in s "
-                   "(default 2)")
-    p.add_argument("--preload", type=float, default=0.6, help="initial tension in N "
+    p.add_argument("--duration", type=float_in(*DURATION_S, "s"), default=2.0,
+                   help=f"simulated time in s, {DURATION_S[0]:g} to {DURATION_S[1]:g} (default 2)")
+    p.add_argument("--preload", type=float_in(*PRELOAD_N, "N"), default=0.6,
+                   help=f"initial tension in N, {PRELOAD_N[0]:g} to {PRELOAD_N[1]:g} "
                    "(default 0.6, the paper's)")
-    p.add_argument("--step-mm", type=float, default=16.0,
-                   help="cable the motor reels in at 0.17 s, in mm (default 16)")
-    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    p.add_argument("--step-mm", type=float_in(*STEP_MM, "mm"), default=16.0,
+                   help=f"cable the motor reels in at 0.17 s, in mm, {STEP_MM[0]:g} to "
+                   f"{STEP_MM[1]:g} (default 16)")
+    add_seed(p, "sensor-noise seed")
     p.add_argument("--csv", metavar="FILE.csv", help="write the run log (lossless CSV)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.set_defaults(func=run)
+    add_force(p)
+    p.set_defaults(func=run, flags=FLAGS)
 
 
-def _check_output_path(option: str, path: str | None) -> None:
-    """An output file must go into an existing directory and not be a directory."""
+def _check_output_path(option: str, path: str | None, force: bool) -> None:
+    """An output file: new or written by nseca (or ``--force``), in an existing folder."""
     if path is None:
         return
-    p = Path(path)
-    if p.is_dir() or not p.parent.is_dir():
-        raise ParameterError(option, path, "a file path in an existing directory")
+    check_output(path, flag=option, kind="file", force=force)
+    from pathlib import Path
+
+    if not Path(path).expanduser().resolve().parent.is_dir():
+        from nseca.errors import ParameterError
+
+        raise ParameterError(option, path, "a file path in an existing folder")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -61,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     from nseca.sim.engine import simulate
 
     for opt, path in (("--write-profile", args.write_profile), ("--csv", args.csv)):
-        _check_output_path(opt, path)  # before any work: a bad path fails fast
+        _check_output_path(opt, path, args.force)  # before any work: a bad path fails fast
     prof = HardwareProfile.load(args.profile) if args.profile else HardwareProfile.default()
     if args.write_profile:
         prof.save(args.write_profile)
@@ -70,11 +85,6 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(f"wrote {args.write_profile}")
         return 0
-    for name, value, lo in (("--duration", args.duration, 0.2), ("--preload", args.preload, 0.0)):
-        if not (math.isfinite(value) and value >= lo):
-            raise ParameterError(name, value, f"finite and ≥ {lo}")
-    if not (math.isfinite(args.step_mm) and abs(args.step_mm) <= 40.0):
-        raise ParameterError("--step-mm", args.step_mm, "finite, |step| ≤ 40 mm")
     plant = Plant(prof)
     kp, ki, kd = gains_for_bandwidth(prof.motor_inertia_total, prof.motor.torque_constant, 30.0)
     n = round(args.duration / prof.control_period) + 1

@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 
 from nseca.io.atomic import atomic_write
+from nseca.io.outguard import png_metadata
 from nseca.muscle.composition import ForceComposition, force_composition
 from nseca.muscle.model import Muscle
 from nseca.report.figures import FigureFiles, save_figure
@@ -44,7 +45,7 @@ def plot_force_composition(muscle: Muscle | ForceComposition, path: str | os.Pat
     fig = _draw(_composition(muscle, points))
     target = Path(path)
     with atomic_write(target, "wb") as fh:
-        fig.savefig(fh, format="png", dpi=dpi)
+        fig.savefig(fh, format="png", dpi=dpi, metadata=png_metadata())
     return target
 
 

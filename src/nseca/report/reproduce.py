@@ -16,8 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from nseca import __version__
-from nseca.io.atomic import atomic_directory, atomic_write
+from nseca.errors import ParameterError
+from nseca.io.atomic import StagedDirectory, atomic_write, beside
 from nseca.io.jsonout import to_jsonable
+from nseca.io.outguard import check_output, output_lock
 from nseca.report.html import build_index
 from nseca.report.pipeline import Context, Stage, StageResult, run_stages
 
@@ -32,6 +34,10 @@ class ReproduceResult:
     seconds: float
     settings: dict[str, Any] = field(default_factory=dict)
     summary: dict[str, Any] = field(default_factory=dict)
+
+    #: When a stage failed and an earlier report was at the requested path, the new report
+    #: was kept beside it (``out``) and ``kept_beside`` names the requested path.
+    kept_beside: Path | None = None
 
     @property
     def failed(self) -> list[str]:
@@ -85,20 +91,33 @@ def _run_lane(names: list[str], ctx_args: dict[str, Any], outdir: Path,
                       on_done=queue.put)
 
 
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which stops them (no traceback from a child)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, workers: int,
                   on_stage: Callable[[StageResult], None] | None) -> list[StageResult]:
-    """The built-in stages in up to two processes; results in ``names``' order."""
+    """The built-in stages in up to two processes; results in ``names``' order.
+
+    On Ctrl-C (or any error) in the parent the worker processes are terminated at once.
+    """
     import multiprocessing as mp
     import queue as queue_mod
-    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing.managers import SyncManager
 
     lanes = _lanes(names, workers)
     ctx = mp.get_context("spawn")
-    with ctx.Manager() as manager, ProcessPoolExecutor(len(lanes), mp_context=ctx) as pool:
+    manager = SyncManager(ctx=ctx)
+    manager.start(_ignore_sigint)
+    pool = ctx.Pool(len(lanes), initializer=_ignore_sigint)
+    try:
         q = manager.Queue()
-        futures = [pool.submit(_run_lane, lane, ctx_args, outdir, q) for lane in lanes]
+        jobs = [pool.apply_async(_run_lane, (lane, ctx_args, outdir, q)) for lane in lanes]
         pending = len(names)
-        while pending and not all(f.done() for f in futures):
+        while pending and not all(j.ready() for j in jobs):
             try:
                 res = q.get(timeout=0.2)
             except queue_mod.Empty:
@@ -106,14 +125,59 @@ def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, work
             pending -= 1
             if on_stage is not None:
                 on_stage(res)
-        results = [r for f in futures for r in f.result()]
+        results = [r for j in jobs for r in j.get()]
         while pending:  # stages that finished after the last look at the queue
             res = q.get()
             pending -= 1
             if on_stage is not None:
                 on_stage(res)
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
+        manager.shutdown()
     order = {n: i for i, n in enumerate(names)}
     return sorted(results, key=lambda r: order[r.name])
+
+
+def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | None,
+                 seed: int) -> None:
+    """Everything a reproduction needs, checked before the first stage.
+
+    The seed; the model file and the muscle in it (or the built-in library); the hardware
+    profile file; the default experiment plant on that profile (the spring sensor covers
+    the mechanism's travel, RK4 is stable at the profile's step); the muscle's support by
+    the virtual-muscle stages. Raises the error of the first problem found; its field is
+    the argument's name (``muscle``, ``seed``, ``osim``, ``profile``).
+    """
+    from nseca.cli.args import SEED_MAX
+    from nseca.emulation.hill import VirtualMuscle
+    from nseca.sim.experiments.setup import load_setup
+
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
+        raise ParameterError("seed", seed, f"an integer in [0, {SEED_MAX}]")
+    m = _resolve_muscle(muscle, osim)
+    load_setup(profile=str(profile) if profile else None, seed=seed).check()
+    try:
+        VirtualMuscle(m)
+    except ParameterError as exc:
+        raise ParameterError("muscle", muscle, f"{exc.allowed} for the virtual-muscle "
+                             "stages (contraction, isometric, quick-release)") from None
+
+
+def _resolve_muscle(muscle: str, osim: str | Path | None):
+    from nseca.muscle import ARM26_MUSCLES, get_muscle, load_osim
+
+    if osim is None:
+        if muscle not in ARM26_MUSCLES:
+            raise ParameterError("muscle", muscle, f"one of the built-in muscles "
+                                 f"{', '.join(ARM26_MUSCLES)} (or a muscle of --osim)")
+        return get_muscle(muscle)
+    muscles = load_osim(osim)
+    if muscle not in muscles:
+        raise ParameterError("muscle", muscle, f"one of the muscles in {osim}: "
+                             f"{', '.join(muscles)}")
+    return muscles[muscle]
 
 
 def reproduce(
@@ -126,18 +190,35 @@ def reproduce(
     stages: Sequence[Stage] | None = None,
     on_stage: Callable[[StageResult], None] | None = None,
     workers: int = 2,
+    force: bool = False,
 ) -> ReproduceResult:
     """Run every stage and write the report to ``out`` (replaced whole at the end).
+
+    Before any stage: the inputs are checked (:func:`check_inputs`), ``out`` must be new or
+    a report nseca wrote (:func:`nseca.io.outguard.check_output`; ``force`` allows any
+    folder but the protected ones), and no other run may be writing ``out`` (a lock). The
+    report is built in a temporary folder beside ``out``; if a stage failed and ``out``
+    holds an earlier report, the new one is kept beside it (``out.failed-<time>``,
+    :attr:`ReproduceResult.out`) and the earlier one is left as it was.
 
     The built-in stages run in ``workers`` processes (1 or 2: the machine nseca targets
     has two cores); custom ``stages`` always run in this process, in order.
     """
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 2:
+        raise ParameterError("workers", workers, "1 or 2")
+    check_inputs(muscle=muscle, osim=osim, profile=profile, seed=seed)
+    out = check_output(out, flag="out", kind="dir", force=force)
+    with output_lock(out, flag="--out"):
+        return _reproduce(out, muscle=muscle, osim=osim, profile=profile, seed=seed,
+                          stages=stages, on_stage=on_stage, workers=workers)
+
+
+def _reproduce(out: Path, *, muscle: str, osim: str | Path | None,
+               profile: str | Path | None, seed: int, stages: Sequence[Stage] | None,
+               on_stage: Callable[[StageResult], None] | None,
+               workers: int) -> ReproduceResult:
     from nseca.report.stages import STAGES, paper_table
 
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        from nseca.errors import ParameterError
-
-        raise ParameterError("workers", workers, "an integer ≥ 1")
     builtin = stages is None
     stages = list(STAGES if stages is None else stages)
     ctx_args = {"muscle": muscle, "osim": Path(osim) if osim else None,
@@ -146,9 +227,10 @@ def reproduce(
     settings = {"muscle": muscle, "osim": str(osim) if osim else None,
                 "profile": str(profile) if profile else None, "seed": seed,
                 "workers": workers if builtin else 1}
-    out = Path(out)
     t0 = time.perf_counter()
-    with atomic_directory(out) as tmp:
+    staged = StagedDirectory(out)
+    tmp = staged.path
+    try:
         if builtin and workers > 1:
             results = _run_parallel([s.name for s in stages], ctx_args, tmp, workers,
                                     on_stage)
@@ -158,7 +240,9 @@ def reproduce(
         seconds = time.perf_counter() - t0
         result = ReproduceResult(tmp, results, table, seconds, settings)
         summary = _relative(to_jsonable(result.to_dict()), tmp)
-        summary["out"] = str(out)
+        kept = bool(result.failed) and out.exists()  # never replace a report with a failed one
+        dest = beside(out, "failed") if kept else out
+        summary["out"] = str(dest)
         with atomic_write(tmp / "summary.json") as fh:
             json.dump(summary, fh, indent=2, allow_nan=False)
         page = build_index(
@@ -173,6 +257,10 @@ def reproduce(
         )
         with atomic_write(tmp / "index.html") as fh:
             fh.write(page)
-    result.out = out
+        result.kept_beside = out if kept else None
+        result.out = staged.commit(dest)
+    except BaseException:
+        staged.discard()
+        raise
     result.summary = summary
     return result

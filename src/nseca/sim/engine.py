@@ -47,6 +47,7 @@ from nseca.actuator.stepper import PlantStepper, plant_timing
 from nseca.control.pid import CompiledController
 from nseca.errors import DomainError, ParameterError
 from nseca.interface import Controller
+from nseca.sim.memory import check_run_memory
 from nseca.sim.runlog import RunLog
 
 MEAS_COLUMNS = ("meas_spring_deflection", "meas_motor_angle", "meas_motor_current",
@@ -112,6 +113,13 @@ def _log_buffers(n_rows: int, n_diag: int) -> tuple[np.ndarray, ...]:
             np.zeros((n_rows, 2 + n_diag)), np.zeros(n_rows), np.zeros(n_rows))
 
 
+def _row_bytes(n_diag: int) -> int:
+    """Bytes per logged tick, counted generously: the loop's buffers, the stepper's
+    per-tick noise and trajectory tables, the RunLog's columns and their derived copies."""
+    loop = kn.NY + kn.NMEAS + 2 + n_diag + 2
+    return 8 * (3 * loop + 64)
+
+
 def _diag_names(controller: Any) -> tuple[str, ...]:
     names = getattr(controller, "output_names", None)
     if names is None:
@@ -153,17 +161,19 @@ def simulate(plant: Plant, controller: Controller, duration: float, *,
     n_ticks = round(duration / dt_)
     if n_ticks < 1:
         raise ParameterError("duration", duration, f"≥ one control period ({dt_} s)")
-    plant.check_load(n_ticks * dt_)
     if not isinstance(controller, Controller):
         raise ParameterError("controller", controller,
                              "an object with reset(sample) and step(sample) (Controller)")
+    diag = _diag_names(controller)
+    check_run_memory(n_ticks + 1, _row_bytes(len(diag)), field="duration", value=duration,
+                     per_unit=1.0 / dt_, unit="s")
+    plant.check_load(n_ticks * dt_)
     use_compiled = isinstance(controller, CompiledController) if compiled is None else compiled
     if use_compiled and not isinstance(controller, CompiledController):
         raise ParameterError("compiled", compiled, "False for a non-compiled controller")
     stepper = PlantStepper(plant, dt=dt_, substeps=n_sub, initial_tension=initial_tension,
                            state=initial_state, seed=seed, duration_hint=n_ticks * dt_)
     stepper._ensure(n_ticks + 1)
-    diag = _diag_names(controller)
     log_y, log_meas, log_out, log_iref, log_x = _log_buffers(n_ticks + 1, len(diag))
     wall0 = time.perf_counter()
     if use_compiled:

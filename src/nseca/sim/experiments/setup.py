@@ -32,7 +32,7 @@ from nseca.control.force import ForceController, ForceGains
 from nseca.control.model import ControllerModel
 from nseca.control.reference import build_table, isometric_length_reference, shape_reference
 from nseca.control.safety import SafetyLimits
-from nseca.errors import ParameterError
+from nseca.errors import FileFormatError, ParameterError
 from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
 
 CONTROLLERS = ("paper", "improved")
@@ -111,6 +111,24 @@ class ExperimentSetup:
         h.update(repr((self.spring_rate_error, int(self.seed))).encode())
         return h.hexdigest()[:16]
 
+    def check(self) -> ExperimentSetup:
+        """Raise before any run if this plant cannot be simulated: the spring sensor must
+        cover the mechanism's travel and RK4 must be stable at the profile's plant step
+        (the error says how many substeps would be). Returns ``self``."""
+        plant = self.plant()
+        try:
+            plant.check_step(self.profile.plant_step)
+        except ParameterError:
+            h = self.profile.plant_step
+            worst = max(plant.fastest_modes(), key=lambda m: m.amplification(h))
+            m = self.mechanism
+            raise ParameterError(
+                "mcu.plant_substeps", self.profile.mcu.plant_substeps,
+                f"≥ {plant.stable_substeps()} for the mechanism (k = {m.k:g} N/m, a = {m.a:g} m, "
+                f"b = {m.b:g} m): RK4 needs a plant step ≤ {plant.max_stable_step() * 1e3:.3g} "
+                f"ms, limiting mode {worst.name}") from None
+        return self
+
     def plant(self, load: Load | None = None) -> Plant:
         """The true (imperfect) plant with ``load`` (default: the cable end fixed at 0)."""
         return Plant(self.profile, self.mechanism, self.true_friction, load)
@@ -163,7 +181,10 @@ class ExperimentSetup:
 
 def load_setup(profile: str | None = None, design: str | None = None, seed: int = 0,
                spring_rate_error: float = 0.05) -> ExperimentSetup:
-    """An :class:`ExperimentSetup` from optional profile (TOML) and design files."""
+    """An :class:`ExperimentSetup` from optional profile (TOML) and design files, checked
+    (:meth:`ExperimentSetup.check`) before it is returned: a design the profile's spring
+    sensor cannot read, or a plant RK4 cannot step at the profile's rate, is a
+    :class:`~nseca.errors.FileFormatError` naming the file and the field to change."""
     prof = HardwareProfile.default() if profile is None else HardwareProfile.load(profile)
     muscle = "BIClong"
     if design is None:
@@ -173,8 +194,28 @@ def load_setup(profile: str | None = None, design: str | None = None, seed: int 
 
         d = load_design(design)
         mech, muscle = d.mechanism, d.muscle
-    return ExperimentSetup(profile=prof, mechanism=mech, seed=seed,
-                           spring_rate_error=spring_rate_error, muscle=muscle)
+    setup = ExperimentSetup(profile=prof, mechanism=mech, seed=seed,
+                            spring_rate_error=spring_rate_error, muscle=muscle)
+    try:
+        return setup.check()
+    except ParameterError as exc:
+        src_profile = profile if profile is not None else "the default hardware profile"
+        if exc.field == "spring_sensor.stroke":
+            sensor = prof.spring_sensor
+            where = design if design is not None else src_profile
+            raise FileFormatError(
+                where, "mechanism.b" if design is not None else "spring_sensor.stroke",
+                f"b = {mech.b:g} m plus the sensor offset {sensor.offset:g} m exceeds the "
+                f"spring sensor's stroke spring_sensor.stroke = {sensor.stroke:g} m of "
+                f"{src_profile}: the sensor must cover the spring's travel (use a design "
+                "with a smaller b or a profile with a longer sensor)") from None
+        if exc.field == "mcu.plant_substeps":
+            raise FileFormatError(
+                src_profile, "mcu.plant_substeps",
+                f"{exc.value} is too few for "
+                f"{'the design ' + str(design) if design else 'the default mechanism'}: "
+                f"must be {exc.allowed}") from None
+        raise
 
 
 def command_series(duration: float, dt: float, t_step: float, f0: float, f1: float

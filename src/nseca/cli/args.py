@@ -1,0 +1,73 @@
+"""Argument types with plausibility ranges, and the options every writing command shares.
+
+Each type is an ``argparse`` ``type=`` callable: a value outside its range is refused by
+argparse before the command runs, with one line naming the flag, the value and the range
+(``nseca simulate: error: argument --seed: -1 is not allowed: must be an integer in
+[0, 4294967295]``). The ranges are listed in docs/plausibility.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+
+#: Seeds are NumPy SeedSequence entropy: a non-negative integer; 32 bits is plenty.
+SEED_MAX = 2**32 - 1
+
+
+def _bracket(lo: float, hi: float, unit: str) -> str:
+    u = f" {unit}" if unit else ""
+    return f"[{lo:g}, {hi:g}]{u}"
+
+
+def int_in(lo: int, hi: int, what: str = "an integer") -> Callable[[str], int]:
+    """An integer in ``[lo, hi]``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text, 10)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not allowed: must be {what} in [{lo}, {hi}]") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(
+                f"{value} is not allowed: must be {what} in [{lo}, {hi}]")
+        return value
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def float_in(lo: float, hi: float, unit: str = "") -> Callable[[str], float]:
+    """A finite number in ``[lo, hi]`` (in ``unit``)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not allowed: must be a number in {_bracket(lo, hi, unit)}")
+        return value
+
+    parse.__name__ = "number"
+    return parse
+
+
+#: ``--seed``: a non-negative integer.
+seed = int_in(0, SEED_MAX)
+
+
+def add_seed(p: argparse.ArgumentParser, help_: str = "random seed") -> None:
+    """``--seed N`` (default 0)."""
+    p.add_argument("--seed", type=seed, default=0, metavar="N",
+                   help=f"{help_}, an integer in [0, {SEED_MAX}] (default 0)")
+
+
+def add_force(p: argparse.ArgumentParser) -> None:
+    """``--force``: allow replacing an existing output that nseca did not write."""
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing output path nseca did not write (never the "
+                   "current directory, its parents, home or /)")
