@@ -1,7 +1,8 @@
 """Activation profiles without OpenSim: the built-in default, files, validation, stroke.
 
-References: the paper/SPEC numbers for BIClong in arm26 (fiber ≈ 0.149 m at elbow 0°),
-closed-form motion profiles, and the files' own contents on round trips.
+References: the paper's numbers for BIClong in arm26 (docs/conventions.md, "BIClong":
+fiber ≈ 0.149 m at elbow 0°), closed-form motion profiles, and the files' own contents on
+round trips.
 """
 
 from __future__ import annotations
@@ -64,10 +65,11 @@ def test_default_profile_matches_the_paper_motion():
     assert p.coordinate[-1] == pytest.approx(0.0, abs=1e-9)
     assert p.coordinate.max() == pytest.approx(90.0, abs=1e-9)
     assert p.time[np.argmax(p.coordinate)] == pytest.approx(2.0, abs=1e-9)
-    # SPEC: BIClong's fiber is about 0.149 m at elbow 0° (arm hanging). OpenSim gives
-    # 0.1486 m at the floor activation 0.01 and 0.1484 m at the profile's 0.03: 1 mm.
+    # docs/conventions.md, "BIClong": the fiber is about 0.149 m at elbow 0° (arm hanging).
+    # OpenSim gives 0.1486 m at the floor activation 0.01 and 0.1484 m at the profile's
+    # 0.03: 1 mm.
     assert p.fiber_length[0] == pytest.approx(0.149, abs=1e-3)
-    # SPEC: about 0.100 m at 90°; that is at activation 0.01 (OpenSim: 0.1006 m). With
+    # Same section: about 0.100 m at 90°; that is at activation 0.01 (OpenSim: 0.1006 m). With
     # the SO activation ≈ 0.23 at 90° the tendon stretches and the fiber is 0.0966 m, so
     # allow 5 mm here (the exact value is checked against OpenSim in the regeneration test).
     assert p.fiber_length[np.argmax(p.coordinate)] == pytest.approx(0.100, abs=5e-3)

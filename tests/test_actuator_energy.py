@@ -10,8 +10,8 @@ NumPy from the profile and the mechanism's closed forms (Eq. 14), so that
   in the back-EMF, the motor torque, the cable kinematics or the pulley force would
   break it;
 * over closed-loop runs, input − output − losses − ΔE_independent closes within 0.1 %
-  of the input (SPEC), and the work on the load agrees with the trapezoid of the
-  logged −F·v_end.
+  of the input (docs/conventions.md, "Tolerances"), and the work on the load agrees with
+  the trapezoid of the logged −F·v_end.
 """
 
 from __future__ import annotations
@@ -106,7 +106,8 @@ def test_closed_loop_balance_with_independent_stored_energy_and_work():
     out = log["w_out"][-1] - log["w_out"][0]
     loss = sum(log[c][-1] - log[c][0] for c in LOSSES)
     assert e_in > 0.5 and out < 0 and loss > 0  # a real flow, the load did work too
-    assert abs(e_in - out - loss - (e[-1] - e[0])) < 1e-3 * e_in  # SPEC: 0.1 % of input
+    # 0.1 % of the input (docs/conventions.md, "Tolerances")
+    assert abs(e_in - out - loss - (e[-1] - e[0])) < 1e-3 * e_in
     # work on the load: trapezoid of the logged −F·v_end (smooth, 1 kHz samples of a
     # 0.7 Hz motion; tension rate ≤ 40 N/s → O(dt²) error ≈ 1e-6 J): 1e-4 relative
     p_out = -log["tension"] * log["v_end"]

@@ -34,8 +34,8 @@ def test_slow_pull_with_motor_held_reproduces_static_curve():
     # Motor held by its position loop (encoder steps move the cable by 4.7e-8 m, i.e.
     # < 0.01 N), frictionless plant, the end pulled slowly (1.5 mm/s) to 90 % of the
     # stroke (97 %): the end force must follow F_c(Δl) of the mechanism in series with the cable,
-    # F = F_c(Δl) with Δl = x − F/k_c, within 0.1 % of the peak tension (SPEC tolerance;
-    # the guide-rod damping adds c_p·ξ'/C ≈ 0.02 N).
+    # F = F_c(Δl) with Δl = x − F/k_c, within 0.1 % of the peak tension
+    # (docs/conventions.md, "Tolerances"; the guide-rod damping adds c_p·ξ'/C ≈ 0.02 N).
     base = Plant(FRICTIONLESS, friction=None)
     m = base.mechanism
     x_max = 0.97 * m.stroke

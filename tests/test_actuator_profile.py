@@ -23,7 +23,8 @@ def test_default_is_the_papers_parts():
     assert p.reducer.ratio == 100.0  # paper §3.1
     assert p.wheel.radius == 0.003  # 6 mm diameter
     assert p.driver.supply_voltage == 24.0
-    assert p.motor.rated_torque == pytest.approx(27.28e-3)  # SPEC erratum: mN·m
+    # mN·m, not N·m: docs/conventions.md, "Erratum: rated torque"
+    assert p.motor.rated_torque == pytest.approx(27.28e-3)
     assert p.spring_sensor.stroke == 0.05 and p.spring_sensor.linearity == 0.001  # KSF50
     assert p.tension_sensor.range == pytest.approx(20 * 9.80665)  # BSLS-1 ±20 kg
     assert p.tension_sensor.precision == 0.0003
@@ -122,16 +123,17 @@ def test_speed_limits_closed_form():
     assert max_motor_speed(p) == pytest.approx(w, rel=1e-12)
     assert p.no_load_speed == pytest.approx(w, rel=1e-12)
     assert max_cable_speed(p) == pytest.approx(w * 0.003 / 100, rel=1e-12)
-    # the paper's motor class: ≥ 8000 rpm no-load (SPEC "Physical limits")
+    # the paper's motor class: ≥ 8000 rpm no-load (docs/conventions.md, "Physical limits")
     assert w * 60 / (2 * math.pi) > 8000
 
 
 @pytest.mark.parametrize("mech", [TriangularSpringMechanism.paper_group7(),
                                   TriangularSpringMechanism.paper_stated()])
 def test_paper_step_is_physically_possible(mech):
-    # SPEC: 0.6 → 20 N needs ≈ 9–17 mm of cable (mechanism extension, depending on the
-    # mechanism), and the paper reached 20 N 0.65 s after the command: the profile
-    # must allow that (bound < 0.65 s), with or without the paper's friction.
+    # docs/conventions.md, "Physical limits": 0.6 → 20 N needs ≈ 9–17 mm of cable
+    # (mechanism extension, depending on the mechanism), and the paper reached 20 N 0.65 s
+    # after the command: the profile must allow that (bound < 0.65 s), with or without
+    # the paper's friction.
     p = HardwareProfile.default()
     for fr in (None, PulleyFriction.paper()):
         b = min_step_time(p, mech, 0.6, 20.0, friction=fr)

@@ -62,7 +62,8 @@ def test_l9_reproduces_table1_structure(l9):
                                         TABLE1_LEVELS["a"][row[1] - 1],
                                         TABLE1_LEVELS["b"][row[2] - 1], 0.01)
     g7 = l9.groups[6].mechanism
-    assert g7 == TriangularSpringMechanism.paper_group7()  # SPEC: row 7 = (3, 1, 3)
+    # row 7 = (3, 1, 3): docs/conventions.md, "Erratum: Table 1 and group 7"
+    assert g7 == TriangularSpringMechanism.paper_group7()
     assert l9.paper_stated.mechanism == TriangularSpringMechanism.paper_stated()
 
 
@@ -95,9 +96,9 @@ def test_l9_metrics_against_independent_evaluation(biclong, l9):
 
 
 def test_paper_stated_set_does_not_cover_biclong_range(l9):
-    """SPEC.md: the paper's stated (4250, 0.025, 0.025, 0.01) is not a Table 1 level set.
-    Its stroke (26.4 mm) ends before BIClong's 32.9 mm range; group 7 of the standard
-    array covers it."""
+    """The paper's stated (4250, 0.025, 0.025, 0.01) is not a Table 1 level set
+    (docs/conventions.md, "Erratum: Table 1 and group 7"). Its stroke (26.4 mm) ends
+    before BIClong's 32.9 mm range; group 7 of the standard array covers it."""
     ps = l9.paper_stated
     assert ps.mechanism.a not in TABLE1_LEVELS["a"]
     assert ps.metrics.stroke == pytest.approx(stroke(4250, 0.025, 0.025, 0.01), rel=1e-13)

@@ -30,7 +30,7 @@ OSIM = DATA / "arm26.osim"
 
 
 def thelen_fpe(l_norm, k_pe=4.0, e0=0.6):
-    """Thelen's passive curve (SPEC.md's corrected Eq. 8), written out independently."""
+    """Thelen's passive curve (docs/conventions.md, "Erratum: Eq. 8"), written out anew."""
     l_norm = np.asarray(l_norm, dtype=float)
     return np.where(l_norm > 1.0, np.expm1(k_pe * (l_norm - 1.0) / e0) / math.expm1(k_pe), 0.0)
 
@@ -110,7 +110,8 @@ def test_arm26_table_against_opensim(tmp_path):
         assert row["mt_length_max"] == pytest.approx(max(mt_lengths[name]), rel=1e-9)
         assert row["mt_length_min"] == pytest.approx(min(mt_lengths[name]), rel=1e-9)
         assert row["fiber_length_max"] == pytest.approx(max(fiber_lengths[name]), rel=1e-9)
-    # SPEC.md: BIClong's fiber is about 0.149 m at 0° and 0.100 m at 90° (to 1 mm)
+    # docs/conventions.md, "BIClong": the fiber is about 0.149 m at 0° and 0.100 m at 90°
+    # (to 1 mm)
     row = ARM26_LENGTHS["BIClong"]
     assert row["fiber_length_at_0deg"] == pytest.approx(0.149, abs=1e-3)
     assert row["fiber_length_at_90deg"] == pytest.approx(0.100, abs=1e-3)

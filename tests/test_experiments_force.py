@@ -1,8 +1,8 @@
 """The paper's force experiments on the imperfect plant, both controllers.
 
-Independent references: the paper's numbers (SPEC.md), the profile's physical bound
-(min step time), and the true plant tension (never seen by the controllers) beside the
-tension-sensor metrics.
+Independent references: the paper's numbers (docs/conventions.md, "Paper numbers"), the
+profile's physical bound (min step time), and the true plant tension (never seen by the
+controllers) beside the tension-sensor metrics.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Physical limits first (SPEC.md): the bounds from the hardware profile and the design."""
+"""Physical limits first (docs/conventions.md, "Physical limits"): the bounds from the
+hardware profile and the design."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """OpenSim .sto/.mot reading and writing (nseca.io.sto).
 
-References: OpenSim's own files in /work/shared/data/opensim (read by us and by OpenSim's
+References: OpenSim's own files in tests/data/opensim (read by us and by OpenSim's
 Storage class) and OpenSim 4.6 reading the files we write.
 """
 

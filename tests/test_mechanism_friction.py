@@ -26,7 +26,8 @@ def test_paper_fit_values_and_dict():
 
 
 def test_crossover_of_the_paper_fit():
-    """k1 = 0 at F_c1* = (−w/u)^(1/v) = (0.247/0.4077)^(−1/0.603) ≈ 2.2958 N (SPEC: ≈ 2.3 N)."""
+    """k1 = 0 at F_c1* = (−w/u)^(1/v) = (0.247/0.4077)^(−1/0.603) ≈ 2.2958 N (≈ 2.30 N in
+    docs/conventions.md, "Reading: Eq. 19–21 at low force")."""
     f_star = (W / -U) ** (1 / V)
     assert PAPER.crossover_tension == pytest.approx(f_star, rel=1e-15)
     assert PAPER.crossover_tension == pytest.approx(2.2958, abs=1e-4)

@@ -41,7 +41,7 @@ def central(f, x, h):
 
 
 def test_reference_values_of_biclong():
-    # SPEC.md numbers
+    # docs/conventions.md, "BIClong"
     assert (P.max_isometric_force, P.optimal_fiber_length, P.tendon_slack_length) == (
         624.3, 0.1157, 0.2723)
     assert (P.kshape_passive, P.fmax_muscle_strain, P.kshape_active, P.af, P.flen) == (

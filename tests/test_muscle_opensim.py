@@ -313,7 +313,8 @@ def test_equilibrium_in_the_arm26_model_matches_opensim(opensim_arm, ours, name)
     if name == "TRIlong":
         assert ref[:, 2].min() > 0.15
         assert _rel(eq.pennation_angle, ref[:, 2]).max() <= EQ_RTOL
-    # SPEC.md: BIClong's fiber is about 0.149 m at elbow 0° and 0.100 m at 90° (hanging arm)
+    # docs/conventions.md, "BIClong": the fiber is about 0.149 m at elbow 0° and 0.100 m
+    # at 90° (hanging arm)
     # (OpenSim and we give 0.14858 m and 0.10055 m at activation 0.01)
     if name == "BIClong":
         low = m.equilibrium([lmt[0], lmt[9]], 0.01).fiber_length

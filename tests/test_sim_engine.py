@@ -61,8 +61,9 @@ class PyPosition:
 
 def test_energy_balance_closes_in_closed_loop():
     # Closed loop (position steps), the end moving (sine, so work flows both ways), full
-    # friction: input = output + dissipation + Δstored within 0.1 % of the input (SPEC);
-    # the residual is pure integration error and shrinks as h⁴ (checked at 2× substeps).
+    # friction: input = output + dissipation + Δstored within 0.1 % of the input
+    # (docs/conventions.md, "Tolerances"); the residual is pure integration error and
+    # shrinks as h⁴ (checked at 2× substeps).
     t = np.linspace(0.0, 3.0, 301)
     x = 0.004 * np.sin(2 * np.pi * 0.7 * t)
     plant = Plant(load=PrescribedEnd((t, x)))

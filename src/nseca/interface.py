@@ -5,8 +5,8 @@ sample, send a motor command, read the time. The simulated plant implements it, 
 hardware backend (serial link to the motor driver and sensor board) implements the same
 interface. A controller never reads plant state that a real sensor would not give it.
 
-Units are SI. Sign conventions follow ../shared/SPEC.md: tension positive, a cable cannot
-push; actuator length grows when the cable is pulled out.
+Units are SI. Sign conventions follow docs/conventions.md, "Signs": tension positive, a
+cable cannot push; actuator length grows when the cable is pulled out.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""Physical limits implied by a hardware profile and a mechanism (SPEC "Physical limits
-come first"). Every control result is reported next to these bounds.
+"""Physical limits implied by a hardware profile and a mechanism (docs/conventions.md,
+"Physical limits"). Every control result is reported next to these bounds.
 
 * Motor speed under load (steady state of Eq. 22–23 at full supply voltage):
   |ω|_max(F) = (V − R·(τ_c + F·r/(k_gear·η))/k_t)/(k_t + R·b/k_t).

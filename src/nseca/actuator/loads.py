@@ -1,7 +1,8 @@
 """What the cable's end is attached to (the load), SI units.
 
-Sign convention (SPEC.md): the end position ``x`` is the actuator length change Δl_mt
-[m], growing when the cable is pulled out; the cable tension pulls the end inward.
+Sign convention (docs/conventions.md, "Signs"): the end position ``x`` is the actuator
+length change Δl_mt [m], growing when the cable is pulled out; the cable tension pulls the
+end inward.
 
 * :class:`FixedEnd` — isometric: the end is clamped at ``position``.
 * :class:`PrescribedEnd` — the end follows a length trajectory (the arm moving): sampled

@@ -7,7 +7,8 @@ field below carries its unit, its allowed range and the *reason* for its default
 (``HardwareProfile.describe()`` lists them; the default TOML written by :meth:`save`
 carries them as comments). Every value can be replaced from a TOML file.
 
-Physical limits come first (SPEC.md): the motor values make the paper's step result
+Physical limits come first (docs/conventions.md, "Physical limits"): the motor values
+make the paper's step result
 possible. With k_t = 0.0215 N·m/A at 24 V the motor's no-load speed is ≈ 10 570 rpm,
 so the cable can move at ≈ 33 mm/s through the 100:1 reducer and the r = 3 mm wheel; the
 0.6 N → 20 N step then needs ≥ ≈ 0.4–0.5 s (see :mod:`nseca.actuator.limits`), below the
@@ -99,7 +100,7 @@ class MotorParams(_Group):
         0.0215, "N·m/A", 1e-4, 10.0,
         "k_t of Eq. 23, equal to the back-EMF constant k_b in SI units (energy "
         "conservation); chosen so the no-load speed at 24 V is ≈ 10 000 rpm, the speed "
-        "class the paper's 0.65 s step needs (SPEC 'Physical limits')")
+        "class the paper's 0.65 s step needs (docs/conventions.md: physical limits)")
     rotor_inertia: float = _f(
         1.3e-7, "kg·m²", 1e-10, 1e-3,
         "J_m of Eq. 17; 24 mm inner-rotor BLDCs have 1–2 g·cm²")
@@ -113,7 +114,8 @@ class MotorParams(_Group):
     rated_torque: float = _f(
         27.28e-3, "N·m", 1e-6, 10.0,
         "paper's 'rated output torque 27.28 Nm', read as 27.28 mN·m at the motor shaft "
-        "(SPEC erratum); rated current ≈ 1.27 A; informative (thermal), not a hard limit",
+        "(docs/conventions.md: rated torque erratum); rated current ≈ 1.27 A; "
+        "informative (thermal), not a hard limit",
         lo_open=True)
     friction_speed: float = _f(
         7.0, "rad/s", 1e-3, 100.0,
@@ -285,7 +287,8 @@ class RigParams(_Group):
         -0.10, "m", -10.0, 0.0,
         "lowest cable-end position (actuator length change Δl_mt) the rig allows, from "
         "the taut, unloaded, θ_m = 0 position; ±0.1 m covers the biceps' length "
-        "change over 0–90° of elbow flexion (≈ 5 cm of fibre, SPEC) with margin")
+        "change over 0–90° of elbow flexion (≈ 5 cm of fibre; docs/conventions.md: "
+        "physical limits) with margin")
     end_travel_max: float = _f(0.10, "m", 0.0, 10.0,
                                "highest cable-end position (see end_travel_min)")
 

@@ -4,8 +4,8 @@ Two targets, both in N against the extension Δl [m] beyond the actuator's rest 
 
 - ``"fiber"`` (the paper's §3.3 and Fig. 13, the default): the actuator's rest length is the
   muscle's optimal fiber length l_opt (the paper's "resting length 0.116 m" for BIClong) and
-  ``F(Δl) = F0·f_PE((l_opt + Δl)/l_opt)`` with Thelen's passive curve (SPEC.md's Eq. 8
-  erratum). The fiber's pennation is ignored, as in the paper.
+  ``F(Δl) = F0·f_PE((l_opt + Δl)/l_opt)`` with Thelen's passive curve (docs/conventions.md,
+  "Erratum: Eq. 8"). The fiber's pennation is ignored, as in the paper.
 - ``"musculotendon"``: the passive musculotendon unit (activation 0, compliant tendon, fiber
   and tendon in series, :meth:`Muscle.equilibrium`); the rest length is the slack state
   ``l_s = l_opt·cos φ0 + l_ts`` (fiber at l_opt, tendon at its slack length, zero force) and

@@ -10,8 +10,8 @@ so x < 0 is a fiber shorter than rest (no passive force; the motor takes up the 
 The rendered force is the muscle's total fiber force
 
     F = s_F·(F_CE + F_PE),  F_CE = a·f_l(l_m/l_opt)·f_v(v_m/(v_max·l_opt), a)·F0  (Eq. 3),
-                            F_PE = f_PE(l_m/l_opt)·F0  (Thelen's passive curve, SPEC erratum
-                            of Eq. 8),
+                            F_PE = f_PE(l_m/l_opt)·F0  (Thelen's passive curve;
+                            docs/conventions.md, "Erratum: Eq. 8"),
 
 with f_l Eq. 5, f_v OpenSim's Thelen form (Eq. 6 with (0.25 + 0.75a)·v_max and the linear
 extrapolation past 0.95·f_M) — force–length **and** force–velocity, which the paper left

@@ -16,7 +16,7 @@ _JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
 @nb.njit(**_JIT)
 def mech_tension(xi, k, a, b, c):
-    """F_c(ξ) [N] (Eq. 9–12 combined; SPEC erratum of Eq. 13). ξ = 0 gives the limit."""
+    """F_c(ξ) [N] (Eq. 9–12; docs/conventions.md, "Erratum: Eq. 13"). ξ = 0: the limit."""
     ra = math.sqrt(a * a + xi * xi)
     rc = math.sqrt(a * a + (xi + c) * (xi + c))
     return k * (b - xi) * ra * rc / (xi * (rc + ra) + c * ra)

@@ -417,5 +417,6 @@ def _positive_error(name: str, value: object) -> ParameterError:
     return ParameterError(name, value, f"finite and > 0 {_UNITS[name]}", owner=_OWNER)
 
 
-#: The project's default mechanism: group 7 of the standard L9 array (SPEC.md).
+#: The project's default mechanism: group 7 of the standard L9 array
+#: (docs/conventions.md, "Erratum: Table 1 and group 7").
 DEFAULT_MECHANISM = TriangularSpringMechanism.paper_group7()

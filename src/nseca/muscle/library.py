@@ -1,7 +1,7 @@
 """Built-in muscles: the six Thelen2003Muscle actuators of OpenSim's arm26 model.
 
-The values were read once from arm26.osim (OpenSim test resources, Apache-2.0; the copy in
-``../shared/data/opensim/``) with :func:`nseca.muscle.load_osim` and are written here as
+The values were read once from arm26.osim (OpenSim test resources, Apache-2.0; shipped as
+``nseca/data/models/arm26.osim``) with :func:`nseca.muscle.load_osim` and are written here as
 literal data, so no OpenSim and no file are needed at run time. A test checks that they
 still equal what ``load_osim`` reads from the file. Properties absent from the file
 (``fv_linear_extrap_threshold``, ``maximum_pennation_angle``, ``max_control``) carry

@@ -110,7 +110,7 @@ def _setup(ctx: Context):
 
 
 #: What each experiment's figure answers in the paper, where it has no figure number.
-_ANSWERS = {"limits": "SPEC: physical limits (no paper figure)",
+_ANSWERS = {"limits": "docs/conventions.md: physical limits (no paper figure)",
             "bode": "§5.2's bandwidth remark (no paper figure)",
             "isometric": "§6, future work (no paper figure)",
             "tradeoff": "§3.3's size remark (no paper figure)",
@@ -209,8 +209,8 @@ STAGES: tuple[Stage, ...] = (
           stage_muscle),
     Stage("design", "Spring mechanism design: L9 test and optimizer",
           "§3.2–3.3, Eq. 9–16, Table 1, Fig. 6, Fig. 13", stage_design),
-    Stage("limits", "Physical limits of the hardware profile", "§3.1, §4.1 (SPEC: limits)",
-          _experiment("limits")),
+    Stage("limits", "Physical limits of the hardware profile",
+          "§3.1, §4.1 (docs/conventions.md: physical limits)", _experiment("limits")),
     Stage("friction", "Friction identification and compensation", "§4.1, §5.2, Eq. 19–21, "
           "Fig. 9–10", _experiment("friction")),
     Stage("step", "Force step response", "§5.2, Fig. 11", _experiment("step")),

@@ -111,7 +111,8 @@ class RunLog:
         """Energy balance over the run [J]: input, output, dissipation, Δstored and the
         residual input − (output + dissipation + Δstored).
 
-        ``relative_residual`` = residual/input (the SPEC measure, for motor-driven runs);
+        ``relative_residual`` = residual/input (the measure of docs/conventions.md,
+        "Tolerances", for motor-driven runs);
         ``flow`` = |input| + |output| and ``relative_to_flow`` = residual/flow, the
         meaningful scale when the load, not the motor, supplies most of the energy
         (a moving arm back-driving the actuator: the input may then be ≈ 0)."""

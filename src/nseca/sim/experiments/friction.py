@@ -53,7 +53,7 @@ T_START = 0.5
 RAMP_RATE = 20.0  # N/s: near the operating sliding speeds (the pulley damping adds a
 #: speed-dependent part that a slow ramp would miss)
 
-#: Paper numbers (SPEC.md).
+#: Paper numbers (docs/conventions.md, "Paper numbers").
 PAPER = {"u": -0.4077, "v": -0.603, "w": 0.247, "max_error_before_n": 4.4629,
          "max_error_before_pct": 17.19, "max_error_after_n": 0.5}
 

@@ -1,4 +1,4 @@
-"""Experiment ``limits``: the physical bounds first (SPEC.md "Physical limits come first").
+"""Experiment ``limits``: the physical bounds first (docs/conventions.md, "Physical limits").
 
 From the hardware profile and the design (:mod:`nseca.actuator.limits`, true plant's
 friction included): maximum cable speed, maximum tension rate at 20 N, minimum step time

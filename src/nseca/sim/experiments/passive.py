@@ -9,8 +9,8 @@ sensor. Compared with
 
 * the designed mechanism's frictionless curve F_c(Δl) (Eq. 9–14) → ``rmse_vs_mechanism_n``
   (the pulley friction and the sensor errors show here, as in the paper's Fig. 13), and
-* the muscle's passive curve F0·f_PE((l_opt + Δl)/l_opt) (Thelen, SPEC erratum of Eq. 8;
-  rest length l_opt as in the paper's Fig. 13) → ``rmse_vs_muscle_n``.
+* the muscle's passive curve F0·f_PE((l_opt + Δl)/l_opt) (Thelen; docs/conventions.md,
+  "Erratum: Eq. 8"; rest length l_opt as in the paper's Fig. 13) → ``rmse_vs_muscle_n``.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Experiment ``sine`` (paper §5.2, Fig. 12): sinusoidal force tracking at a fixed end.
 
 The paper gives amplitude 22 N, period 4 s and a 2.5 N preload but no offset; a cable
-cannot push, so the command is read as (SPEC.md)
+cannot push, so the command is read as (docs/conventions.md, "Reading: sine offset")
 
     F(t) = 2.5 N + 22 N·(1 − cos(2πt/4 s))/2     (2.5 N to 24.5 N).
 
@@ -27,7 +27,7 @@ from nseca.sim.runlog import RunLog
 
 PRELOAD, AMPLITUDE, PERIOD, PERIODS = 2.5, 22.0, 4.0, 3
 READING = ("F(t) = 2.5 N + 22 N·(1 − cos(2πt/4 s))/2 (2.5 N to 24.5 N): the paper gives no "
-           "offset and a cable cannot push (SPEC.md)")
+           "offset and a cable cannot push (docs/conventions.md: sine offset)")
 PAPER = {"peak_error_n": 1.5}
 
 

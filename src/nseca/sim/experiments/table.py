@@ -139,7 +139,8 @@ def rows_for(experiment: str, results: dict[str, Any], setup: ExperimentSetup,
     raise KeyError(experiment)
 
 
-NOTES = ("sine command read as F(t) = 2.5 N + 22 N·(1 − cos(2πt/4 s))/2 (SPEC.md)",
+NOTES = ("sine command read as F(t) = 2.5 N + 22 N·(1 − cos(2πt/4 s))/2 "
+         "(docs/conventions.md: sine offset)",
          "paper step: 20 N reached 0.65 s after the command; the bound is the profile's "
          "minimum 0.6 → 20 N step time with the true plant's friction",
          "passive: motor held, controller-independent")
