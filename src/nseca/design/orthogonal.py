@@ -10,7 +10,7 @@ Each group's curve is evaluated against the target over the fit range
 RMSE among the groups whose stroke covers the fit range; if none covers it, the lowest RMSE
 over the covered part, and :attr:`L9Result.best_covers_range` says so. The paper's stated
 result (4250 N/m, 0.025 m, 0.025 m, 0.01 m — not a combination of Table 1's levels, see
-SPEC.md) is evaluated beside the nine groups.
+docs/conventions.md, "Erratum: Table 1 and group 7") is evaluated beside the nine groups.
 
 :meth:`L9Result.range_analysis` is the orthogonal test's classic range ("K/R") analysis:
 for each factor the mean RMSE of the three groups at each level, the range R (max − min of
