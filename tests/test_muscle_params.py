@@ -36,16 +36,18 @@ def test_opensim_defaults_for_absent_values():
 @pytest.mark.parametrize(
     ("field", "value", "allowed"),
     [
-        ("max_isometric_force", -624.3, "> 0 N"),
+        ("max_isometric_force", -624.3, "in (0, 100000] N"),
+        ("max_isometric_force", 1e308, "in (0, 100000] N"),
         ("max_isometric_force", float("nan"), "finite"),
-        ("optimal_fiber_length", 0.0, "> 0 m"),
-        ("tendon_slack_length", -1.0, "> 0 m"),
+        ("optimal_fiber_length", 0.0, "in [0.001, 1] m"),
+        ("tendon_slack_length", -1.0, "in (0, 2] m"),
+        ("tendon_slack_length", 0.0, "in (0, 2] m"),
         ("pennation_angle_at_optimal", math.pi / 2, "π/2"),
-        ("max_contraction_velocity", 0.0, "> 0"),
-        ("deactivation_time_constant", 0.0, "> 0 s"),
-        ("flen", 1.0, "> 1"),
+        ("max_contraction_velocity", 0.0, "in [1, 50] l_opt/s"),
+        ("deactivation_time_constant", 0.0, "in [0.0001, 1] s"),
+        ("flen", 1.0, "in (1, 3]"),
         ("fv_linear_extrap_threshold", 0.5, "1/flen"),
-        ("minimum_activation", 1.0, "[0, 1)"),
+        ("minimum_activation", 1.0, "in [0, 0.5]"),
         ("kshape_passive", True, "real number"),
         ("af", "0.3", "real number"),
     ],
@@ -133,7 +135,8 @@ def test_bad_property_values_name_the_element(tmp_path):
     with pytest.raises(FileFormatError) as exc:
         load_osim(_write(tmp_path, bad))
     msg = str(exc.value)
-    assert "max_isometric_force" in exc.value.element and "-624.3" in msg and "> 0" in msg
+    assert "max_isometric_force" in exc.value.element and "-624.3" in msg
+    assert "(0, 100000] N" in msg
     nan = ARM26.read_text().replace("<optimal_fiber_length>0.1157</optimal_fiber_length>",
                                     "<optimal_fiber_length>abc</optimal_fiber_length>", 1)
     with pytest.raises(FileFormatError, match="'abc' is not a number"):

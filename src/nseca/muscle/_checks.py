@@ -2,10 +2,58 @@
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
 
 from nseca.errors import ParameterError
 from nseca.errors import finite_real as real  # noqa: F401  (re-exported)
+
+
+def fmt(x: float) -> str:
+    """A bound as text: ``100000``, ``0.001``, ``1e+06``, ``2147483647``, ``inf``
+    (``:g``; integers exactly, powers of ten from 1e6 on as ``1e+06``)."""
+    x = float(x)
+    if math.isfinite(x) and x == int(x) and abs(x) < 1e15:
+        power_of_ten = x != 0 and math.log10(abs(x)) == int(math.log10(abs(x)))
+        return f"{x:g}" if abs(x) >= 1e6 and power_of_ten else str(int(x))
+    return f"{x:g}"
+
+
+@dataclass(frozen=True)
+class PlausibleRange:
+    """An interval of plausible values of one quantity, with its unit and why.
+
+    ``lo_open``/``hi_open`` exclude an end. :meth:`allowed` is the text an error shows,
+    e.g. ``"in (0, 100000] N"``; a dimensionless quantity has ``unit = ""``.
+    """
+
+    lo: float
+    hi: float
+    unit: str = ""
+    reason: str = ""
+    lo_open: bool = False
+    hi_open: bool = False
+    label: str = ""
+    """The interval as shown, when the numbers alone would hide it (``"[0, π/2)"``)."""
+
+    def __contains__(self, value: object) -> bool:
+        v = float(value)  # type: ignore[arg-type]
+        above = v > self.lo if self.lo_open else v >= self.lo
+        below = v < self.hi if self.hi_open else v <= self.hi
+        return bool(math.isfinite(v) and above and below)
+
+    def interval(self) -> str:
+        """``"(0, 100000]"``: the interval in mathematical notation."""
+        if self.label:
+            return self.label
+        return (f"{'(' if self.lo_open else '['}{fmt(self.lo)}, {fmt(self.hi)}"
+                f"{')' if self.hi_open else ']'}")
+
+    def allowed(self) -> str:
+        """``"in (0, 100000] N"``: what an error says is allowed."""
+        return f"in {self.interval()}" + (f" {self.unit}" if self.unit else "")
 
 
 def array(field: str, value: object, owner: str | None = None) -> tuple[np.ndarray, bool]:
