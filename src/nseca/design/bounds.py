@@ -17,6 +17,11 @@
   BSLS-1 tension sensor the paper validates with (the motor's rated 27.28 mN·m × 100 through
   the 3 mm winding wheel would allow ≈ 900 N before losses, so the sensor binds first).
 
+Plausibility (:data:`RANGES`, reasons in ``docs/plausibility.md``): k in [10, 1e6] N/m,
+every length (a, b, c, height_max, max_deflection) in [1 mm, 0.5 m], capacity in
+(0, 1e5] N; height_max, max_deflection and capacity may be inf (no constraint). A value
+outside raises :class:`~nseca.errors.ParameterError` stating the range.
+
 Also required of every design, not a bound: its stroke Δl(0) covers the fit range.
 
 Presets: :meth:`DesignBounds.realistic` (the default: k ≤ 20 000 N/m, a, b ≤ 0.05 m,
@@ -34,17 +39,55 @@ import numpy as np
 
 from nseca.errors import ParameterError
 from nseca.mechanism import TriangularSpringMechanism
+from nseca.muscle._checks import PlausibleRange
 
 #: 20 kgf [N]: the BSLS-1 tension sensor's range, the default tension capacity.
 DEFAULT_CAPACITY = 20.0 * 9.80665
 
 _OWNER = "DesignBounds"
 _UNITS = {"k": "N/m", "a": "m", "b": "m", "c": "m"}
+_R = PlausibleRange
+
+#: Plausible spring rates [N/m] of a mechanism (bounds k_min, k_max; design files).
+SPRING_RATE_RANGE = _R(
+    10.0, 1e6, "N/m",
+    "from soft extension springs (10 N/m: 1 N over 10 cm) to stiff die springs (1e6 N/m = "
+    "1 kN/mm); the paper's Table 1 uses 3750–4250 N/m, the realistic box 100–20 000 N/m")
+#: Plausible lengths [m] of a mechanism and of its envelope (a, b, c, height_max, sizes).
+LENGTH_RANGE = _R(
+    1e-3, 0.5, "m",
+    "a bench-top mechanism: the paper's is a few cm (a, b ≤ 0.03 m, c = 0.01 m, pulleys "
+    "3 mm in radius); below 1 mm no pulley fits, above 0.5 m it is no longer a muscle-sized "
+    "actuator (and a 1 km envelope is a unit mistake)")
+#: Plausible spring deflection limit [m] (inf: only the geometric limit b).
+DEFLECTION_RANGE = _R(
+    1e-3, 0.5, "m", "the spring compresses at most b ≤ 0.5 m; inf: no limit beyond b")
+#: Plausible tension capacity [N] (inf: no capacity constraint).
+CAPACITY_RANGE = _R(
+    0.0, 1e5, "N",
+    "no larger than the largest muscle force accepted (F0 ≤ 1e5 N); the default is the "
+    "BSLS-1 sensor's 196.1 N; inf: no capacity constraint", lo_open=True)
+
+#: The plausibility range of every :class:`DesignBounds` field.
+RANGES: dict[str, PlausibleRange] = {
+    "k_min": SPRING_RATE_RANGE, "k_max": SPRING_RATE_RANGE,
+    "a_min": LENGTH_RANGE, "a_max": LENGTH_RANGE, "b_min": LENGTH_RANGE,
+    "b_max": LENGTH_RANGE, "c_min": LENGTH_RANGE, "c_max": LENGTH_RANGE,
+    "height_max": LENGTH_RANGE, "max_deflection": DEFLECTION_RANGE,
+    "capacity": CAPACITY_RANGE,
+}
+#: Fields whose value may be inf ("no constraint").
+INF_ALLOWED = ("height_max", "max_deflection", "capacity")
 
 
 @dataclass(frozen=True)
 class DesignBounds:
-    """Bounds and constraints of a mechanism design (see the module docstring); SI."""
+    """Bounds and constraints of a mechanism design (see the module docstring); SI.
+
+    Every field has a plausibility range (:data:`RANGES`): k in [10, 1e6] N/m; a, b, c and
+    height_max in [0.001, 0.5] m; max_deflection in [0.001, 0.5] m; capacity in (0, 1e5] N;
+    height_max, max_deflection and capacity may also be inf (no constraint).
+    """
 
     k_min: float = 100.0
     k_max: float = 20000.0
@@ -61,16 +104,15 @@ class DesignBounds:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
+            rng = RANGES[f.name]
+            inf_ok = f.name in INF_ALLOWED
+            allowed = rng.allowed() + (" or inf (no constraint)" if inf_ok else "")
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                raise ParameterError(f.name, value, "a number (SI)", _OWNER)
+                raise ParameterError(f.name, value, f"a number {allowed}", _OWNER)
             value = float(value)
             object.__setattr__(self, f.name, value)
-            finite_required = f.name[0] in "kabc"
-            if math.isnan(value) or (finite_required and not math.isfinite(value)):
-                raise ParameterError(f.name, value, "a finite number", _OWNER)
-            if value <= 0.0:
-                unit = _UNITS.get(f.name[0], "N" if f.name == "capacity" else "m")
-                raise ParameterError(f.name, value, f"> 0 {unit}", _OWNER)
+            if not (value in rng or (inf_ok and value == math.inf)):
+                raise ParameterError(f.name, value, allowed, _OWNER)
         for p in "kabc":
             lo, hi = getattr(self, f"{p}_min"), getattr(self, f"{p}_max")
             if hi < lo:
@@ -129,8 +171,9 @@ class DesignBounds:
         best: tuple[float, TriangularSpringMechanism] | None = None
         for c in cs:
             b = min(self.b_max, self.height_max - c)
-            if b < self.b_min:
+            if b < self.b_min * (1.0 - 1e-12):  # (tolerance: height_max − c rounds)
                 continue
+            b = max(b, self.b_min)
             mech = TriangularSpringMechanism(self.k_min, self.a_min, b, float(c))
             if best is None or mech.stroke > best[0]:
                 best = (mech.stroke, mech)

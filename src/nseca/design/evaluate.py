@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from nseca.design.metrics import DEFAULT_POINTS, evaluate_fit
+from nseca.design.metrics import DEFAULT_POINTS, check_points, evaluate_fit
 from nseca.design.ranges import FitRange, default_fit_range
 from nseca.design.result import DesignResult
 from nseca.design.target import passive_force, validate_target
@@ -16,6 +16,7 @@ def evaluate_design(mechanism: TriangularSpringMechanism, muscle: Muscle,
     """A :class:`DesignResult` for ``mechanism`` matched to ``muscle`` (no optimization):
     the same exact metrics as every design (:func:`nseca.design.metrics.evaluate_fit`)."""
     validate_target(target)
+    check_points(n_points)
     fr = default_fit_range(muscle, target) if fit_range is None else fit_range
     dl = fr.grid(n_points)
     metrics = evaluate_fit(mechanism, dl, passive_force(muscle, dl, target))

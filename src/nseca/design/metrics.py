@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from nseca.errors import ParameterError
 from nseca.mechanism import TriangularSpringMechanism
 
 #: Points of the evaluation grid over the fit range.
@@ -102,3 +103,17 @@ def evaluate_fit(mechanism: TriangularSpringMechanism, extension: np.ndarray,
     return FitMetrics(rmse=rmse, max_error=max_error, r_squared=r2, covers_range=covers,
                       covered_fraction=covered, rmse_covered=rmse_c, max_error_covered=max_c,
                       stroke=stroke, peak_force=peak, n_points=int(dl.size))
+
+
+#: Allowed numbers of grid points over the fit range (≥ 3 for a curve; beyond 100 001 the
+#: metrics do not change and the memory grows).
+POINTS_RANGE = (3, 100001)
+
+
+def check_points(n_points: object) -> int:
+    """``n_points`` if it is an integer in :data:`POINTS_RANGE`, else ParameterError."""
+    lo, hi = POINTS_RANGE
+    if isinstance(n_points, bool) or not isinstance(n_points, (int, np.integer)) \
+            or not lo <= n_points <= hi:
+        raise ParameterError("n_points", n_points, f"an integer in [{lo}, {hi}]")
+    return int(n_points)

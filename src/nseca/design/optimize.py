@@ -11,7 +11,7 @@ bounds of :class:`~nseca.design.bounds.DesignBounds`:
 - peak tension over the fit range F_c(hi) ≤ capacity.
 
 Method: seeded multi-start SLSQP (scipy) on the parameters scaled to [0, 1]. The starts are
-the centre of the box plus ``n_starts − 1`` (default 3) points drawn by
+the centre of the box plus ``n_starts − 1`` (default 3; ``n_starts`` in [1, 64]) points drawn by
 ``numpy.random.default_rng(seed)``, so a seed gives the same design every time. For speed
 the objective evaluates the curve parametrically — F_c(ξ) and Δl(ξ) on a fixed ξ grid
 through the mechanism's API, F_c interpolated linearly at the target extensions (error ≤ 3e-5 of
@@ -32,7 +32,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from nseca.design.bounds import DesignBounds
-from nseca.design.metrics import DEFAULT_POINTS, evaluate_fit
+from nseca.design.metrics import DEFAULT_POINTS, check_points, evaluate_fit
 from nseca.design.ranges import FitRange, default_fit_range
 from nseca.design.result import DesignResult
 from nseca.design.target import passive_force, validate_target
@@ -47,6 +47,22 @@ _XI_FRACTIONS = 1.0 - np.cos(np.linspace(0.0, np.pi / 2, 320))
 ACTIVE_TOL = 1e-5
 #: Constraint violation (relative) tolerated in the optimizer's answer.
 _FEAS_TOL = 1e-7
+#: Allowed numbers of SLSQP starts: one start takes ≈ 0.1–1 s; 4 (the default) already
+#: finds the same optimum from different seeds, 64 is ample for a search, and more would
+#: run for minutes without improving the design.
+STARTS_RANGE = (1, 64)
+
+
+def check_starts(n_starts: object, seed: object = 0) -> None:
+    """ParameterError unless ``n_starts`` is an integer in :data:`STARTS_RANGE` and ``seed``
+    an integer ≥ 0 (checked before any work)."""
+    lo, hi = STARTS_RANGE
+    if isinstance(n_starts, bool) or not isinstance(n_starts, (int, np.integer)) \
+            or not lo <= n_starts <= hi:
+        raise ParameterError("n_starts", n_starts,
+                             f"an integer in [{lo}, {hi}] (optimizer starts; default 4)")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError("seed", seed, "an integer >= 0")
 
 
 class _Problem:
@@ -157,6 +173,7 @@ def fit_mechanism(extension: np.ndarray, target_force: np.ndarray,
     DomainError if the range is unreachable within the bounds or no start reaches a
     feasible design.
     """
+    check_starts(n_starts, seed)
     b = DesignBounds.realistic() if bounds is None else bounds
     dl = np.asarray(extension, dtype=float)
     tf = np.asarray(target_force, dtype=float)
@@ -165,10 +182,6 @@ def fit_mechanism(extension: np.ndarray, target_force: np.ndarray,
                              "an ascending 1-D grid of >= 3 points matching target_force")
     if not np.all(np.isfinite(tf)):
         raise ParameterError("target_force", "non-finite values", "finite forces in N")
-    if isinstance(n_starts, bool) or not isinstance(n_starts, int) or n_starts < 1:
-        raise ParameterError("n_starts", n_starts, "an integer >= 1")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ParameterError("seed", seed, "an integer >= 0")
     check_reachable(FitRange(float(dl[0]), float(dl[-1])), b)
     prob = _Problem(dl, tf, b)
     cons = [{"type": "ineq", "fun": prob.constraints}]
@@ -195,7 +208,12 @@ def fit_mechanism(extension: np.ndarray, target_force: np.ndarray,
 def optimize_design(muscle: Muscle, fit_range: FitRange | None = None, target: str = "fiber", *,
                     bounds: DesignBounds | None = None, seed: int = 0, n_starts: int = 4,
                     n_points: int = DEFAULT_POINTS) -> DesignResult:
-    """Design the mechanism whose passive curve best matches ``muscle``'s (see module doc)."""
+    """Design the mechanism whose passive curve best matches ``muscle``'s (see module doc).
+
+    ``n_starts`` must be an integer in [1, 64] (:data:`STARTS_RANGE`), ``seed`` ≥ 0; both
+    are checked before any work (ParameterError)."""
+    check_starts(n_starts, seed)
+    check_points(n_points)
     validate_target(target)
     b = DesignBounds.realistic() if bounds is None else bounds
     fr = default_fit_range(muscle, target) if fit_range is None else fit_range

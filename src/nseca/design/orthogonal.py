@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nseca.design.metrics import DEFAULT_POINTS, FitMetrics, evaluate_fit
+from nseca.design.metrics import DEFAULT_POINTS, FitMetrics, check_points, evaluate_fit
 from nseca.design.ranges import FitRange, default_fit_range
 from nseca.design.result import DesignResult
 from nseca.design.target import passive_force, validate_target
@@ -137,6 +137,7 @@ def l9_test(muscle: Muscle, fit_range: FitRange | None = None, target: str = "fi
             c: float = TABLE1_C, n_points: int = DEFAULT_POINTS) -> L9Result:
     """Run the L9(3⁴) orthogonal test of Table 1 against ``muscle``'s passive curve."""
     validate_target(target)
+    check_points(n_points)
     fr = default_fit_range(muscle, target) if fit_range is None else fit_range
     dl = fr.grid(n_points)
     f_target = passive_force(muscle, dl, target)
