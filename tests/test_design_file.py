@@ -94,7 +94,7 @@ def test_not_toml_and_missing(tmp_path):
 def test_save_is_atomic(design, tmp_path):
     path = design.save(tmp_path / "d.toml")
     before = path.read_bytes()
-    broken = DesignResult(**{**design.__dict__, "muscle": object()})  # not serializable
+    broken = DesignResult(**{**design.__dict__, "notes": (object(),)})  # not serializable
     with pytest.raises(TypeError):
         broken.save(path)
     assert path.read_bytes() == before

@@ -2,6 +2,7 @@
 
 File layout (SI units; written atomically with tomli_w, read with tomllib)::
 
+    # nseca design file (written by nseca 0.1.0)
     [mechanism]            # exactly these four numbers
     k = 4250.0             # spring rate [N/m]
     a = 0.01               # [m]
@@ -35,12 +36,26 @@ bit-identical to the saved one and reproduces the same curve exactly. A file wit
 ``[mechanism]`` table is a valid mechanism file (:func:`load_mechanism`). Unknown, missing or
 non-numeric fields, malformed TOML and impossible geometry raise
 :class:`~nseca.errors.FileFormatError` naming the file and the field.
+
+Plausibility (checked on load, the error naming the file and the TOML key):
+
+- ``mechanism.k`` in [10, 1e6] N/m and ``mechanism.a``, ``b``, ``c`` in [0.001, 0.5] m
+  (:data:`~nseca.design.bounds.SPRING_RATE_RANGE`, :data:`~nseca.design.bounds.LENGTH_RANGE`);
+- ``design.muscle`` an identifier-like name (:data:`MUSCLE_NAME_FORM`: a letter or ``_``,
+  then letters, digits, ``_``, ``.`` or ``-``; at most 128 characters) — any muscle, not
+  only arm26's (a user's ``.osim`` muscle is fine); ``design.method`` a non-empty line;
+- ``design.rmse``, ``max_error`` in [0, 1e9] N or inf (range not covered), ``peak_force``
+  in [0, 1e9] N (a mechanism within the plausible k, a, b, c peaks below 2.5e8 N),
+  ``stroke`` in [0, 2] m (below 1.0 m for such a mechanism), ``r_squared`` ≤ 1 or nan,
+  ``seed`` an integer ≥ 0, ``range`` a :class:`FitRange`, ``[design.bounds]`` a
+  :class:`DesignBounds` (each with its own ranges).
 """
 
 from __future__ import annotations
 
 import math
 import os
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,15 +64,30 @@ import numpy as np
 import tomli_w
 
 from nseca import __version__
-from nseca.design.bounds import DesignBounds
+from nseca.design.bounds import LENGTH_RANGE, SPRING_RATE_RANGE, DesignBounds
 from nseca.design.metrics import FitMetrics
 from nseca.design.ranges import FitRange
 from nseca.design.target import TARGETS
-from nseca.errors import FileFormatError, NsecaError
+from nseca.errors import FileFormatError, NsecaError, ParameterError
 from nseca.io.atomic import atomic_write
 from nseca.mechanism import TriangularSpringMechanism
+from nseca.muscle._checks import PlausibleRange
 
 FORMAT = "nseca-design-1"
+#: The first line of every design file :meth:`DesignResult.save` writes (a TOML comment).
+HEADER = f"# nseca design file (written by nseca {__version__})"
+#: The form of a muscle name in a design file: identifier-like (OpenSim names such as
+#: ``BIClong``, ``glut_med1_r``, ``ECU_pre-surgery`` match).
+MUSCLE_NAME_FORM = re.compile(r"[^\W\d][\w.-]*")
+NAME_MAX = 128
+_NAME_ALLOWED = ("an identifier-like muscle name: a letter or '_', then letters, digits, '_', "
+                 f"'.' or '-' (at most {NAME_MAX} characters)")
+#: Plausible forces [N] in a design file (rmse, max_error, peak_force).
+FILE_FORCE_RANGE = PlausibleRange(
+    0.0, 1e9, "N", "a mechanism within the plausible k, a, b, c peaks below 2.5e8 N")
+#: Plausible stroke [m] in a design file.
+FILE_STROKE_RANGE = PlausibleRange(
+    0.0, 2.0, "m", "a mechanism within the plausible a, b, c has a stroke below 1.0 m")
 _MECH_KEYS = ("k", "a", "b", "c")
 _REQUIRED = {"format": str, "muscle": str, "method": str, "target": str, "range": list,
              "rmse": float, "max_error": float, "stroke": float, "peak_force": float}
@@ -144,11 +174,23 @@ class DesignResult:
         return {"mechanism": self.mechanism.to_dict(), "design": design}
 
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the design file (atomically: whole or not at all); returns the path."""
-        text = tomli_w.dumps(self.to_toml_dict())
+        """Write the design file (atomically: whole or not at all); returns the path.
+
+        The text starts with the comment line :data:`HEADER`. A muscle name that
+        :func:`load_design` would refuse raises ParameterError before anything is written.
+        """
+        if not valid_muscle_name(self.muscle):
+            raise ParameterError("muscle", self.muscle, _NAME_ALLOWED, owner="DesignResult")
+        text = HEADER + "\n" + tomli_w.dumps(self.to_toml_dict())
         with atomic_write(path, "w") as fh:
             fh.write(text)
         return Path(path)
+
+
+def valid_muscle_name(name: object) -> bool:
+    """Whether ``name`` has the form of :data:`MUSCLE_NAME_FORM` (not whether it exists)."""
+    return (isinstance(name, str) and len(name) <= NAME_MAX
+            and MUSCLE_NAME_FORM.fullmatch(name) is not None)
 
 
 # -- loading ------------------------------------------------------------------------------
@@ -186,6 +228,10 @@ def _mechanism(path, data: dict) -> TriangularSpringMechanism:
         if key not in table:
             raise FileFormatError(path, f"mechanism.{key}", "missing")
         values[key] = _number(path, f"mechanism.{key}", table[key])
+        rng = SPRING_RATE_RANGE if key == "k" else LENGTH_RANGE
+        if values[key] not in rng:
+            raise FileFormatError(path, f"mechanism.{key}",
+                                  f"{values[key]!r} is not allowed: must be {rng.allowed()}")
     try:
         return TriangularSpringMechanism(**values)
     except NsecaError as exc:
@@ -233,14 +279,30 @@ def load_design(path: str | os.PathLike[str]) -> DesignResult:
         elif not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
             raise FileFormatError(path, f"design.{key}",
                                   f"must be a {kind.__name__}, got {value!r}")
-    for key, allow_inf in (("rmse", True), ("max_error", True), ("stroke", False),
-                           ("peak_force", False)):
+    for key, rng, allow_inf in (("rmse", FILE_FORCE_RANGE, True),
+                                ("max_error", FILE_FORCE_RANGE, True),
+                                ("stroke", FILE_STROKE_RANGE, False),
+                                ("peak_force", FILE_FORCE_RANGE, False)):
         value = d[key]
-        if math.isnan(value) or value < 0 or (math.isinf(value) and not allow_inf):
-            allowed = ">= 0 (inf: the stroke does not cover the range)" if allow_inf \
-                else "finite and >= 0"
+        if not (value in rng or (allow_inf and value == math.inf)):
+            allowed = rng.allowed() + (" or inf (the stroke does not cover the range)"
+                                       if allow_inf else "")
             raise FileFormatError(path, f"design.{key}", f"{value!r} is not allowed: must be "
                                                          f"{allowed}")
+    r2 = d.get("r_squared", math.nan)
+    if not (math.isnan(r2) or r2 <= 1.0):
+        raise FileFormatError(path, "design.r_squared",
+                              f"{r2!r} is not allowed: must be <= 1 (or nan: not covered)")
+    if d.get("seed", 0) < 0:
+        raise FileFormatError(path, "design.seed",
+                              f"{d['seed']!r} is not allowed: must be an integer >= 0")
+    if not valid_muscle_name(d["muscle"]):
+        raise FileFormatError(path, "design.muscle",
+                              f"{d['muscle']!r} is not allowed: must be {_NAME_ALLOWED}")
+    if not d["method"].strip() or "\n" in d["method"]:
+        raise FileFormatError(path, "design.method",
+                              f"{d['method']!r} is not allowed: must be a non-empty line "
+                              "(e.g. 'optimize', 'l9 group 7')")
     if d["format"] != FORMAT:
         raise FileFormatError(path, "design.format", f"unsupported {d['format']!r} "
                                                      f"(expected {FORMAT!r})")
@@ -267,7 +329,6 @@ def load_design(path: str | os.PathLike[str]) -> DesignResult:
         except NsecaError as exc:
             name = getattr(exc, "field", "?")
             raise FileFormatError(path, f"design.bounds.{name}", str(exc)) from None
-    r2 = d.get("r_squared", math.nan)
     return DesignResult(mechanism=mech, muscle=d["muscle"], method=d["method"],
                         target=d["target"], fit_range=fit_range, rmse=d["rmse"],
                         max_error=d["max_error"], r_squared=r2, stroke=d["stroke"],
