@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 
-.PHONY: demo test lint bench clean setup setup-test
+.PHONY: demo test lint bench clean setup setup-test browser fresh-clone
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -26,9 +26,17 @@ setup-test: $(TEST_STAMP)
 demo: $(STAMP)
 	$(BIN)/nseca reproduce --out nseca-report
 
-test: $(TEST_STAMP)
+browser:
+	@bash scripts/ensure_browser.sh
+
+test: $(TEST_STAMP) browser
 	$(BIN)/ruff check src tests benchmarks scripts
 	$(BIN)/python -m pytest
+
+# Clone the committed tree into an empty temporary folder and run a fast subset there:
+# proves the repository stands alone (nothing read from beside it).
+fresh-clone: $(TEST_STAMP)
+	$(BIN)/python -m pytest -q tests/test_fresh_clone.py
 
 lint: $(TEST_STAMP)
 	$(BIN)/ruff check src tests benchmarks scripts

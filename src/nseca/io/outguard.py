@@ -65,8 +65,10 @@ def protected_dirs() -> set[Path]:
 
 
 def is_nseca_dir(path: str | os.PathLike[str]) -> bool:
-    """``path`` is a folder holding nseca's :data:`MARKER` file."""
-    return (Path(path) / MARKER).is_file()
+    """``path`` is a folder holding nseca's :data:`MARKER` file (or, for reports written
+    before the marker existed, an nseca ``summary.json``)."""
+    p = Path(path)
+    return (p / MARKER).is_file() or is_nseca_file(p / "summary.json")
 
 
 def is_nseca_file(path: str | os.PathLike[str]) -> bool:

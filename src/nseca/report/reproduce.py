@@ -106,13 +106,21 @@ def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, work
     """
     import multiprocessing as mp
     import queue as queue_mod
+    import signal
     from multiprocessing.managers import SyncManager
 
     lanes = _lanes(names, workers)
     ctx = mp.get_context("spawn")
-    manager = SyncManager(ctx=ctx)
-    manager.start(_ignore_sigint)
-    pool = ctx.Pool(len(lanes), initializer=_ignore_sigint)
+    # Children inherit an ignored SIGINT through fork and exec (and Python then installs
+    # no KeyboardInterrupt handler), so a Ctrl-C while they boot cannot interrupt them
+    # mid-import; the parent's own handler is back as soon as they are started.
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        manager = SyncManager(ctx=ctx)
+        manager.start(_ignore_sigint)
+        pool = ctx.Pool(len(lanes), initializer=_ignore_sigint)
+    finally:
+        signal.signal(signal.SIGINT, old)
     try:
         q = manager.Queue()
         jobs = [pool.apply_async(_run_lane, (lane, ctx_args, outdir, q)) for lane in lanes]
