@@ -82,11 +82,12 @@ def test_non_physical_values_are_rejected(key, value):
 def test_out_of_range_value_from_toml(tmp_path):
     path = tmp_path / "neg.toml"
     path.write_text("[motor]\nresistance = -2.0\n")
-    with pytest.raises(ParameterError) as exc:
+    with pytest.raises(FileFormatError) as exc:
         HardwareProfile.load(path)
     msg = str(exc.value)
     # names the key as written in the file, the value, the allowed range and the file
-    assert "motor.resistance" in msg and "-2.0" in msg and "(0.01, 100]" in msg
+    assert exc.value.element == "motor.resistance"
+    assert "-2.0" in msg and "(0.01, 100] Ω" in msg
     assert str(path) in msg
 
 

@@ -15,10 +15,13 @@ so the cable can move at ≈ 33 mm/s through the 100:1 reducer and the r = 3 mm 
 paper's 0.65 s.
 
 TOML layout: one table per group (``[motor]``, ``[reducer]``, ...), keys as the field
-names. A file may give only some keys; the rest keep their defaults. Unknown tables/keys
-and non-numeric values raise :class:`~nseca.errors.FileFormatError` naming file and key;
-out-of-range values raise :class:`~nseca.errors.ParameterError` naming field, value and
-range.
+names. A file may give only some keys; the rest keep their defaults. Unknown tables/keys,
+non-numeric and out-of-range values raise :class:`~nseca.errors.FileFormatError` naming the
+file, the key as written (``group.field``), the value and the range, e.g.
+``prof.toml: mcu.plant_substeps: 0 is not allowed: must be an integer in [1, 100000]``;
+:meth:`HardwareProfile.replace` raises :class:`~nseca.errors.ParameterError` the same way
+(``HardwareProfile.motor.resistance = -1.0 is not allowed: must be in (0.01, 100] Ω``).
+Dimensionless fields have the unit ``"1"`` in their metadata; messages omit it.
 """
 
 from __future__ import annotations
@@ -53,24 +56,36 @@ def _delay_field() -> Any:
               integer=True)
 
 
+def _bound(x: float, integer: bool) -> str:
+    """A range end as text: integers exactly, floats with ``:g``."""
+    return str(int(x)) if integer and math.isfinite(x) else f"{x:g}"
+
+
+def field_range(f: dataclasses.Field) -> str:
+    """What a profile field allows, as an error states it: ``"in (0.01, 100] Ω"``, or
+    ``"an integer in [1, 100000]"`` (a dimensionless field shows no unit)."""
+    m = f.metadata
+    unit = "" if m["unit"] == "1" else f" {m['unit']}"
+    interval = (f"{'(' if m['lo_open'] else '['}{_bound(m['lo'], m['integer'])}, "
+                f"{_bound(m['hi'], m['integer'])}]")
+    return f"{'an integer ' if m['integer'] else ''}in {interval}{unit}"
+
+
 def _validate(obj: Any, owner: str) -> None:
     for f in dataclasses.fields(obj):
         m = f.metadata
         v = getattr(obj, f.name)
+        allowed = field_range(f)
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ParameterError(f.name, v, f"a number in {m['unit']}", owner=owner)
+            raise ParameterError(f.name, v, f"a number {allowed}", owner=owner)
         lo, hi = m["lo"], m["hi"]
         try:
             x = float(v)
         except OverflowError:  # an int beyond float range
             x = math.inf
-        if not (math.isfinite(x) and (x > lo if m["lo_open"] else x >= lo) and x <= hi):
-            bracket = "(" if m["lo_open"] else "["
-            kind = "an integer" if m["integer"] else "finite"
-            raise ParameterError(f.name, v, f"{kind}, in {bracket}{lo:g}, {hi:g}] {m['unit']}",
-                                 owner=owner)
-        if m["integer"] and x != math.floor(x):
-            raise ParameterError(f.name, v, "an integer", owner=owner)
+        if not (math.isfinite(x) and (x > lo if m["lo_open"] else x >= lo) and x <= hi) \
+                or (m["integer"] and x != math.floor(x)):
+            raise ParameterError(f.name, v, allowed, owner=owner)
         object.__setattr__(obj, f.name, int(x) if m["integer"] else x)
 
 
@@ -295,13 +310,16 @@ class RigParams(_Group):
 
 def _build_group(gname: str, build: Any, source: str | None = None) -> Any:
     """``build()`` a group; a range error is re-raised naming ``group.field`` (the key a
-    user writes in ``replace`` or in the TOML file) and the file it came from."""
+    user writes in ``replace`` or in the TOML file): a ParameterError, or with a
+    ``source`` (a file) a FileFormatError naming the file and the key."""
     try:
         return build()
     except ParameterError as exc:
-        where = f" (in {source})" if source else ""
-        raise ParameterError(f"{gname}.{exc.field}", exc.value, f"{exc.allowed}{where}",
-                             owner="HardwareProfile") from None
+        key = f"{gname}.{exc.field}"
+        if source is not None:
+            raise FileFormatError(source, key,
+                                  f"{exc.value!r} is not allowed: must be {exc.allowed}") from None
+        raise ParameterError(key, exc.value, exc.allowed, owner="HardwareProfile") from None
 
 
 _GROUPS: dict[str, type] = {
@@ -385,7 +403,13 @@ class HardwareProfile:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any], *, source: str = "<dict>") -> HardwareProfile:
-        """Build from ``{group: {field: value}}``; missing keys keep their defaults."""
+        """Build from ``{group: {field: value}}``; missing keys keep their defaults.
+
+        Every problem — an unknown group or key, a non-number, a value outside its range —
+        raises :class:`~nseca.errors.FileFormatError` naming ``source`` (the file) and the
+        key as written, ``group.field``:
+        ``prof.toml: mcu.plant_substeps: 0 is not allowed: must be an integer in [1, 100000]``.
+        """
         if not isinstance(d, dict):
             raise FileFormatError(source, "<root>", "expected a table of groups")
         groups: dict[str, Any] = {}
@@ -407,7 +431,11 @@ class HardwareProfile:
                 kwargs[key] = value
             groups[gname] = _build_group(gname, lambda c=_GROUPS[gname], kw=kwargs: c(**kw),
                                          source)
-        return cls(**groups)
+        try:
+            return cls(**groups)
+        except ParameterError as exc:  # a rule across fields (rig travel)
+            raise FileFormatError(source, str(exc.field),
+                                  f"{exc.value!r} is not allowed: must be {exc.allowed}") from None
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> HardwareProfile:
@@ -443,7 +471,8 @@ class HardwareProfile:
         return "\n".join(lines)
 
     def describe(self) -> list[dict[str, Any]]:
-        """One row per value: group, field, value, unit, range, reason."""
+        """One row per value: group, field, value, unit, range (``min``, ``max`` and
+        ``allowed``, the text an error states, e.g. ``"in (0.01, 100] Ω"``), reason."""
         rows = []
         for gname in _GROUPS:
             group = getattr(self, gname)
@@ -451,7 +480,7 @@ class HardwareProfile:
                 m = f.metadata
                 rows.append({"group": gname, "field": f.name, "value": getattr(group, f.name),
                              "unit": m["unit"], "min": m["lo"], "max": m["hi"],
-                             "reason": m["reason"]})
+                             "allowed": field_range(f), "reason": m["reason"]})
         return rows
 
     # -- derived values -------------------------------------------------------------------
