@@ -82,7 +82,7 @@ def test_trimmed_mean_drops_extremes():
 def test_bad_pairs_name_the_field():
     with pytest.raises(ParameterError, match="command"):
         fit_friction([1.0, 2.0], [1.0, 2.0])
-    with pytest.raises(ParameterError, match=r"measured = -1\.0"):
+    with pytest.raises(ParameterError, match=r"measured\[1\] = -1\.0"):
         fit_friction([1.0, 2.0, 3.0], [1.0, -1.0, 3.0])
 
 
@@ -104,8 +104,9 @@ def test_csv_reader_accepts_header_comments_blank_lines(tmp_path):
 @pytest.mark.parametrize("text, where, what", [
     ("1,2,3\n2,3,4\n3,4,5\n", "line 1", "2 columns"),
     ("a,b\n1,2\nx,3\n4,5\n", "line 3", "non-numeric"),
-    ("1,2\n2,-3\n3,4\n", "line 2", "> 0"),
-    ("1,2\n2,3\n", "<data>", "≥ 3"),
+    ("1,2\n2,-3\n3,4\n", "line 2, column measured", "[0.001, 100000] N"),
+    ("1,2\n2,3\n", "<data>", ">= 4"),
+    ("5,5\n5,5\n5,5\n5,5\n", "column command", "no variation"),
 ])
 def test_csv_reader_errors_name_line_and_problem(tmp_path, text, where, what):
     with pytest.raises(FileFormatError) as exc:

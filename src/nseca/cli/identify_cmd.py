@@ -17,7 +17,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "measured: the tension sensor).")
     p.add_argument("what", choices=("friction",), help="what to identify")
     p.add_argument("file", metavar="FILE.csv",
-                   help="CSV with two columns: command [N], measured [N]; optional header")
+                   help="CSV with two columns: command [N], measured [N]; optional header; "
+                   "tensions in [0.001, 1e5] N, at least 4 distinct levels in each column "
+                   "(Eq. 20 has 3 parameters)")
     p.add_argument("--branch", choices=("loading", "unloading"), default="loading",
                    help="loading (Eq. 19–21, default) or unloading branch")
     p.add_argument("--json", action="store_true", help="print the fit as JSON")
@@ -25,6 +27,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Fit and print. Data that cannot identify Eq. 20 (fewer than 4 distinct levels, values
+    outside [0.001, 1e5] N, ...) is an error naming the file and the line or column (exit
+    2). A fit that succeeds but cannot compensate (Eq. 21 has no unique inverse; for the
+    unloading branch: ``not applicable``) exits 0 and says so:
+    ``compensation: not possible: <reason>``."""
     from nseca.identify.friction import (
         compensation_errors,
         fit_friction,
@@ -37,11 +44,13 @@ def run(args: argparse.Namespace) -> int:
     out = {"u": fit.u, "v": fit.v, "w": fit.w, "branch": fit.branch,
            "rmse_n": fit.rmse_n, "max_residual_n": fit.max_residual_n,
            "n_points": fit.n_points}
-    if args.branch == "loading":
-        try:
-            out.update(compensation_errors(fit, cmd, meas))
-        except Exception as exc:  # an unphysical fit cannot compensate; say so
-            out["compensation"] = f"not possible: {exc}"
+    problem = fit.compensation_problem()
+    if problem is None:
+        out.update(compensation_errors(fit, cmd, meas))
+    elif fit.branch != "loading":
+        out["compensation"] = f"not applicable: {problem}"
+    else:  # the fit succeeded; only Eq. 21 is unavailable: say so
+        out["compensation"] = f"not possible: {problem}"
     if args.json:
         print_json(out)
     else:
@@ -50,4 +59,6 @@ def run(args: argparse.Namespace) -> int:
         for k in ("rmse_n", "max_residual_n", "max_error_before_n", "max_error_after_n"):
             if k in out:
                 print(f"  {k:20s} {out[k]:.6g} N")
+        if "compensation" in out:
+            print(f"compensation: {out['compensation']}")
     return 0

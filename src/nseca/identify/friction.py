@@ -15,6 +15,17 @@ F_c = F_c1·(1 + k1u(F_c1)), k1u = u·F_c1^v + w, fitted the same way
 Repeats are combined with the paper's trimmed mean (:func:`trimmed_mean`: the largest and
 the smallest value dropped). :func:`read_pairs_csv` reads a user's CSV of pairs.
 SI units: N.
+
+What can be identified (checked before fitting, by :func:`fit_friction` and, naming the file
+and the line, by :func:`read_pairs_csv`):
+
+- every tension, command and measured, in :data:`TENSION_RANGE` = [0.001, 1e5] N: a cable
+  cannot push (> 0), a tension sensor resolves no less than ≈ 1 mN (the BSLS-1: 0.06 N),
+  and 1e5 N is the largest tension-sensor range a hardware profile accepts (so F_c1^v
+  stays far from overflow for every v the fit allows, |v| ≤ 5);
+- at least :data:`MIN_LEVELS` = 4 distinct command levels and 4 distinct measured levels:
+  Eq. 20 has 3 parameters (u, v, w), so 3 levels are always fitted exactly (RMSE 0, nothing
+  identified) and fewer leave them undetermined; repeats at a level are fine.
 """
 
 from __future__ import annotations
@@ -22,6 +33,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,6 +46,22 @@ from nseca.mechanism import PulleyFriction
 
 #: Starting point of the fit: the paper's values (§5.2).
 PAPER_START = (-0.4077, -0.603, 0.247)
+#: Plausible tensions [N] of friction data (see the module docstring).
+TENSION_RANGE = (1e-3, 1e5)
+#: Fewest distinct levels (of command and of measured) that identify u, v, w.
+MIN_LEVELS = 4
+_TENSION_ALLOWED = "a tension in [0.001, 100000] N (finite; a cable cannot push)"
+
+
+def _levels_problem(name: str, values: np.ndarray) -> str | None:
+    """Why ``values`` cannot identify Eq. 20 (too few distinct levels), or None."""
+    levels = np.unique(values)
+    if levels.size >= MIN_LEVELS:
+        return None
+    shown = ", ".join(f"{x:g}" for x in levels)
+    what = "no variation" if levels.size == 1 else f"only {levels.size} distinct values"
+    return (f"{what} in {values.size} rows ({shown} N): need >= {MIN_LEVELS} distinct "
+            f"{name} levels to identify the 3 parameters u, v, w of Eq. 20")
 
 
 @dataclass(frozen=True)
@@ -54,8 +82,25 @@ class FrictionFit:
 
     @property
     def friction(self) -> PulleyFriction:
-        """The fit as a :class:`PulleyFriction` (Eq. 19–21 with the physical clamp)."""
+        """The fit as a :class:`PulleyFriction` (Eq. 19–21 with the physical clamp);
+        ParameterError if it cannot compensate (:meth:`compensation_problem`)."""
         return PulleyFriction(self.u, self.v, self.w)
+
+    def compensation_problem(self) -> str | None:
+        """Why Eq. 21 cannot compensate with this fit, or None if it can.
+
+        Only a loading fit compensates (Eq. 21). A loading fit whose forward map
+        F_c1·(1 − k1_eff(F_c1)) is not strictly increasing (e.g. data where the measured
+        tension grows while the command falls) has no unique inverse; the fit itself may
+        still be exact.
+        """
+        if self.branch != "loading":
+            return "Eq. 21 compensates the loading branch only"
+        try:
+            PulleyFriction(self.u, self.v, self.w)
+        except ParameterError as exc:
+            return f"Eq. 21 cannot invert the fitted friction: {exc}"
+        return None
 
     def k1_data(self) -> np.ndarray:
         """Per-point coefficient: (F_c1 − F_c)/F_c1 (loading) or (F_c − F_c1)/F_c1."""
@@ -81,16 +126,32 @@ def trimmed_mean(values: Any, axis: int = 0) -> np.ndarray:
 
 
 def _check_pairs(command: Any, measured: Any) -> tuple[np.ndarray, np.ndarray]:
-    c = np.asarray(command, dtype=float).ravel()
-    m = np.asarray(measured, dtype=float).ravel()
+    """The pairs as float arrays, or ParameterError naming the column (and row, 0-based)."""
+    try:
+        c = np.asarray(command, dtype=float).ravel()
+        m = np.asarray(measured, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ParameterError("command, measured", "non-numeric values",
+                             "arrays of tensions in N") from None
     if c.shape != m.shape:
         raise ParameterError("measured", m.shape, f"as many values as command {c.shape}")
-    if c.size < 3:
-        raise ParameterError("command", c.size, "≥ 3 (command, measured) pairs to fit u, v, w")
+    lo, hi = TENSION_RANGE
     for name, arr in (("command", c), ("measured", m)):
-        bad = ~(np.isfinite(arr) & (arr > 0))
+        bad = ~(np.isfinite(arr) & (arr >= lo) & (arr <= hi))
         if np.any(bad):
-            raise ParameterError(name, float(arr[bad][0]), "finite tensions > 0 N")
+            i = int(np.flatnonzero(bad)[0])
+            raise ParameterError(f"{name}[{i}]", float(arr[i]), _TENSION_ALLOWED)
+    if c.size < MIN_LEVELS:
+        raise ParameterError("command", f"{c.size} pairs",
+                             f">= {MIN_LEVELS} (command, measured) pairs at distinct levels "
+                             "to identify the 3 parameters u, v, w of Eq. 20")
+    for name, arr in (("command", c), ("measured", m)):
+        levels = np.unique(arr)
+        if levels.size < MIN_LEVELS:
+            what = "no variation" if levels.size == 1 else f"{levels.size} distinct"
+            raise ParameterError(f"{name} levels", [float(x) for x in levels],
+                                 f">= {MIN_LEVELS} distinct values to identify the 3 "
+                                 f"parameters u, v, w of Eq. 20 ({arr.size} rows, {what})")
     return c, m
 
 
@@ -104,19 +165,23 @@ def _fit(c: np.ndarray, m: np.ndarray, sign: float, branch: str,
         return model(x) - c
 
     best = None
-    for start in (x0, (x0[0], -1.0, x0[2]), (-x0[0], 0.5, 0.0), (0.0, -0.5, 0.1)):
-        try:
-            r = least_squares(resid, np.asarray(start, dtype=float), method="trf",
-                              bounds=([-1e3, -5.0, -10.0], [1e3, 5.0, 10.0]),
-                              x_scale="jac", xtol=1e-14, ftol=1e-14, gtol=1e-14,
-                              max_nfev=5000)
-        except ValueError:
-            continue
-        if best is None or r.cost < best.cost:
-            best = r
-    if best is None or not np.all(np.isfinite(best.x)):
-        raise ConvergenceError(f"friction fit ({branch}) did not converge")
-    res = resid(best.x)
+    # Tensions within TENSION_RANGE and |v| <= 5 keep every term finite; errstate and the
+    # filter keep a trial step of the optimizer from leaking numpy warnings regardless.
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for start in (x0, (x0[0], -1.0, x0[2]), (-x0[0], 0.5, 0.0), (0.0, -0.5, 0.1)):
+            try:
+                r = least_squares(resid, np.asarray(start, dtype=float), method="trf",
+                                  bounds=([-1e3, -5.0, -10.0], [1e3, 5.0, 10.0]),
+                                  x_scale="jac", xtol=1e-14, ftol=1e-14, gtol=1e-14,
+                                  max_nfev=5000)
+            except ValueError:
+                continue
+            if np.isfinite(r.cost) and (best is None or r.cost < best.cost):
+                best = r
+        if best is None or not np.all(np.isfinite(best.x)):
+            raise ConvergenceError(f"friction fit ({branch}) did not converge")
+        res = resid(best.x)
     return FrictionFit(u=float(best.x[0]), v=float(best.x[1]), w=float(best.x[2]),
                        branch=branch, rmse_n=float(np.sqrt(np.mean(res**2))),
                        max_residual_n=float(np.max(np.abs(res))), n_points=int(c.size),
@@ -142,8 +207,10 @@ def read_pairs_csv(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray
     """Read (command, measured) pairs [N] from a CSV file.
 
     Two columns per row, comma separated; an optional first header row (any non-numeric
-    first row); blank lines and lines starting with ``#`` are skipped. Errors name the
-    file, the line and the problem (:class:`~nseca.errors.FileFormatError`).
+    first row); blank lines and lines starting with ``#`` are skipped. Every problem is a
+    :class:`~nseca.errors.FileFormatError` naming the file and the line (and column) or
+    the column: a value outside [0.001, 1e5] N (``line 5, column measured``), fewer than 4
+    distinct levels in a column (``column command``; the data cannot identify u, v, w).
     """
     p = Path(path)
     try:
@@ -155,6 +222,7 @@ def read_pairs_csv(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray
     cmd: list[float] = []
     meas: list[float] = []
     first = True
+    lo, hi = TENSION_RANGE
     for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
         if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
             continue
@@ -171,23 +239,34 @@ def read_pairs_csv(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray
             raise FileFormatError(p, f"line {lineno}",
                                   f"non-numeric value in {cells!r}") from None
         first = False
-        if not (math.isfinite(a) and math.isfinite(b) and a > 0 and b > 0):
-            raise FileFormatError(p, f"line {lineno}",
-                                  f"tensions must be finite and > 0 N, got {cells!r}")
+        for column, text_value, value in (("command", cells[0], a), ("measured", cells[1], b)):
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise FileFormatError(p, f"line {lineno}, column {column}",
+                                      f"{text_value} is not allowed: must be {_TENSION_ALLOWED}")
         cmd.append(a)
         meas.append(b)
-    if len(cmd) < 3:
-        raise FileFormatError(p, "<data>", f"need ≥ 3 (command, measured) rows, found {len(cmd)}")
-    return np.array(cmd), np.array(meas)
+    if len(cmd) < MIN_LEVELS:
+        raise FileFormatError(p, "<data>",
+                              f"need >= {MIN_LEVELS} (command, measured) rows at distinct "
+                              f"levels to identify the 3 parameters u, v, w of Eq. 20, found "
+                              f"{len(cmd)}")
+    c, m = np.array(cmd), np.array(meas)
+    for column, arr in (("command", c), ("measured", m)):
+        problem = _levels_problem(column, arr)
+        if problem:
+            raise FileFormatError(p, f"column {column}", problem)
+    return c, m
 
 
 def compensation_errors(fit: FrictionFit | PulleyFriction, command: Any,
                         measured: Any) -> dict[str, float]:
     """Errors of the raw pairs (before) and of Eq. 21 applied to the commands (after):
     max |measured − command| and max |measured − compensate(command)| [N], and the
-    largest relative error before [%]."""
-    fr = fit.friction if isinstance(fit, FrictionFit) else fit
+    largest relative error before [%]. ParameterError if the pairs are not identifiable
+    data (as for :func:`fit_friction`) or the fit cannot compensate
+    (:meth:`FrictionFit.compensation_problem` says why)."""
     c, m = _check_pairs(command, measured)
+    fr = fit.friction if isinstance(fit, FrictionFit) else fit
     before = np.abs(m - c)
     after = np.abs(m - np.asarray(fr.compensate(c)))
     return {"max_error_before_n": float(before.max()),
