@@ -19,6 +19,7 @@ from nseca.design import (
     passive_force,
     size_tradeoff,
 )
+from nseca.io.outguard import MARKER
 from nseca.muscle import ARM26_MUSCLES, get_muscle
 from nseca.report import fig_design
 from shared_data import OPENSIM_DATA
@@ -112,14 +113,15 @@ def test_unknown_muscle(capsys):
 def test_all_with_osim(capsys, tmp_path):
     assert (DATA / "arm26.osim").exists(), f"OpenSim test data missing: {DATA}"
     out_dir = tmp_path / "designs"
-    with pytest.warns(Warning):  # the old file's minimum_activation/min_control
-        code, out, _ = run(capsys, "--all", "--osim", str(DATA / "arm26.osim"), "--json",
-                           "--out", str(out_dir))
+    code, out, err = run(capsys, "--all", "--osim", str(DATA / "arm26.osim"), "--json",
+                         "--out", str(out_dir))
     assert code == 0
+    # the old file's minimum_activation/min_control: a one-line note, not a raw warning
+    assert err.startswith("nseca design: note: ") and "min_control" in err
     docs = json.loads(out)["muscles"]
     assert sorted(d["muscle"] for d in docs) == sorted(ARM26_MUSCLES)
-    assert sorted(p.name for p in out_dir.iterdir()) == sorted(f"{n}.toml"
-                                                               for n in ARM26_MUSCLES)
+    assert sorted(p.name for p in out_dir.iterdir()) == sorted(
+        [MARKER, *(f"{n}.toml" for n in ARM26_MUSCLES)])
     for d in docs:
         assert d["covers_range"] and d["rmse"] >= 0
         assert load_design(out_dir / f"{d['muscle']}.toml").rmse == d["rmse"]
@@ -128,13 +130,16 @@ def test_all_with_osim(capsys, tmp_path):
 
 
 def test_tradeoff_cli(capsys, tmp_path):
+    figs = tmp_path / "figs"
     code, out, _ = run(capsys, "BIClong", "--tradeoff", "--sizes", "0.03,0.05", "--json",
-                       "--plot", str(tmp_path))
+                       "--plot", str(figs))
     assert code == 0
     doc = json.loads(out)
     assert [r["size"] for r in doc["rows"]] == [0.03, 0.05]
     assert doc["rows"][0]["feasible"] is False and doc["rows"][1]["rmse"] > 0
-    assert (tmp_path / "design_tradeoff_BIClong.png").stat().st_size > 0
+    assert (figs / "design_tradeoff_BIClong.png").stat().st_size > 0
+    # the folder is marked as nseca's, so a second run may write into it again
+    assert run(capsys, "BIClong", "--tradeoff", "--sizes", "0.05", "--plot", str(figs))[0] == 0
 
 
 def _csv(path):
