@@ -1,11 +1,13 @@
 """The repository stands on its own: no reference to files beside it, built-in model data.
 
 A user's clone has nothing next to it. So (a) no text file of the repository names a path
-outside it or the old out-of-tree spec (the forbidden strings are assembled here so this
-file does not contain them), (b) OpenSim's arm26 model ships as package data and reads
-as the built-in muscle library, (c) ``resolve_model`` tells a built-in name from a path,
-(d) an oversized ``.osim`` is refused before it is read, and (e) the command line takes
-``--osim arm26``.
+outside it, the old out-of-tree spec or the developers' out-of-tree design notes (the
+forbidden strings are assembled here so this file does not contain them), every
+``docs/<name>.md`` it cites is in the repository and every section it cites as
+``docs/<name>.md, "<section>"`` is a heading of that document, (b) OpenSim's arm26 model
+ships as package data and reads as the built-in muscle library, (c) ``resolve_model``
+tells a built-in name from a path, (d) an oversized ``.osim`` is refused before it is
+read, and (e) the command line takes ``--osim arm26``.
 """
 
 from __future__ import annotations
@@ -32,10 +34,16 @@ ROOT = Path(__file__).resolve().parents[1]
 SCANNED = ("README.md", "src", "tests", "docs", "scripts", "benchmarks")
 SKIP_DIRS = {"__pycache__", ".pytest_cache", ".ruff_cache", ".hypothesis"}
 
-#: A path beside the repository, the out-of-tree data folder, the old spec file's name.
-FORBIDDEN = (".." + "/shared", "shared" + "/data", "SP" + "EC.md")
+#: A path beside the repository, the out-of-tree data folder, the old spec file's name, the
+#: out-of-tree design notes' name (docs/architecture.md is the repository's own document).
+FORBIDDEN = (".." + "/shared", "shared" + "/data", "SP" + "EC.md", "DE" + "SIGN.md")
 #: The spec's bare name as a word (a citation like "(SP EC erratum)", without the space).
 FORBIDDEN_WORD = re.compile(r"\b" + "SP" + r"EC\b")
+
+#: A repository-relative citation of a document (not part of a longer path or a URL).
+DOC_CITATION = re.compile(r"(?<![\w/.-])docs/([\w-]+(?:/[\w-]+)*)\.md")
+#: A citation of a section: ``docs/<name>.md, "<section>"`` (the quotation may wrap lines).
+SECTION_CITATION = re.compile(r'(?<![\w/.-])docs/([\w-]+(?:/[\w-]+)*)\.md,\s*"([^"]{1,100})"')
 
 
 def _text_files():
@@ -76,8 +84,42 @@ def test_no_reference_outside_the_repository():
             if found:
                 hits.append(f"{path.relative_to(ROOT)}:{lineno}: {found}: {line.strip()[:100]}")
     assert n > 100  # the walk really covered the tree
-    assert not hits, ("references outside the repository (cite docs/conventions.md "
-                      "instead):\n" + "\n".join(hits))
+    assert not hits, ("references outside the repository (cite docs/conventions.md or "
+                      "docs/architecture.md instead):\n" + "\n".join(hits))
+
+
+def _headings(doc: Path) -> set[str]:
+    text = doc.read_text(encoding="utf-8")
+    return {m.group(1).strip() for m in re.finditer(r"^#{1,6} (.+)$", text, re.M)}
+
+
+def test_cited_documents_and_sections_exist():
+    """Every ``docs/<name>.md`` named anywhere is in the repository, and every section cited
+    as ``docs/<name>.md, "<section>"`` is one of its headings."""
+    missing, bad_sections = [], []
+    cited: set[str] = set()
+    for path in _text_files():
+        text = _read_text(path)
+        if text is None:
+            continue
+        where = path.relative_to(ROOT)
+        for m in DOC_CITATION.finditer(text):
+            cited.add(m.group(1))
+            if not (ROOT / "docs" / f"{m.group(1)}.md").is_file():
+                lineno = text.count("\n", 0, m.start()) + 1
+                missing.append(f"{where}:{lineno}: {m.group(0)}")
+        for m in SECTION_CITATION.finditer(text):
+            doc = ROOT / "docs" / f"{m.group(1)}.md"
+            section = " ".join(m.group(2).split())
+            if section.startswith("<") or not doc.is_file():
+                continue  # a placeholder like "<section>"; a missing document is listed above
+            if section not in _headings(doc):
+                lineno = text.count("\n", 0, m.start()) + 1
+                bad_sections.append(f"{where}:{lineno}: docs/{m.group(1)}.md has no "
+                                    f"section {section!r}")
+    assert {"conventions", "architecture"} <= cited  # the scan really saw the citations
+    assert not missing, "cited documents that are not in the repository:\n" + "\n".join(missing)
+    assert not bad_sections, "cited sections that do not exist:\n" + "\n".join(bad_sections)
 
 
 def test_conventions_document_has_the_cited_sections():
@@ -87,6 +129,17 @@ def test_conventions_document_has_the_cited_sections():
                     "Erratum: Table 1 and group 7", "Erratum: rated torque",
                     "Reading: sine offset", "Physical limits", "Friction evidence",
                     "Paper numbers", "BIClong", "Tolerances"):
+        assert section in headings, section
+
+
+def test_architecture_document_has_the_cited_sections():
+    headings = _headings(ROOT / "docs" / "architecture.md")
+    packages = ("errors", "interface", "io", "muscle", "mechanism", "design", "actuator",
+                "control", "identify", "activation", "emulation", "sim", "report", "cli")
+    for section in ("Layers", "Packages", *(f"nseca.{p}" for p in packages), "Import rules",
+                    "Known bends", "The controller–actuator seam", "Compiled kernels",
+                    "Validation and errors", "Output files", "Whole or not at all",
+                    "Never over a user's file", "Command line", "Report pipeline"):
         assert section in headings, section
 
 

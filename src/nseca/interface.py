@@ -1,4 +1,5 @@
-"""The one seam between a controller and an actuator (DESIGN.md, "The seam that matters").
+"""The one seam between a controller and an actuator (docs/architecture.md,
+"The controller–actuator seam").
 
 A controller sees an actuator only through :class:`Actuator`: read the latest sensor
 sample, send a motor command, read the time. The simulated plant implements it, and a

@@ -1,6 +1,6 @@
-"""nseca.actuator layer (see DESIGN.md): the physical plant — motor, driver, reducer,
-winding wheel, cable, quasi-static pulley–spring mechanism with friction, loads,
-sensors — and its hardware profile and physical limits."""
+"""nseca.actuator layer (docs/architecture.md, "nseca.actuator"): the physical plant —
+motor, driver, reducer, winding wheel, cable, quasi-static pulley–spring mechanism with
+friction, loads, sensors — and its hardware profile and physical limits."""
 
 from nseca.actuator.loads import (
     ExternalForce,

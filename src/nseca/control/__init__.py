@@ -1,1 +1,1 @@
-"""nseca.control layer (see DESIGN.md)."""
+"""nseca.control layer (see docs/architecture.md, "nseca.control")."""

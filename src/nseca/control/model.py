@@ -1,5 +1,7 @@
-"""What the controller believes about the actuator (DESIGN.md: "the plant never reads
-the controller's model, and the controller never reads the plant's").
+"""What the controller believes about the actuator: the plant never reads the controller's
+model, and the controller never reads the plant's (docs/architecture.md,
+"The controller–actuator seam"; its one tie to the profile: docs/architecture.md,
+"Known bends").
 
 :class:`ControllerModel` holds the controller's own copy of the mechanism (Eq. 9–14,
 possibly with a wrong spring rate), its identified friction (Eq. 19–21) and the nominal

@@ -1,4 +1,5 @@
-"""nseca.design layer (see DESIGN.md): matching a mechanism to a muscle's passive curve.
+"""nseca.design layer (docs/architecture.md, "nseca.design"): matching a mechanism to a
+muscle's passive curve.
 
 - :mod:`~nseca.design.target`: the target, the muscle's passive force against actuator
   extension (fiber-only as in the paper, or the passive compliant musculotendon);

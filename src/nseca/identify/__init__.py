@@ -1,1 +1,1 @@
-"""nseca.identify layer (see DESIGN.md)."""
+"""nseca.identify layer (see docs/architecture.md, "nseca.identify")."""

@@ -1,5 +1,6 @@
-"""nseca.mechanism layer (see DESIGN.md): the triangular pulley–spring mechanism
-(paper §3.2, Eq. 9–16) and the load-dependent pulley friction (Eq. 19–21)."""
+"""nseca.mechanism layer (docs/architecture.md, "nseca.mechanism"): the triangular
+pulley–spring mechanism (paper §3.2, Eq. 9–16) and the load-dependent pulley friction
+(Eq. 19–21)."""
 
 from nseca.mechanism.friction import PulleyFriction
 from nseca.mechanism.triangular import DEFAULT_MECHANISM, TriangularSpringMechanism

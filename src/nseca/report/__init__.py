@@ -1,1 +1,1 @@
-"""nseca.report layer (see DESIGN.md)."""
+"""nseca.report layer (see docs/architecture.md, "nseca.report")."""
