@@ -26,6 +26,7 @@ from nseca.io.outguard import (
     is_nseca_file,
     output_lock,
 )
+from nseca.muscle.osim import BUILTIN_MODELS
 
 NSECA = str(Path(sys.executable).with_name("nseca"))
 
@@ -51,6 +52,16 @@ def home(tmp_path) -> Path:
     (rep / "summary.json").write_text('{\n  "nseca_version": "0.1.0"\n}\n')
     (root / "truncated.osim").write_text("<?xml version='1.0'?>\n<OpenSimDocument><Model>")
     (root / "bad.toml").write_text("[motor]\ntorque_constant = -1.0\n")
+    model = BUILTIN_MODELS["arm26"].read_text()
+    i = model.index("<max_isometric_force>")
+    j = model.index("</max_isometric_force>", i)
+    (root / "strong.osim").write_text(model[:i] + "<max_isometric_force>1e308" + model[j:])
+    with open(root / "huge.osim", "wb") as fh:  # sparse: 300 MB without writing them
+        fh.write(b"<!--")
+        fh.truncate(300 * 2**20)
+    rows = "command,measured\n" + "5.0,4.0\n" * 4
+    (root / "same.csv").write_text(rows)
+    (root / "huge.csv").write_text("command,measured\n2,1.9\n5,4.6\n10,9\n20,18\n1e300,1e300\n")
     return root
 
 
@@ -97,6 +108,15 @@ REFUSED = [
     (["muscle", "BIClong", "--plot", "mydocs/thesis.txt"], ("--plot", ".png")),
     (["activation", "--out", "afile.txt"], ("--out", ".csv")),
     (["experiment", "nope"], ("invalid choice",)),
+    (["muscle", "TRIlong", "--osim", "strong.osim"], ("strong.osim", "max_isometric_force")),
+    (["muscle", "BIClong", "--osim", "huge.osim"], ("huge.osim", "MiB")),
+    (["design", "BIClong", "--tradeoff", "--sizes", "1000"], ("--sizes", "1000")),
+    (["design", "BIClong", "--tradeoff", "--sizes", "0.03"], ("--sizes", "0.03")),
+    (["identify", "friction", "same.csv"], ("same.csv", "distinct")),
+    (["identify", "friction", "huge.csv"], ("huge.csv", "1e300", "line 6")),
+    (["activation", "--osim", "arm26", "--duration", "0.01"], ("--duration", "0.01")),
+    (["activation", "--osim", "arm26", "--from", "-500"], ("--from", "-500", "r_elbow_flex")),
+    (["activation", "--osim", "arm26", "--muscle", "Nope"], ("--muscle", "'Nope'")),
 ]
 
 
@@ -105,6 +125,18 @@ def test_refused_with_one_line_and_nothing_touched(home, args, needles):
     before = snapshot(home)
     proc = run(args, home)
     assert_refused(proc, *needles)
+    assert snapshot(home) == before
+
+
+def test_a_design_the_sensor_cannot_read_names_the_file_field(home):
+    from nseca.design import optimize_design
+    from nseca.muscle import get_muscle
+
+    d = optimize_design(get_muscle("TRIlong"), seed=0)  # b ≈ 48 mm: beyond the 50 mm KSF50
+    d.save(home / "tri.toml")
+    before = snapshot(home)
+    proc = run(["experiment", "step", "--design", "tri.toml"], home)
+    assert_refused(proc, "tri.toml", "mechanism.b", "spring_sensor.stroke")
     assert snapshot(home) == before
 
 
@@ -173,6 +205,13 @@ def test_rewriting_an_nseca_output_is_allowed_and_a_users_file_needs_force(home)
     proc = run(["simulate", "--duration", "0.3", "--csv", "afile.txt", "--force"], home)
     assert proc.returncode == 0, proc.stderr
     assert is_nseca_file(home / "afile.txt")
+
+
+def test_a_design_file_can_be_rewritten_by_design(home):
+    assert run(["design", "BIClong", "--out", "d.toml"], home).returncode == 0
+    assert is_nseca_file(home / "d.toml")
+    proc = run(["design", "BIClong", "--out", "d.toml", "--starts", "2"], home)
+    assert proc.returncode == 0, proc.stderr
 
 
 def test_muscle_plot_is_marked_and_can_be_rewritten(home):

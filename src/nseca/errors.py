@@ -12,6 +12,10 @@ import numbers
 import numpy as np
 
 
+#: Largest random seed nseca accepts: seeds are NumPy SeedSequence entropy, 32 bits is plenty.
+SEED_MAX = 2**32 - 1
+
+
 class NsecaError(Exception):
     """Base class of every error nseca raises on purpose."""
 

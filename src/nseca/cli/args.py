@@ -12,8 +12,7 @@ import argparse
 import math
 from collections.abc import Callable
 
-#: Seeds are NumPy SeedSequence entropy: a non-negative integer; 32 bits is plenty.
-SEED_MAX = 2**32 - 1
+from nseca.errors import SEED_MAX
 
 
 def _bracket(lo: float, hi: float, unit: str) -> str:

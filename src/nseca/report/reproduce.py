@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from nseca import __version__
-from nseca.errors import ParameterError
+from nseca.errors import SEED_MAX, ParameterError
 from nseca.io.atomic import StagedDirectory, atomic_write, beside
 from nseca.io.jsonout import to_jsonable
 from nseca.io.outguard import check_output, output_lock
@@ -158,7 +158,6 @@ def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | 
     the virtual-muscle stages. Raises the error of the first problem found; its field is
     the argument's name (``muscle``, ``seed``, ``osim``, ``profile``).
     """
-    from nseca.cli.args import SEED_MAX
     from nseca.emulation.hill import VirtualMuscle
     from nseca.sim.experiments.setup import load_setup
 
