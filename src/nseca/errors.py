@@ -11,7 +11,6 @@ import numbers
 
 import numpy as np
 
-
 #: Largest random seed nseca accepts: seeds are NumPy SeedSequence entropy, 32 bits is plenty.
 SEED_MAX = 2**32 - 1
 
