@@ -104,6 +104,8 @@ REFUSED = [
     (["design", "BIClong", "--out", "afile.txt"], ("--out", "afile.txt")),
     (["design", "BIClong", "--plot", "mydocs"], ("--plot", "mydocs")),
     (["design", "BIClong", "--starts", "100000"], ("--starts", "100000", "64")),
+    (["design", "BIClong", "--envelope", "k_max=-1"], ("--envelope k_max = -1",)),
+    (["design", "BIClong", "--range", "abc"], ("--range", "'abc'", "LO:HI")),
     (["muscle", "Nope"], ("NAME", "'Nope'", "--osim")),
     (["muscle", "BIClong", "--plot", "mydocs/thesis.txt"], ("--plot", ".png")),
     (["activation", "--out", "afile.txt"], ("--out", ".csv")),

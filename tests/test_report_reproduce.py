@@ -76,6 +76,24 @@ def test_failed_stage_is_reported_and_others_still_run(tmp_path):
     assert "sensor cable cut" in (tmp_path / "rep" / "index.html").read_text()
 
 
+def test_a_failed_run_never_replaces_a_report(tmp_path):
+    target = tmp_path / "rep"
+    ok = reproduce(target, stages=[Stage("b", "B", "§0", lambda c, o: StageOutput({"x": 1.0}))])
+    assert ok.out == target and ok.kept_beside is None
+    before = {p.name: p.read_bytes() for p in target.iterdir()}
+
+    def boom(ctx: Context, out: Path) -> StageOutput:
+        raise RuntimeError("sensor cable cut")
+
+    bad = reproduce(target, stages=[Stage("a", "A", "§0", boom)])
+    assert bad.failed == ["a"] and bad.kept_beside == target
+    assert {p.name: p.read_bytes() for p in target.iterdir()} == before
+    assert bad.out.parent == tmp_path and bad.out.name.startswith("rep.failed-")
+    summary = json.loads((bad.out / "summary.json").read_text())
+    assert summary["out"] == str(bad.out) and summary["failed_stages"] == ["a"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep", bad.out.name]
+
+
 def test_interrupted_run_leaves_previous_report(tmp_path):
     target = tmp_path / "rep"
     reproduce(target, stages=[Stage("b", "B", "§0", lambda c, o: StageOutput({"x": 1.0}))])

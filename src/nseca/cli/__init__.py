@@ -48,10 +48,14 @@ def flag_error(exc: ParameterError, flags: Mapping[str, str]) -> ParameterError:
     """``exc`` with its field renamed to the command-line flag the user wrote.
 
     ``flags`` maps ``"owner.field"`` or ``"field"`` (as the library names them) to the flag
-    (``"get_muscle.name"`` → ``"--muscle"``); an error whose field is not in it is kept.
+    (``"get_muscle.name"`` → ``"--muscle"``), or ``"owner.*"`` to a flag whose value is a
+    list of ``KEY=VALUE`` (``"DesignBounds.*"`` → ``"--envelope"`` gives ``--envelope
+    k_max``); an error whose field is not in it is kept.
     """
     key = f"{exc.owner}.{exc.field}" if exc.owner else exc.field
     flag = flags.get(key) or flags.get(str(exc.field))
+    if flag is None and exc.owner and f"{exc.owner}.*" in flags:
+        flag = f"{flags[f'{exc.owner}.*']} {exc.field}"
     if flag is None:
         return exc
     return ParameterError(flag, exc.value, exc.allowed)

@@ -25,7 +25,8 @@ STARTS = (1, 64)
 
 #: Library field → the flag the user wrote.
 FLAGS = {"n_starts": "--starts", "seed": "--seed", "sizes": "--sizes",
-         "get_muscle.name": "NAME"}
+         "get_muscle.name": "NAME", "range": "--range", "envelope": "--envelope",
+         "DesignBounds.*": "--envelope"}
 
 METHODS = ("optimize", "l9", "tradeoff")
 
