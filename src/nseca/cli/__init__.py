@@ -15,6 +15,7 @@ from collections.abc import Mapping, Sequence
 
 from nseca import __version__
 from nseca.errors import NsecaError, ParameterError
+from nseca.io.notes import show_warnings_as_notes
 
 #: Subcommand modules, in the order ``nseca --help`` lists them.
 SUBCOMMANDS: tuple[str, ...] = ("muscle", "activation", "design", "reproduce", "simulate",
@@ -61,17 +62,6 @@ def flag_error(exc: ParameterError, flags: Mapping[str, str]) -> ParameterError:
     return ParameterError(flag, exc.value, exc.allowed)
 
 
-def _note_warnings(command: str) -> None:
-    """Show each Python warning raised on valid input as one line: ``nseca CMD: note: …``."""
-
-    def show(message, category, filename, lineno, file=None, line=None) -> None:
-        text = " ".join(str(message).split())
-        print(f"nseca {command}: note: {text}", file=sys.stderr)
-
-    warnings.showwarning = show
-    warnings.simplefilter("default")
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, run, and turn nseca's and the OS's errors into one line on stderr
     and exit code 2 (no traceback for a user's mistake); Ctrl-C prints ``interrupted`` and
@@ -84,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     old_show = warnings.showwarning
     try:
         with warnings.catch_warnings():
-            _note_warnings(args.command)
+            show_warnings_as_notes(args.command)
             return int(args.func(args) or 0)
     except KeyboardInterrupt:
         print(f"nseca {args.command}: interrupted", file=sys.stderr)

@@ -91,11 +91,15 @@ def _run_lane(names: list[str], ctx_args: dict[str, Any], outdir: Path,
                       on_done=queue.put)
 
 
-def _ignore_sigint() -> None:
-    """Workers leave Ctrl-C to the parent, which stops them (no traceback from a child)."""
+def _init_worker() -> None:
+    """Workers leave Ctrl-C to the parent, which stops them (no traceback from a child),
+    and show a warning as a one-line note, as the command itself does."""
     import signal
 
+    from nseca.io.notes import show_warnings_as_notes
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    show_warnings_as_notes("reproduce")
 
 
 def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, workers: int,
@@ -117,8 +121,8 @@ def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, work
     old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         manager = SyncManager(ctx=ctx)
-        manager.start(_ignore_sigint)
-        pool = ctx.Pool(len(lanes), initializer=_ignore_sigint)
+        manager.start(_init_worker)
+        pool = ctx.Pool(len(lanes), initializer=_init_worker)
     finally:
         signal.signal(signal.SIGINT, old)
     try:
