@@ -8,7 +8,8 @@ exact tendon-toe constants, not Thelen's rounded 0.609·ε0.
 
 The public functions validate their inputs (NaN, ±inf and out-of-range values raise
 :class:`~nseca.errors.ParameterError` naming the argument); the underscored ``_raw``
-versions do not and are what the solvers use in their loops.
+versions do not; :class:`nseca.muscle.constants.MuscleConstants` binds them to one
+muscle's constants for the solvers' loops (the one caller outside this module).
 """
 
 from __future__ import annotations

@@ -25,17 +25,14 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from nseca.errors import ConvergenceError, ParameterError
 from nseca.muscle import _checks as chk
-from nseca.muscle.curves import _fse_inv_raw, _fv_inv_raw, _fv_raw
-
-if TYPE_CHECKING:  # pragma: no cover
-    from nseca.muscle.model import Muscle
+from nseca.muscle.constants import MuscleConstants
 
 #: Force tolerance of the solution, as a fraction of F0 (OpenSim uses 1e-8·F0).
 FORCE_TOLERANCE = 1e-10
@@ -94,16 +91,17 @@ class EquilibriumResult:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
-def _state_text(m: Muscle, lmt: float, a: float, v: float) -> str:
-    return (f"{m.params.name}: musculotendon length {lmt!r} m, activation {a!r}, "
+def _state_text(c: MuscleConstants, lmt: float, a: float, v: float) -> str:
+    return (f"{c.name}: musculotendon length {lmt!r} m, activation {a!r}, "
             f"musculotendon speed {v!r} m/s")
 
 
 class _Kernel:
     """The equilibrium residual at a fixed f_v, its derivative, and OpenSim's speed split."""
 
-    def __init__(self, m: Muscle, lmt: np.ndarray, a: np.ndarray, v: np.ndarray | None):
-        self.c = m._c
+    def __init__(self, c: MuscleConstants, lmt: np.ndarray, a: np.ndarray,
+                 v: np.ndarray | None):
+        self.c = c
         self.lmt = lmt
         self.a = a
         self.v = v
@@ -164,7 +162,7 @@ class _Kernel:
             small = (np.abs(ksum) <= 1e-12) | slack
             tendon_share = np.where(small, 1.0, km / np.where(small, 1.0, ksum))
             dlce = (v - tendon_share * v) * cos
-            fv = _fv_raw(dlce * c.inv_vmax_lopt, a, c.fvk)
+            fv = c.force_velocity(dlce * c.inv_vmax_lopt, a)
         return fv, dlce
 
 
@@ -172,9 +170,13 @@ class _Kernel:
 OUTER_ITERATIONS = 20
 
 
-def solve(m: Muscle, mt_length: ArrayLike, activation: ArrayLike, velocity: ArrayLike = 0.0,
+def solve(m: Any, mt_length: ArrayLike, activation: ArrayLike, velocity: ArrayLike = 0.0,
           tendon: str = "compliant") -> EquilibriumResult:
     """Equilibrium of muscle ``m`` (see the module docstring); inputs broadcast together.
+
+    ``m`` is the muscle's :class:`~nseca.muscle.constants.MuscleConstants` (what
+    :meth:`nseca.muscle.Muscle.equilibrium` passes) or anything with a ``constants``
+    attribute holding them (a :class:`~nseca.muscle.Muscle`).
 
     ``activation`` in [0, 1] is clamped to [minimum_activation, 1]; ``velocity`` is the
     musculotendon lengthening speed [m/s]. With a speed (compliant tendon), the force
@@ -193,10 +195,10 @@ def solve(m: Muscle, mt_length: ArrayLike, activation: ArrayLike, velocity: Arra
     lmt_b, a_b, v_b = np.broadcast_arrays(lmt_in, a_in, v_in)
     shape = lmt_b.shape
     lmt = lmt_b.ravel().astype(float, copy=True)
-    a = np.clip(a_b.ravel(), m.params.minimum_activation, 1.0)
+    c = m if isinstance(m, MuscleConstants) else m.constants
+    a = np.clip(a_b.ravel(), c.a_min, 1.0)
     v = v_b.ravel().astype(float, copy=True)
     use_v = bool(np.any(v != 0.0))
-    c = m._c
 
     # Shortest fiber length along the tendon; below it there is no fiber.
     lat_max = lmt - c.lts
@@ -204,19 +206,19 @@ def solve(m: Muscle, mt_length: ArrayLike, activation: ArrayLike, velocity: Arra
     if no_fiber.any():
         i = int(np.flatnonzero(no_fiber)[0])
         raise ConvergenceError(
-            f"no equilibrium for {_state_text(m, float(lmt[i]), float(a[i]), float(v[i]))}: "
+            f"no equilibrium for {_state_text(c, float(lmt[i]), float(a[i]), float(v[i]))}: "
             f"the musculotendon is no longer than the tendon slack length {c.lts!r} m plus "
             "the shortest fiber along the tendon, so no fiber length fits")
     hi = np.sqrt(lat_max * lat_max + c.h * c.h)
 
-    kern = _Kernel(m, lmt, a, v if use_v else None)
+    kern = _Kernel(c, lmt, a, v if use_v else None)
     if tendon == "rigid":
         lce = hi
         iterations = 0
         out = kern(lce, full=True)
         cos = np.broadcast_to(out["cos"], lce.shape)
         dlce = v * cos
-        fv = _fv_raw(dlce * c.inv_vmax_lopt, a, c.fvk) if use_v else np.ones_like(lce)
+        fv = c.force_velocity(dlce * c.inv_vmax_lopt, a) if use_v else np.ones_like(lce)
         fm = a * out["fal"] * fv + out["fpe"]
         tl = np.full_like(lce, c.lts)
         eps = np.zeros_like(lce)
@@ -226,7 +228,7 @@ def solve(m: Muscle, mt_length: ArrayLike, activation: ArrayLike, velocity: Arra
         iterations = 0
         outer = OUTER_ITERATIONS if use_v else 1
         for _ in range(outer):
-            lce, it = _balance(m, kern, hi)
+            lce, it = _balance(c, kern, hi)
             iterations += it
             out = kern(lce, full=True)
             if not use_v:
@@ -236,10 +238,10 @@ def solve(m: Muscle, mt_length: ArrayLike, activation: ArrayLike, velocity: Arra
             if settled:
                 break
             kern.fv = fv_new
-        _accept(m, kern, lce, out["r"], iterations)
+        _accept(c, kern, lce, out["r"], iterations)
         cos = np.broadcast_to(out["cos"], lce.shape)
         fv = np.broadcast_to(out["fv"], lce.shape)
-        dlce = (_fv_inv_raw(fv, a, c.fvk) / c.inv_vmax_lopt if use_v
+        dlce = (c.force_velocity_inverse(fv, a) / c.inv_vmax_lopt if use_v
                 else np.zeros_like(lce))
         fm = a * out["fal"] * fv + out["fpe"]
         tl = out["tl"]
@@ -265,9 +267,8 @@ def solve(m: Muscle, mt_length: ArrayLike, activation: ArrayLike, velocity: Arra
     )
 
 
-def _balance(m: Muscle, kern: _Kernel, hi: np.ndarray) -> tuple[np.ndarray, int]:
+def _balance(c: MuscleConstants, kern: _Kernel, hi: np.ndarray) -> tuple[np.ndarray, int]:
     """Fiber lengths balancing the forces at the kernel's fixed f_v (NumPy or compiled)."""
-    c = m._c
     if hi.size >= COMPILED_THRESHOLD:
         from nseca.muscle import _kernels
 
@@ -275,24 +276,23 @@ def _balance(m: Muscle, kern: _Kernel, hi: np.ndarray) -> tuple[np.ndarray, int]
         return _kernels.equilibrium_fiber_length(
             c, kern.lmt, kern.a, fv, max(c.lmin, 1e-9 * c.lopt), FORCE_TOLERANCE,
             1e-15 * c.lopt, MAX_ITERATIONS)
-    return _newton(m, kern, hi)
+    return _newton(c, kern, hi)
 
 
-def _newton(m: Muscle, kern: _Kernel, hi: np.ndarray) -> tuple[np.ndarray, int]:
+def _newton(c: MuscleConstants, kern: _Kernel, hi: np.ndarray) -> tuple[np.ndarray, int]:
     """Safeguarded Newton on all states at once; returns (fiber length, iterations).
 
     Each state keeps a bracket [lo, hi] with residual < 0 at lo and ≥ 0 at hi; a Newton
     step that leaves the bracket (or is not finite) is replaced by bisection. Only the
     states not yet converged are evaluated in each sweep.
     """
-    c = m._c
     n = hi.size
     lo = np.full(n, max(c.lmin, 1e-9 * c.lopt))
     # At hi the tendon is slack: the residual is the fiber force along the tendon, ≥ 0.
     r_hi, _ = kern(hi)
     done = r_hi <= FORCE_TOLERANCE
     # First guess: the tendon carries the fiber force at hi (one fixed-point step).
-    eps_g = _fse_inv_raw(np.maximum(r_hi, 0.0), c.e_toe, c.k_lin)
+    eps_g = c.tendon_strain_from_force(np.maximum(r_hi, 0.0))
     lat = kern.lmt - c.lts * (1.0 + eps_g)
     guess = np.sqrt(np.maximum(lat, 0.0) ** 2 + c.h * c.h)
     inside = (guess > lo) & (guess < hi)
@@ -320,15 +320,15 @@ def _newton(m: Muscle, kern: _Kernel, hi: np.ndarray) -> tuple[np.ndarray, int]:
     return x, it
 
 
-def _accept(m: Muscle, kern: _Kernel, x: np.ndarray, r: np.ndarray, it: int) -> None:
+def _accept(c: MuscleConstants, kern: _Kernel, x: np.ndarray, r: np.ndarray,
+            it: int) -> None:
     """Raise ConvergenceError naming the first state whose residual is not small."""
-    c = m._c
     fail = ~(np.abs(r) <= ACCEPT_TOLERANCE)
     if not fail.any():
         return
     i = int(np.flatnonzero(fail)[0])
     vi = float(kern.v[i]) if kern.v is not None else 0.0
-    state = _state_text(m, float(kern.lmt[i]), float(kern.a[i]), vi)
+    state = _state_text(c, float(kern.lmt[i]), float(kern.a[i]), vi)
     lo = max(c.lmin, 1e-9 * c.lopt)
     r_lo, _ = kern(np.array([lo]), np.array([i]))
     if r_lo[0] >= 0.0:

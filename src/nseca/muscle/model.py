@@ -9,7 +9,6 @@ the musculotendon equilibrium and the activation dynamics.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,6 +19,7 @@ from nseca.errors import ParameterError
 from nseca.muscle import _checks as chk
 from nseca.muscle import _kernels, curves
 from nseca.muscle import activation_dynamics as act
+from nseca.muscle.constants import MuscleConstants
 from nseca.muscle.equilibrium import EquilibriumResult, solve
 from nseca.muscle.parameters import MuscleParameters
 
@@ -29,38 +29,6 @@ FloatOrArray = float | np.ndarray
 #: Arrays of at least this many fiber states go through the compiled kernel
 #: (:mod:`nseca.muscle._kernels`); smaller ones through NumPy (same numbers, no JIT wait).
 COMPILED_THRESHOLD = 50_000
-
-
-class _Constants:
-    """Precomputed constants of one muscle for the vectorized kernels."""
-
-    def __init__(self, p: MuscleParameters):
-        self.f0 = p.max_isometric_force
-        self.lopt = p.optimal_fiber_length
-        self.inv_lopt = 1.0 / p.optimal_fiber_length
-        self.lts = p.tendon_slack_length
-        self.inv_lts = 1.0 / p.tendon_slack_length
-        self.h = curves.parallelogram_height(p.optimal_fiber_length,
-                                             p.pennation_angle_at_optimal)
-        self.sin_max = math.sin(p.maximum_pennation_angle)
-        self.cos_max = math.cos(p.maximum_pennation_angle) if self.h > 0.0 else 1.0
-        self.lmin = (curves.minimum_fiber_length(p.optimal_fiber_length,
-                                                 p.pennation_angle_at_optimal,
-                                                 p.maximum_pennation_angle)
-                     if self.h > 0.0 else 0.0)
-        self.inv_vmax_lopt = 1.0 / (p.max_contraction_velocity * p.optimal_fiber_length)
-        self.gamma = p.kshape_active
-        self.inv_gamma = 1.0 / p.kshape_active
-        self.kpe = p.kshape_passive
-        self.e0m = p.fmax_muscle_strain
-        self.kpe_e0 = p.kshape_passive / p.fmax_muscle_strain
-        self.inv_em1_kpe = 1.0 / math.expm1(p.kshape_passive)
-        self.e_toe, self.k_lin = curves.tendon_toe_constants(p.fmax_tendon_strain)
-        self.f_toe = curves.TENDON_F_TOE
-        self.k_toe_e = curves.TENDON_K_TOE / self.e_toe
-        self.f_toe_c = curves.TENDON_F_TOE / math.expm1(curves.TENDON_K_TOE)
-        self.fvk = curves._FvConstants(p.af, p.flen, p.fv_linear_extrap_threshold)
-        self.a_min = p.minimum_activation
 
 
 @dataclass(frozen=True)
@@ -109,13 +77,18 @@ class Muscle:
     params: MuscleParameters
     notes: tuple[str, ...] = ()
     source: str = ""
-    _c: _Constants = field(init=False, repr=False, compare=False)
+    _c: MuscleConstants = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.params, MuscleParameters):
             raise ParameterError("params", self.params, "a MuscleParameters", owner="Muscle")
         object.__setattr__(self, "notes", tuple(str(n) for n in self.notes))
-        object.__setattr__(self, "_c", _Constants(self.params))
+        object.__setattr__(self, "_c", MuscleConstants(self.params))
+
+    @property
+    def constants(self) -> MuscleConstants:
+        """The precomputed constants the solvers read (:mod:`nseca.muscle.constants`)."""
+        return self._c
 
     @property
     def name(self) -> str:
@@ -220,14 +193,11 @@ class Muscle:
             x = ln - 1.0
             fal = np.exp(-(x * x) * c.inv_gamma)
             fpe = np.expm1(c.kpe_e0 * np.maximum(x, 0.0)) * c.inv_em1_kpe
-            fv = curves._fv_raw(vn, a, c.fvk)
+            fv = c.force_velocity(vn, a)
             active = a * fal * fv * c.f0
             passive = fpe * c.f0
             total = active + passive
-            if c.h > 0.0:
-                cos = curves._cos_pennation_raw(lm, c.h, self.params.maximum_pennation_angle)
-            else:
-                cos = np.ones_like(total)
+            cos = c.cos_pennation(lm) if c.h > 0.0 else np.ones_like(total)
             phi = np.arccos(np.clip(cos, -1.0, 1.0))
             along = total * cos
         scalar = s1 and s2 and s3
@@ -253,7 +223,7 @@ class Muscle:
         its slack length (the paper's simplification). Raises ConvergenceError naming the
         state where no equilibrium exists; never returns NaN.
         """
-        return solve(self, mt_length, activation, velocity, tendon)
+        return solve(self._c, mt_length, activation, velocity, tendon)
 
     # ---- activation dynamics ------------------------------------------------------------
     def activation_derivative(self, activation: ArrayLike, excitation: ArrayLike) -> FloatOrArray:
