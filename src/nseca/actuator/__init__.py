@@ -11,7 +11,7 @@ from nseca.actuator.loads import (
     PrescribedEnd,
 )
 from nseca.actuator.plant import Plant, PlantMode, SimulatedActuator
-from nseca.actuator.profile import HardwareProfile
+from nseca.hardware.profile import HardwareProfile
 
 __all__ = [
     "ExternalForce",

@@ -1,9 +1,10 @@
 """Physical limits implied by a hardware profile and a mechanism (docs/conventions.md,
 "Physical limits"). Every control result is reported next to these bounds.
 
-* Motor speed under load (steady state of Eq. 22–23 at full supply voltage):
-  |ω|_max(F) = (V − R·(τ_c + F·r/(k_gear·η))/k_t)/(k_t + R·b/k_t).
-* Cable speed v_max(F) = |ω|_max(F)·r/k_gear (Eq. 18).
+* Motor speed under load and cable speed: :func:`max_motor_speed` and
+  :func:`max_cable_speed`, functions of the profile alone, live in
+  :mod:`nseca.hardware.limits` (below both the plant and the controllers) and are
+  re-exported here.
 * Tension rate at a fixed end: dF/dt ≤ K_end(F)·v_max(F), K_end the end stiffness along
   the loading branch: mechanism (with friction, if given) in series with the cable.
 * Minimum step time f0 → f1 at a fixed end: the time-optimal (bang–bang) motion of the
@@ -25,25 +26,13 @@ from typing import Any
 
 import numpy as np
 
-from nseca.actuator.profile import HardwareProfile
 from nseca.errors import ParameterError
+from nseca.hardware.limits import max_cable_speed, max_motor_speed
+from nseca.hardware.profile import HardwareProfile
 from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
 
-
-def max_motor_speed(profile: HardwareProfile, tension: float = 0.0) -> float:
-    """Largest steady motor speed [rad/s] while winding in against ``tension`` [N]."""
-    m, d = profile.motor, profile.driver
-    tau = m.coulomb_friction + tension * profile.wheel.radius / (
-        profile.reducer.ratio * profile.reducer.efficiency)
-    i = min(tau / m.torque_constant, d.current_limit)
-    w = (d.supply_voltage - m.resistance * i) / (
-        m.torque_constant + m.resistance * m.viscous_friction / m.torque_constant)
-    return max(0.0, w)
-
-
-def max_cable_speed(profile: HardwareProfile, tension: float = 0.0) -> float:
-    """Largest cable speed [m/s] at the winding wheel while pulling ``tension`` [N]."""
-    return max_motor_speed(profile, tension) * profile.wheel.radius / profile.reducer.ratio
+__all__ = ["PhysicalLimits", "StepBound", "max_cable_speed", "max_motor_speed",
+           "max_tension_rate", "min_step_time", "physical_limits"]
 
 
 def _loading_path(profile: HardwareProfile, mech: TriangularSpringMechanism,

@@ -60,8 +60,8 @@ import numpy as np
 
 from nseca.actuator import kernels as kn
 from nseca.actuator.loads import FixedEnd, Load
-from nseca.actuator.profile import HardwareProfile
 from nseca.errors import ParameterError
+from nseca.hardware.profile import HardwareProfile
 from nseca.interface import MotorCommand, SensorSample
 from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
 

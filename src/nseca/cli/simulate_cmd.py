@@ -69,10 +69,11 @@ def run(args: argparse.Namespace) -> int:
     """Write the profile, or run the step and print the summary."""
     import numpy as np
 
-    from nseca.actuator import HardwareProfile, Plant
+    from nseca.actuator import Plant
     from nseca.actuator import kernels as kn
     from nseca.actuator.limits import physical_limits
     from nseca.control.position import MotorPositionController, gains_for_bandwidth
+    from nseca.hardware import HardwareProfile
     from nseca.sim.engine import simulate
 
     for opt, path in (("--write-profile", args.write_profile), ("--csv", args.csv)):

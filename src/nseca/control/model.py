@@ -1,7 +1,8 @@
 """What the controller believes about the actuator: the plant never reads the controller's
 model, and the controller never reads the plant's (docs/architecture.md,
-"The controller–actuator seam"; its one tie to the profile: docs/architecture.md,
-"Known bends").
+"The controller–actuator seam"). Its nominal hardware constants come from a
+:class:`~nseca.hardware.HardwareProfile` (the datasheet, docs/architecture.md,
+"nseca.hardware"), which sits below both the plant and the controllers.
 
 :class:`ControllerModel` holds the controller's own copy of the mechanism (Eq. 9–14,
 possibly with a wrong spring rate), its identified friction (Eq. 19–21) and the nominal
@@ -37,7 +38,7 @@ from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
 BRANCH_POINTS = 2049
 
 if TYPE_CHECKING:  # the control layer reads a profile's nominal values, nothing more
-    from nseca.actuator.profile import HardwareProfile
+    from nseca.hardware.profile import HardwareProfile
 
 
 def _unload_forward(fric: PulleyFriction, t: np.ndarray) -> np.ndarray:

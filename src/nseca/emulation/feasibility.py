@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from nseca.actuator.limits import max_cable_speed
-from nseca.actuator.profile import HardwareProfile
 from nseca.errors import DomainError
+from nseca.hardware.limits import max_cable_speed
+from nseca.hardware.profile import HardwareProfile
 from nseca.mechanism import TriangularSpringMechanism
 
 #: Fraction of the no-load cable speed a trajectory may ask of the motor (margin for the

@@ -24,8 +24,8 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from nseca.actuator.profile import HardwareProfile
 from nseca.errors import NsecaError, ParameterError
+from nseca.hardware.profile import HardwareProfile
 
 V = TypeVar("V")
 R = TypeVar("R")

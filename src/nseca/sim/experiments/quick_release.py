@@ -40,12 +40,12 @@ from typing import Any
 import numpy as np
 
 from nseca.actuator import ExternalForce
-from nseca.actuator.limits import max_cable_speed
 from nseca.control.force import fault_summary
 from nseca.control.model import ControllerModel
 from nseca.emulation import EstimatorSettings, VirtualMuscle
 from nseca.emulation.feasibility import TIME_SCALES
 from nseca.errors import DomainError, ParameterError
+from nseca.hardware.limits import max_cable_speed
 from nseca.sim.engine import simulate
 from nseca.sim.experiments.contraction import emulation_controller
 from nseca.sim.experiments.setup import ExperimentSetup, check_controller

@@ -26,13 +26,14 @@ from typing import Any
 
 import numpy as np
 
-from nseca.actuator import HardwareProfile, Plant
+from nseca.actuator import Plant
 from nseca.actuator.loads import Load
 from nseca.control.force import ForceController, ForceGains
 from nseca.control.model import ControllerModel
 from nseca.control.reference import build_table, isometric_length_reference, shape_reference
 from nseca.control.safety import SafetyLimits
 from nseca.errors import FileFormatError, ParameterError
+from nseca.hardware import HardwareProfile
 from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
 
 CONTROLLERS = ("paper", "improved")
