@@ -57,31 +57,31 @@ def _print_table(table: list[dict]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nseca.io.outguard import check_output
-    from nseca.report.reproduce import check_inputs, reproduce
+    from nseca.report.reproduce import reproduce
     from nseca.report.stages import STAGES
 
-    # every check before the first stage (reproduce repeats them; they are cheap)
-    check_inputs(muscle=args.muscle, osim=args.osim, profile=args.profile, seed=args.seed)
-    check_output(args.out, flag="--out", kind="dir", force=args.force)
-    bar = None
-    if not args.json and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(STAGES), desc="reproduce", file=sys.stderr, leave=False)
+    # reproduce() checks every input and --out first; the bar appears with the first stage
+    bars: list = []
 
     def on_stage(res) -> None:
-        if bar is not None:
-            bar.set_postfix_str(f"{res.name}: {res.status}")
-            bar.update(1)
+        if not args.json and sys.stderr.isatty():
+            if not bars:
+                from tqdm import tqdm
+
+                bars.append(tqdm(total=len(STAGES), desc="reproduce", file=sys.stderr,
+                                 leave=False))
+            bars[0].set_postfix_str(f"{res.name}: {res.status}")
+            bars[0].update(1)
         elif not args.json:
             print(f"[{res.status:>6}] {res.title} ({res.seconds:.1f} s)", file=sys.stderr)
 
-    result = reproduce(args.out, muscle=args.muscle, osim=args.osim, profile=args.profile,
-                       seed=args.seed, on_stage=on_stage, workers=args.workers,
-                       force=args.force)
-    if bar is not None:
-        bar.close()
+    try:
+        result = reproduce(args.out, muscle=args.muscle, osim=args.osim,
+                           profile=args.profile, seed=args.seed, on_stage=on_stage,
+                           workers=args.workers, force=args.force)
+    finally:
+        for bar in bars:
+            bar.close()
     if args.json:
         print_json(result.summary)
     else:

@@ -153,14 +153,15 @@ def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, work
 
 
 def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | None,
-                 seed: int) -> None:
+                 seed: int):
     """Everything a reproduction needs, checked before the first stage.
 
     The seed; the model file and the muscle in it (or the built-in library); the hardware
     profile file; the default experiment plant on that profile (the spring sensor covers
     the mechanism's travel, RK4 is stable at the profile's step); the muscle's support by
     the virtual-muscle stages. Raises the error of the first problem found; its field is
-    the argument's name (``muscle``, ``seed``, ``osim``, ``profile``).
+    the argument's name (``muscle``, ``seed``, ``osim``, ``profile``). Returns the muscle,
+    which the stages then use (the model file is read, and its notes shown, once).
     """
     from nseca.emulation.hill import VirtualMuscle
     from nseca.sim.experiments.setup import load_setup
@@ -174,6 +175,7 @@ def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | 
     except ParameterError as exc:
         raise ParameterError("muscle", muscle, f"{exc.allowed} for the virtual-muscle "
                              "stages (contraction, isometric, quick-release)") from None
+    return m
 
 
 def _resolve_muscle(muscle: str, osim: str | Path | None):
@@ -217,23 +219,25 @@ def reproduce(
     """
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 2:
         raise ParameterError("workers", workers, "1 or 2")
-    check_inputs(muscle=muscle, osim=osim, profile=profile, seed=seed)
+    resolved = check_inputs(muscle=muscle, osim=osim, profile=profile, seed=seed)
     out = check_output(out, flag="out", kind="dir", force=force)
     with output_lock(out, flag="--out"):
         return _reproduce(out, muscle=muscle, osim=osim, profile=profile, seed=seed,
-                          stages=stages, on_stage=on_stage, workers=workers)
+                          stages=stages, on_stage=on_stage, workers=workers,
+                          resolved=resolved)
 
 
 def _reproduce(out: Path, *, muscle: str, osim: str | Path | None,
                profile: str | Path | None, seed: int, stages: Sequence[Stage] | None,
                on_stage: Callable[[StageResult], None] | None,
-               workers: int) -> ReproduceResult:
+               workers: int, resolved: Any) -> ReproduceResult:
     from nseca.report.stages import STAGES, paper_table
 
     builtin = stages is None
     stages = list(STAGES if stages is None else stages)
     ctx_args = {"muscle": muscle, "osim": Path(osim) if osim else None,
-                "profile": Path(profile) if profile else None, "seed": seed}
+                "profile": Path(profile) if profile else None, "seed": seed,
+                "shared": {"muscle": resolved}}
     ctx = Context(**ctx_args)
     settings = {"muscle": muscle, "osim": str(osim) if osim else None,
                 "profile": str(profile) if profile else None, "seed": seed,
