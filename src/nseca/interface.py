@@ -81,7 +81,19 @@ class Actuator(Protocol):
 
 @runtime_checkable
 class Controller(Protocol):
-    """A discrete controller: one call per control period, sensors in, command out."""
+    """A discrete controller: one call per control period, sensors in, command out.
+
+    Attributes
+    ----------
+    dt:
+        The control period [s] the controller was built for (its PID steps, its per-tick
+        table). Every controller of nseca has it, and a runner refuses a controller whose
+        ``dt`` is not the plant's control period (:func:`nseca.control.rates.check_rates`,
+        called by :func:`nseca.sim.engine.simulate`), naming both periods. It is not part
+        of the ``isinstance`` check, so a wrapper that forwards to another controller
+        (checked through its ``controller`` attribute) or a controller that declares no
+        period still runs; the latter is not checked.
+    """
 
     def reset(self, sample: SensorSample) -> None:
         """Initialise internal state from a first sample (bumpless start)."""

@@ -27,6 +27,7 @@ import numpy as np
 
 from nseca.control.kernels import braking_curve_limiter, play_operator
 from nseca.control.model import ControllerModel
+from nseca.control.rates import SampledTable, check_period
 from nseca.errors import ParameterError
 
 #: Speed regularization of the nominal motor friction in the current feedforward [rad/s].
@@ -90,9 +91,13 @@ def shape_reference(model: ControllerModel, force: np.ndarray, dt: float, *,
 
 
 def build_table(model: ControllerModel, force: np.ndarray, dl_mt_ref: np.ndarray, dt: float,
-                *, feedforward: bool) -> np.ndarray:
+                *, feedforward: bool) -> SampledTable:
     """The force controller's table (n, 4): F_ref, Δl_mt,ref, Δl_ff, i_ff (module
-    docstring). ``force`` and ``dl_mt_ref`` per tick."""
+    docstring). ``force`` and ``dl_mt_ref`` per tick of period ``dt`` [s]; the table
+    declares that period (:class:`~nseca.control.rates.SampledTable`), so a controller or
+    a plant ticking at another period refuses it (:func:`nseca.control.rates.check_rates`).
+    """
+    dt = check_period("dt", dt, "build_table")
     f = np.asarray(force, dtype=float)
     x = np.asarray(dl_mt_ref, dtype=float)
     if f.ndim != 1 or x.shape != f.shape or f.size < 1:
@@ -104,7 +109,7 @@ def build_table(model: ControllerModel, force: np.ndarray, dl_mt_ref: np.ndarray
     table[:, 0] = f
     table[:, 1] = x
     if not feedforward:
-        return table
+        return SampledTable(table, dt)
     lo = np.clip(model.load_spring_side(f), 0.0, model.max_spring_tension)
     hi = np.clip(model.unload_spring_side(f), 0.0, model.max_spring_tension)
     fc = play_operator(np.ascontiguousarray(lo), np.ascontiguousarray(hi), float(f[0]))
@@ -122,4 +127,4 @@ def build_table(model: ControllerModel, force: np.ndarray, dl_mt_ref: np.ndarray
     tau_gear = (1.0 / model.gear_efficiency - 1.0) * tau_load * s
     table[:, 2] = dl_ff
     table[:, 3] = (tau_load - tau_fric - tau_gear - model.inertia * al) / model.torque_constant
-    return table
+    return SampledTable(table, dt)

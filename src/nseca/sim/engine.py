@@ -45,6 +45,7 @@ from nseca.actuator import kernels as kn
 from nseca.actuator.plant import Plant, SimulatedActuator
 from nseca.actuator.stepper import PlantStepper, plant_timing
 from nseca.control.pid import CompiledController
+from nseca.control.rates import check_rates
 from nseca.errors import DomainError, ParameterError
 from nseca.interface import Controller
 from nseca.sim.memory import check_run_memory
@@ -164,6 +165,7 @@ def simulate(plant: Plant, controller: Controller, duration: float, *,
     if not isinstance(controller, Controller):
         raise ParameterError("controller", controller,
                              "an object with reset(sample) and step(sample) (Controller)")
+    check_rates(controller, dt_)  # the controller's (and its table's) period = the plant's
     diag = _diag_names(controller)
     check_run_memory(n_ticks + 1, _row_bytes(len(diag)), field="duration", value=duration,
                      per_unit=1.0 / dt_, unit="s")
