@@ -16,12 +16,12 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from nseca.actuator import HardwareProfile
 from nseca.design import bounds as design_bounds
 from nseca.design import metrics as design_metrics
 from nseca.design import optimize as design_optimize
 from nseca.design import result as design_result
 from nseca.design import tradeoff as design_tradeoff
+from nseca.hardware import HardwareProfile
 from nseca.identify import friction
 from nseca.muscle import parameters as muscle_parameters
 
