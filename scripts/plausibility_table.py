@@ -136,9 +136,30 @@ def _profile() -> list[str]:
             *_table(("key", "allowed", "reason"), rows)]
 
 
+def _command_line() -> list[str]:
+    from nseca.cli.args import option_ranges
+    from nseca.muscle import osim
+    from nseca.sim import memory
+
+    rows = [(f"`nseca {c} {flag}`", allowed, unit or "–") for c, flag, allowed, unit
+            in option_ranges()]
+    files = [
+        ("`.osim` file size", f"≤ {osim.MAX_OSIM_BYTES / 2**20:g} MiB", "arm-scale models are "
+         "< 1 MB and full-body models a few MB; refused before reading"),
+        ("`.osim` parse time", f"≤ {osim.MAX_PARSE_SECONDS:g} s", "a pathological file "
+         "stops with an error instead of parsing for minutes"),
+        ("a simulation's buffers", f"≤ {memory.MEMORY_SHARE:.0%} of the available memory",
+         "checked before they are allocated; the error gives the longest run that fits"),
+    ]
+    return ["### Command-line options (checked by argparse before the command runs)", "",
+            *_table(("option", "allowed", "unit"), rows),
+            "### Files and runs", "", *_table(("what", "allowed", "reason"), files)]
+
+
 def markdown() -> str:
     """The generated part of docs/plausibility.md (between the markers)."""
-    lines = [*_muscle(), *_design(), *_design_file(), *_friction(), *_profile()]
+    lines = [*_command_line(), *_muscle(), *_design(), *_design_file(), *_friction(),
+             *_profile()]
     return "\n".join(lines).rstrip() + "\n"
 
 

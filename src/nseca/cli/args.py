@@ -35,6 +35,8 @@ def int_in(lo: int, hi: int, what: str = "an integer") -> Callable[[str], int]:
         return value
 
     parse.__name__ = "integer"
+    parse.allowed = f"{what} in [{lo}, {hi}]"  # type: ignore[attr-defined]
+    parse.unit = ""  # type: ignore[attr-defined]
     return parse
 
 
@@ -52,11 +54,29 @@ def float_in(lo: float, hi: float, unit: str = "") -> Callable[[str], float]:
         return value
 
     parse.__name__ = "number"
+    parse.allowed = f"a number in [{lo:g}, {hi:g}]"  # type: ignore[attr-defined]
+    parse.unit = unit  # type: ignore[attr-defined]
     return parse
 
 
 #: ``--seed``: a non-negative integer.
 seed = int_in(0, SEED_MAX)
+
+
+def option_ranges() -> list[tuple[str, str, str, str]]:
+    """(command, flag, allowed, unit) of every ranged option of every subcommand, from the
+    parser itself (docs/plausibility.md is generated from it)."""
+    from nseca.cli import build_parser
+
+    rows = []
+    top = build_parser()
+    sub = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
+    for name, p in sub.choices.items():
+        for a in p._actions:
+            allowed = getattr(a.type, "allowed", None)
+            if allowed is not None and a.option_strings:
+                rows.append((name, a.option_strings[-1], allowed, a.type.unit))
+    return rows
 
 
 def add_seed(p: argparse.ArgumentParser, help_: str = "random seed") -> None:
