@@ -145,12 +145,12 @@ def test_friction_compensates_with_the_fit_it_reports():
     # With repeats ≠ the default, the "after" staircase must use the identification it
     # reports (one identification, with these repeats), not a second one run with the
     # default repeats.
-    from nseca.sim.experiments import friction as fr
+    from nseca.sim.experiments.identification import IDENTIFICATIONS
 
     setup = replace(SETUP, seed=7)
     r = run_friction(setup, "paper", repeats=3)
-    keys = [k for k in fr._CACHE if k.startswith(setup.key + ":")]
-    assert keys == [f"{setup.key}:3"]
+    keys = [k for k in IDENTIFICATIONS if k[0] == setup.key]
+    assert keys == [(setup.key, 3)]
     assert (r.u, r.v, r.w) == (r.identification.loading.u, r.identification.loading.v,
                                r.identification.loading.w)
     assert r.max_error_after_n <= 1.0  # 3 repeats only: looser than the 0.5 N of 10

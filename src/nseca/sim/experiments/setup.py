@@ -35,24 +35,15 @@ from nseca.control.safety import SafetyLimits
 from nseca.errors import FileFormatError, ParameterError
 from nseca.hardware import HardwareProfile
 from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
+from nseca.sim.experiments.gains import (
+    ACCEL_FRACTION,
+    IMPROVED_GAINS,
+    PAPER_GAINS,
+    SPEED_FRACTION,
+)
+from nseca.sim.experiments.identification import IDENTIFICATIONS
 
 CONTROLLERS = ("paper", "improved")
-
-#: Gains of the ``paper`` configuration: force PI (m/N, m/(N·s)) tuned on the simulated
-#: plant for a fast step without sustained oscillation (see nseca.sim.tuning), and a
-#: 30 Hz motor position loop (gains_for_bandwidth).
-PAPER_GAINS = ForceGains(kp=5.0e-5, ki=3.0e-3, kd=0.0, pos_kp=0.2314, pos_ki=4.361,
-                         pos_kd=1.718e-3, filter_time=0.0)
-#: Gains of the ``improved`` configuration: a slow, robust force PI on top of the
-#: feedforward (its loop gain is set by the stuck-pulley stiffness, the cable's k_c),
-#: a stiffer 40 Hz position loop and a 20 ms observer correction.
-IMPROVED_GAINS = ForceGains(kp=1.0e-5, ki=1.5e-3, kd=0.0, pos_kp=0.411, pos_ki=10.3,
-                            pos_kd=2.29e-3, filter_time=0.02,
-                            pos_derivative_on_error=True)
-#: Reference shaping of the ``improved`` configuration (fractions of the motor's no-load
-#: speed and of its current-limited acceleration).
-SPEED_FRACTION = 0.93
-ACCEL_FRACTION = 0.05
 
 
 def check_controller(name: str) -> str:
@@ -103,7 +94,9 @@ class ExperimentSetup:
 
     @property
     def key(self) -> str:
-        """A stable hash of the setup (cache key of the identification)."""
+        """A stable hash of what the plant and the controller's model depend on (not the
+        emulated muscle): the key of the identification cache
+        (:class:`.identification.IdentificationCache`)."""
         h = hashlib.sha256()
         h.update(self.profile.to_toml().encode())
         h.update(repr(sorted(self.mechanism.to_dict().items())).encode())
@@ -140,12 +133,11 @@ class ExperimentSetup:
                                             spring_rate_error=self.spring_rate_error)
 
     def identified_model(self, controller: str = "paper") -> ControllerModel:
-        """The controller's model with the friction identified on this plant (cached):
+        """The controller's model with the friction identified on this plant, computed
+        once per setup (:data:`~nseca.sim.experiments.identification.IDENTIFICATIONS`):
         the staircase loading fit for ``paper``, both sliding branches for ``improved``."""
-        from nseca.sim.experiments.friction import identify_on_plant
-
         check_controller(controller)
-        ident = identify_on_plant(self)
+        ident = IDENTIFICATIONS.get(self)
         return self.nominal_model().with_friction(*ident.model_friction(controller))
 
     def safety(self, **changes: Any) -> SafetyLimits:

@@ -1,0 +1,275 @@
+"""Friction identification on a setup's plant (paper §5.2, Eq. 19–20), and its cache.
+
+Steps 1–2 of the ``friction`` experiment (:mod:`nseca.sim.experiments.friction`): the
+``paper`` force loop with *no* friction model runs an up-and-down staircase of tension
+commands (:func:`run_staircase`, the tension sensor averaged per level, repeats combined
+by the trimmed mean) and a 20 N/s triangle of the spring-side tension
+(:func:`run_sliding_ramp`); Eq. 20 is fitted to each branch (:class:`Identification`).
+
+Every controller built on a setup compensates with the friction identified on *that*
+setup's plant (:meth:`ExperimentSetup.identified_model
+<nseca.sim.experiments.setup.ExperimentSetup.identified_model>`), so the identification
+is computed once per setup and kept in :data:`IDENTIFICATIONS`
+(:class:`IdentificationCache`).
+
+This module sits below :mod:`.setup`: it knows a setup only through the
+:class:`PlantSetup` protocol, so ``setup`` imports it and not the other way round.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from nseca.actuator import Plant
+from nseca.control.force import ForceController
+from nseca.control.model import ControllerModel
+from nseca.control.reference import build_table, isometric_length_reference
+from nseca.control.safety import SafetyLimits
+from nseca.identify.friction import (
+    FrictionFit,
+    fit_friction,
+    fit_unloading_friction,
+    trimmed_mean,
+)
+from nseca.mechanism import PulleyFriction
+from nseca.sim.engine import simulate
+from nseca.sim.experiments.gains import PAPER_GAINS
+from nseca.sim.runlog import RunLog
+
+LEVELS = tuple(float(x) for x in range(2, 27, 2))
+REPEATS = 10
+HOLD = 1.2
+WINDOW = 0.3
+PRELOAD = 0.6
+T_START = 0.5
+RAMP_RATE = 20.0  # N/s: near the operating sliding speeds (the pulley damping adds a
+#: speed-dependent part that a slow ramp would miss)
+
+
+class PlantSetup(Protocol):
+    """What the identification needs of a setup
+    (:class:`~nseca.sim.experiments.setup.ExperimentSetup` provides it)."""
+
+    seed: int
+
+    @property
+    def dt(self) -> float: ...
+
+    @property
+    def key(self) -> str: ...
+
+    def plant(self) -> Plant: ...
+
+    def nominal_model(self) -> ControllerModel: ...
+
+    def safety(self, **changes: Any) -> SafetyLimits: ...
+
+
+def staircase(levels: tuple[float, ...] = LEVELS, hold: float = HOLD, dt: float = 1e-3,
+              preload: float = PRELOAD, t_start: float = T_START
+              ) -> tuple[np.ndarray, np.ndarray, list[tuple[float, float, str]]]:
+    """Command per tick for the up-and-down staircase; returns (t, F, windows) with
+    windows = (t_begin, t_end, branch) of each level's measurement, up then down."""
+    seq = [(f, "loading") for f in levels] + [(f, "unloading") for f in levels[-2::-1]]
+    n = round((t_start + hold * len(seq)) / dt) + 1
+    t = np.arange(n) * dt
+    f = np.full(n, preload)
+    windows = []
+    for j, (level, branch) in enumerate(seq):
+        t0 = t_start + j * hold
+        f[t >= t0 - 1e-12] = level
+        windows.append((t0 + hold - WINDOW, t0 + hold, branch))
+    return t, f, windows
+
+
+def _measure(log: RunLog, windows: list[tuple[float, float, str]], column: str) -> np.ndarray:
+    t = log.t
+    x = np.asarray(log[column])
+    return np.array([np.nanmean(x[(t >= a - 1e-9) & (t < b - 1e-9)]) for a, b, _ in windows])
+
+
+@dataclass(frozen=True)
+class StaircaseData:
+    """Trimmed-mean tension-sensor readings per level and branch [N]."""
+
+    levels: tuple[float, ...]
+    loading: np.ndarray
+    unloading: np.ndarray  # levels[:-1], approached from above
+    repeats: np.ndarray = field(repr=False)
+    logs: tuple[RunLog, ...] = field(repr=False, default=())
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"levels_n": list(self.levels), "loading_measured_n": self.loading,
+                "unloading_measured_n": self.unloading}
+
+
+def run_staircase(setup: PlantSetup, make_controller: Any, repeats: int = REPEATS,
+                  keep_logs: int = 1) -> StaircaseData:
+    """Run the staircase ``repeats`` times (seeds setup.seed + j) with the controller
+    ``make_controller(force_per_tick)``; trimmed mean per level."""
+    t, f, windows = staircase(dt=setup.dt)
+    plant = setup.plant()
+    reps = []
+    logs = []
+    for j in range(repeats):
+        ctl = make_controller(f)
+        log = simulate(plant, ctl, float(t[-1]), initial_tension=PRELOAD,
+                       seed=int(setup.seed) + j)
+        reps.append(_measure(log, windows, "meas_tension"))
+        if j < keep_logs:
+            logs.append(log)
+    reps_a = np.array(reps)
+    tm = trimmed_mean(reps_a, axis=0) if repeats >= 3 else reps_a.mean(axis=0)
+    n_up = len(LEVELS)
+    unloading = tm[n_up:][::-1]  # levels 2 .. 24 approached from above
+    return StaircaseData(levels=LEVELS, loading=tm[:n_up], unloading=unloading,
+                         repeats=reps_a, logs=tuple(logs))
+
+
+def run_sliding_ramp(setup: PlantSetup, model: ControllerModel, repeats: int = 3,
+                     rate: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Triangle of the spring-side tension (1 N → top → 1 N at ``rate`` N/s) with the
+    uncompensated ``paper`` loop; per level of LEVELS, the trimmed mean (over repeats) of
+    the tension sensor while the pulley slides: (levels, loading T, unloading T) [N]."""
+    rate = RAMP_RATE if rate is None else rate
+    dt = setup.dt
+    top = LEVELS[-1] + 1.0 + 0.2 * rate  # the loop lags the ramp by ≈ rate·0.1 s
+    t_up = (top - 1.0) / rate
+    n = round((T_START + 2 * t_up) / dt) + 1
+    t = np.arange(n) * dt
+    tau = np.clip(t - T_START, 0.0, None)
+    f = np.where(tau <= t_up, 1.0 + rate * tau, top - rate * (tau - t_up))
+    f = np.clip(f, 1.0, top)
+    table = build_table(model, f, isometric_length_reference(n), dt, feedforward=False)
+    plant = setup.plant()
+    up, down = [], []
+    for j in range(repeats):
+        ctl = ForceController(model, table, PAPER_GAINS, dt=dt, observer=False,
+                              safety=setup.safety(), name="paper-uncompensated")
+        log = simulate(plant, ctl, float(t[-1]), initial_tension=1.0,
+                       seed=int(setup.seed) + 100 + j)
+        est = np.asarray(log["ctrl_force_est"])
+        ten = np.asarray(log["meas_tension"])
+        rising = (tau > 0.0) & (tau <= t_up)
+        falling = tau > t_up + 4.0 / rate  # past the stick band after the reversal
+        u_j, d_j = [], []
+        for level in LEVELS:
+            near = np.abs(est - level) < 0.25
+            u_j.append(np.nanmean(ten[near & rising]))
+            sel = near & falling
+            d_j.append(np.nanmean(ten[sel]) if np.any(sel) else np.nan)
+        up.append(u_j)
+        down.append(d_j)
+    up_a, down_a = np.array(up), np.array(down)
+    agg = (lambda a: trimmed_mean(a, axis=0)) if repeats >= 3 else (lambda a: a.mean(axis=0))
+    return np.array(LEVELS), agg(up_a), agg(down_a)
+
+
+@dataclass(frozen=True)
+class Identification:
+    """The friction identified on a setup's plant (module docstring):
+    the paper's staircase fits (``loading``, ``unloading``: each level held, so they
+    include the pulley's creep during the hold) and the sliding-branch fits of a
+    20 N/s ramp (``sliding_loading``, ``sliding_unloading``: what the ``improved`` controller's
+    stick-band observer needs; creep is tracked by its cable-stretch propagation)."""
+
+    loading: FrictionFit
+    unloading: FrictionFit
+    sliding_loading: FrictionFit
+    sliding_unloading: FrictionFit
+    before: StaircaseData
+
+    @staticmethod
+    def _safe(fit: FrictionFit) -> PulleyFriction | None:
+        try:
+            return fit.friction
+        except Exception:  # an unphysical fit: fall back (mirror image / none)
+            return None
+
+    def model_friction(self, controller: str) -> tuple[PulleyFriction | None,
+                                                       PulleyFriction | None]:
+        """(loading, unloading) friction a controller uses: ``paper`` — the staircase
+        loading fit (Eq. 21 as in the paper); ``improved`` — both sliding branches."""
+        if controller == "paper":
+            return self.loading.friction, None
+        return self._safe(self.sliding_loading), self._safe(self.sliding_unloading)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"loading": self.loading.to_dict(), "unloading": self.unloading.to_dict(),
+                "sliding_loading": self.sliding_loading.to_dict(),
+                "sliding_unloading": self.sliding_unloading.to_dict()}
+
+
+def identify(setup: PlantSetup, repeats: int = REPEATS) -> Identification:
+    """Identify the friction on the setup's plant, uncached (module docstring): the
+    staircase with ``repeats`` repeats, then the sliding ramp. Use
+    :data:`IDENTIFICATIONS` to compute it once per setup."""
+    model = setup.nominal_model()
+
+    def make(force: np.ndarray) -> ForceController:
+        table = build_table(model, force, isometric_length_reference(force.size), setup.dt,
+                            feedforward=False)
+        return ForceController(model, table, PAPER_GAINS, dt=setup.dt, observer=False,
+                               safety=setup.safety(), name="paper-uncompensated")
+
+    data = run_staircase(setup, make, repeats)
+    lv = np.array(LEVELS)
+    lv_r, up, down = run_sliding_ramp(setup, model)
+    ok = np.isfinite(down)
+    return Identification(loading=fit_friction(lv, data.loading),
+                          unloading=fit_unloading_friction(lv[:-1], data.unloading),
+                          sliding_loading=fit_friction(lv_r, up),
+                          sliding_unloading=fit_unloading_friction(lv_r[ok], down[ok]),
+                          before=data)
+
+
+class IdentificationCache:
+    """The friction identifications of this process, computed once per setup.
+
+    An identification takes ten staircases and three ramps (seconds of simulation), and
+    every controller built on a setup needs it: :meth:`get` computes it on first use
+    (:func:`identify`) and returns the same :class:`Identification` afterwards.
+
+    Keyed by ``(ExperimentSetup.key, repeats)``: the key hashes everything the
+    identification depends on (hardware profile, mechanism, true friction, spring-rate
+    error, seed) and nothing else, so two setups that differ only in the emulated muscle
+    share one identification, and a run with other ``repeats`` gets its own. The cache
+    lives in one process: the workers of ``nseca reproduce`` and ``sim.batch`` each
+    identify for themselves, which gives the same numbers (the runs are seeded). It is not
+    locked; use it from one thread.
+    """
+
+    def __init__(self) -> None:
+        self._items: dict[tuple[str, int], Identification] = {}
+
+    def get(self, setup: PlantSetup, repeats: int = REPEATS) -> Identification:
+        """The identification of ``setup`` with ``repeats`` staircase repeats, computed
+        on the first call for this key."""
+        key = (setup.key, int(repeats))
+        if key not in self._items:
+            self._items[key] = identify(setup, repeats)
+        return self._items[key]
+
+    def __iter__(self) -> Iterator[tuple[str, int]]:
+        """The ``(setup key, repeats)`` pairs identified so far, oldest first."""
+        return iter(tuple(self._items))
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._items
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def clear(self) -> None:
+        """Forget every identification (the next :meth:`get` computes again)."""
+        self._items.clear()
+
+
+#: The process's identification cache: :meth:`ExperimentSetup.identified_model
+#: <nseca.sim.experiments.setup.ExperimentSetup.identified_model>` and the ``friction``
+#: experiment read it.
+IDENTIFICATIONS = IdentificationCache()
