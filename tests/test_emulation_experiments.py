@@ -10,7 +10,7 @@ from nseca.activation import ActivationProfile, default_profile
 from nseca.emulation import VirtualMuscle, VirtualMuscleController
 from nseca.errors import DomainError, FileFormatError, ParameterError
 from nseca.interface import Controller
-from nseca.report.fig_control import write_experiment_figure
+from nseca.report.experiment_figures import figures_for, write_experiment_figure
 from nseca.sim.experiments import contraction as contraction_mod
 from nseca.sim.experiments.contraction import PAPER, run_contraction
 from nseca.sim.experiments.isometric import run_isometric
@@ -103,7 +103,7 @@ def test_contraction_depends_on_motor_model(setup, contraction):
 
 
 def test_figures_written(contraction, tmp_path):
-    paths = write_experiment_figure("contraction", contraction["improved"], tmp_path)
+    paths = write_experiment_figure(contraction["improved"], tmp_path)
     names = {p.name for p in paths}
     assert {"contraction_improved.png", "contraction_improved.svg",
             "contraction_improved.csv", "contraction_improved.json"} <= names
@@ -126,7 +126,7 @@ def test_isometric(isometric, tmp_path):
     c = np.corrcoef(imp.measured_n.ravel(), imp.reference_n.ravel())[0, 1]
     assert c > 0.999
     assert np.all(np.diff(imp.measured_n, axis=1) > 0)  # more activation, more force
-    files = imp.plot(tmp_path)
+    files = figures_for(imp, tmp_path)
     assert files[0].files["png"].stat().st_size > 0
 
 
@@ -147,8 +147,15 @@ def test_quick_release_force_velocity(quick_release, tmp_path):
     assert imp.metrics["rmse_n"] <= 2.0
     for r in quick_release.values():
         assert np.isfinite(r.metrics["rmse_n"]) and np.isfinite(r.metrics["velocity_rmse_m_s"])
-    files = imp.plot(tmp_path)
+    files = figures_for(imp, tmp_path)
     assert files[0].files["csv"].stat().st_size > 0
+
+
+def test_results_carry_their_declared_metrics(contraction, isometric, quick_release):
+    from nseca.sim.experiments import REGISTRY
+
+    for r in (*contraction.values(), *isometric.values(), *quick_release.values()):
+        assert list(r.metrics) == list(REGISTRY.for_result(r).metric_names)
 
 
 # -- bad inputs: each a clear error before anything runs ------------------------------

@@ -12,6 +12,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from nseca.sim.experiments import REGISTRY
 from nseca.sim.experiments.bode import run_bode
 from nseca.sim.experiments.friction import LEVELS, run_friction
 from nseca.sim.experiments.passive import run_passive
@@ -31,6 +32,15 @@ def steps():
 @pytest.fixture(scope="module")
 def sines():
     return {c: run_sine(SETUP, c) for c in ("paper", "improved")}
+
+
+def _declared(result) -> bool:
+    """The result's metrics are the ones its experiment declares in the registry."""
+    return list(result.metrics) == list(REGISTRY.for_result(result).metric_names)
+
+
+def test_results_carry_their_declared_metrics(steps, sines):
+    assert all(_declared(r) for r in (*steps.values(), *sines.values()))
 
 
 def test_improved_step_near_the_physical_bound_without_overshoot(steps):
@@ -92,6 +102,7 @@ def test_friction_experiment(tmp_path):
     d = r.to_dict()
     for k in ("u", "v", "w", "max_error_before_n", "max_error_after_n"):
         assert np.isfinite(d[k])
+    assert _declared(r) and _declared(p)
 
 
 def test_passive_experiment():
@@ -103,6 +114,7 @@ def test_passive_experiment():
     np.testing.assert_allclose(r.measured_n, r.applied_n, atol=0.2)
     assert 0 < r.rmse_vs_mechanism_n < 15 and 0 < r.rmse_vs_muscle_n < 15
     assert set(r.to_dict()) >= {"rmse_vs_mechanism_n", "rmse_vs_muscle_n"}
+    assert _declared(r)
 
 
 def test_bode_bandwidth():
@@ -112,6 +124,7 @@ def test_bode_bandwidth():
     p = run_bode(SETUP, "paper", frequencies=(0.2, 1.0, 5.0))
     # the paper's Eq. 21 estimate is blind inside the stick band: small sines overshoot
     assert p.peak_gain_db > 3.0
+    assert _declared(r) and _declared(p)
 
 
 @pytest.mark.parametrize("dk, df", [(-0.10, 0.7), (-0.10, 1.3), (0.10, 0.7), (0.10, 1.3)])

@@ -126,6 +126,7 @@ def test_physical_limits_are_computed_once_per_run(tmp_path, monkeypatch):
     # computed by the first stage that needs them, not again by each stage
     import nseca.sim.experiments.limits as limits_mod
     from nseca.report.stages import _experiment
+    from nseca.sim.experiments import REGISTRY
 
     calls = []
     real = limits_mod.run_limits
@@ -137,6 +138,6 @@ def test_physical_limits_are_computed_once_per_run(tmp_path, monkeypatch):
     monkeypatch.setattr(limits_mod, "run_limits", counting)
     ctx = Context()
     for _ in range(3):
-        out = _experiment("limits")(ctx, tmp_path)
+        out = _experiment(REGISTRY["limits"])(ctx, tmp_path)
         assert out.metrics["limits"]["min_step_time_s"] > 0
     assert len(calls) == 1

@@ -1,4 +1,6 @@
-"""``nseca experiment NAME``: the paper's force experiments on the imperfect plant.
+"""``nseca experiment NAME``: the paper's experiments on the imperfect plant (the names,
+their titles and paper references come from the experiment registry,
+:data:`nseca.sim.experiments.REGISTRY`).
 
 Prints the metrics (``--json``: the result's fields), the paper's numbers and the physical
 bound beside them; ``--plot DIR`` writes the figure (PNG + SVG + CSV data) and the run
@@ -9,31 +11,56 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 from pathlib import Path
 
 from nseca.cli.args import add_force, add_seed
 from nseca.cli.common import print_json
 from nseca.errors import FileFormatError, ParameterError
-from nseca.sim.experiments import EXPERIMENTS
+from nseca.sim.experiments import REGISTRY
+from nseca.sim.experiments.setup import CONTROLLERS
 
-NAMES = (*EXPERIMENTS, "table")
-#: The experiments that render a muscle (the virtual muscle).
-EMULATION = ("contraction", "isometric", "quick-release")
+#: The names ``nseca experiment`` takes: every registered experiment, and ``table``.
+NAMES = (*REGISTRY.names, "table")
 
 FLAGS = {"seed": "--seed", "controller": "--controller", "activation": "--activation"}
 
 
+def _named(entries) -> str:
+    return ", ".join(f"{e.name} {e.paper.figure}" if e.paper.figure else e.name
+                     for e in entries)
+
+
+def _description() -> str:
+    force = [e for e in REGISTRY if not e.virtual_muscle]
+    muscle = [e for e in REGISTRY if e.virtual_muscle]
+    text = (f"Run one of the paper's experiments (the force experiments {_named(force)}; the "
+            f"virtual muscle's {_named(muscle)}; 'table' runs the force experiments for both "
+            "controllers) on the imperfect plant: paper friction plus unmodelled Coulomb "
+            "friction, noisy quantized sensors, the controller's spring rate 5 % off and its "
+            "friction identified on the plant.")
+    return textwrap.fill(text, 79)
+
+
+def _epilog() -> str:
+    width = max(len(n) for n in NAMES)
+    lines = [f"  {e.name:{width}}  {e.title}\n  {'':{width}}  {e.paper.ref}" for e in REGISTRY]
+    lines.append(f"  {'table':{width}}  the paper's numbers beside both controllers' (the "
+                 "force experiments)")
+    return "experiments:\n" + "\n".join(lines)
+
+
+def _with_activation() -> str:
+    return " or ".join(f"'{e.name}'" for e in REGISTRY if e.activation)
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "experiment", help="run a force experiment of the paper on the simulated plant",
-        description="Run one of the paper's force experiments (friction Fig. 9–10, step "
-        "Fig. 11, sine Fig. 12, passive Fig. 13, bode, limits; the virtual muscle's "
-        "contraction Fig. 14–15, isometric and quick-release; 'table' runs the force "
-        "experiments for both controllers) on the imperfect plant: paper friction plus "
-        "unmodelled Coulomb friction, noisy quantized sensors, the controller's spring "
-        "rate 5 % off and its friction identified on the plant.")
-    p.add_argument("name", choices=NAMES, help="experiment")
-    p.add_argument("--controller", choices=("paper", "improved"), default="paper",
+        "experiment", help="run an experiment of the paper on the simulated plant",
+        description=_description(), epilog=_epilog(),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("name", choices=NAMES, help="experiment (listed below)")
+    p.add_argument("--controller", choices=CONTROLLERS, default="paper",
                    help="controller configuration (default: paper)")
     p.add_argument("--profile", metavar="FILE", help="hardware profile (TOML)")
     p.add_argument("--design", metavar="FILE", help="design file (mechanism, muscle)")
@@ -42,8 +69,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", metavar="DIR", help="write figure (PNG, SVG, CSV) and logs into "
                    "this folder (new, or one nseca wrote)")
     p.add_argument("--activation", metavar="FILE",
-                   help="activation profile for 'contraction' (CSV or OpenSim .sto with fiber "
-                        "lengths; default: the built-in BIClong elbow 0°→90°→0° in 4 s)")
+                   help=f"activation profile for {_with_activation()} (CSV or OpenSim .sto with "
+                        "fiber lengths; default: the built-in BIClong elbow 0°→90°→0° in 4 s)")
     add_force(p)
     p.set_defaults(func=run, flags=FLAGS)
 
@@ -82,25 +109,26 @@ def _check_muscle(muscle: str, design: str | None) -> None:
 def run(args: argparse.Namespace) -> int:
     from nseca.io.atomic import output_directory
     from nseca.io.outguard import check_output
-    from nseca.sim.experiments import run_experiment
     from nseca.sim.experiments.limits import run_limits
     from nseca.sim.experiments.setup import load_setup
     from nseca.sim.experiments.table import comparison_table, rows_for
 
+    entry = None if args.name == "table" else REGISTRY[args.name]
     if args.plot is not None:
-        if args.name == "table":
+        if entry is None:
             raise ParameterError("--plot", args.plot, "omitted with 'table' (it has no figure)")
         check_output(args.plot, flag="--plot", kind="dir", force=args.force)
-    if args.activation and args.name != "contraction":
-        raise ParameterError("--activation", args.activation, "given only with 'contraction'")
+    if args.activation and not (entry is not None and entry.activation):
+        raise ParameterError("--activation", args.activation,
+                             f"given only with {_with_activation()}")
     setup = load_setup(args.profile, args.design, seed=args.seed)
-    if args.name in EMULATION:
+    if entry is not None and entry.virtual_muscle:
         _check_muscle(setup.muscle, args.design)
     if args.activation:
         from nseca.activation import load_profile
 
         load_profile(args.activation)
-    if args.name == "table":
+    if entry is None:
         table = comparison_table(setup)
         if args.json:
             print_json(table)
@@ -108,15 +136,15 @@ def run(args: argparse.Namespace) -> int:
             print(table.format())
         return 0
     kw = {"activation": args.activation} if args.activation else {}
-    result = run_experiment(args.name, setup, args.controller, **kw)
+    result = entry.run(setup, args.controller, **kw)
     rows = []
-    if args.name != "limits":
-        rows = rows_for(args.name, {args.controller: result}, setup, run_limits(setup))
+    if any(r.controllers for r in entry.rows):  # not the limits: their rows are the bounds
+        rows = rows_for(entry, {args.controller: result}, setup, run_limits(setup))
     if args.plot:
-        from nseca.report.fig_control import write_experiment_figure
+        from nseca.report.experiment_figures import write_experiment_figure
 
         with output_directory(args.plot) as tmp:
-            paths = write_experiment_figure(args.name, result, tmp)
+            paths = write_experiment_figure(result, tmp)
         names = ", ".join(p.name for p in paths)
         print(f"wrote {Path(args.plot)}/: {names}", file=sys.stderr)
     if args.json:

@@ -3,21 +3,18 @@ Fig. 13 (passive), the closed-loop Bode plot and the physical limits.
 
 Each function draws with matplotlib (Agg), saves ``STEM.png``, ``STEM.svg`` and the
 plotted data as ``STEM.csv`` (atomically, :func:`nseca.report.figures.save_figure`) and
-returns the :class:`~nseca.report.figures.FigureFiles`.
-:func:`write_experiment_figure` also writes the run log(s) (``STEM_log*.csv``, lossless)
-and the result (``STEM.json``).
+returns the :class:`~nseca.report.figures.FigureFiles`. They are registered for their
+experiments in :mod:`nseca.report.experiment_figures` (which also gives each figure its
+paper label from the experiment registry, and writes run logs and result JSON beside it).
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from nseca.io.atomic import atomic_write
-from nseca.io.jsonout import to_jsonable
 from nseca.report.figures import FigureFiles, save_figure  # selects the Agg backend
 
 import matplotlib.pyplot as plt  # isort: skip
@@ -26,6 +23,8 @@ import matplotlib.pyplot as plt  # isort: skip
 def plot_friction(result: Any, directory: str | Path, stem: str = "fig9_friction"
                   ) -> FigureFiles:
     """Fig. 9–10: measured vs commanded tension before/after compensation, and k1(F)."""
+    from nseca.sim.experiments.friction import PAPER
+
     ident = result.identification
     lv = np.array(ident.before.levels)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.5))
@@ -45,7 +44,7 @@ def plot_friction(result: Any, directory: str | Path, stem: str = "fig9_friction
     bx.plot(fgrid, fit.k1(fgrid), "r-",
             label=f"fit u={ident.loading.u:.4g}, v={ident.loading.v:.4g}, "
                   f"w={ident.loading.w:.4g}")
-    bx.plot(fgrid, -0.4077 * fgrid**-0.603 + 0.247, "k:", label="paper's fit")
+    bx.plot(fgrid, PAPER["u"] * fgrid**PAPER["v"] + PAPER["w"], "k:", label="paper's fit")
     bx.set_xlabel("end tension F_c1 [N]")
     bx.set_ylabel("k1")
     bx.legend(fontsize=8)
@@ -55,7 +54,7 @@ def plot_friction(result: Any, directory: str | Path, stem: str = "fig9_friction
             "before_unloading_n": ident.before.unloading,
             "after_unloading_n": result.after.unloading, "k1_measured": ident.loading.k1_data(),
             "fit_f_n": fgrid, "fit_k1": np.asarray(fit.k1(fgrid))}
-    return save_figure(fig, directory, stem, paper_figure="Fig. 9–10", data=data,
+    return save_figure(fig, directory, stem, data=data,
                        caption="Tension command vs tension sensor before and after the "
                                "Eq. 21 compensation; fitted friction coefficient.")
 
@@ -81,7 +80,7 @@ def plot_step(result: Any, directory: str | Path, stem: str = "fig11_step") -> F
     ax.legend(fontsize=8, loc="lower right")
     data = {"t_s": t, "command_n": cmd, "reference_n": log["ctrl_force_ref"],
             "tension_sensor_n": log["meas_tension"], "estimate_n": log["ctrl_force_est"]}
-    return save_figure(fig, directory, stem, paper_figure="Fig. 11", data=data,
+    return save_figure(fig, directory, stem, data=data,
                        caption="Step response at a fixed end; shaded: 2 % band; dash-dot: "
                                "the hardware profile's minimum step time.")
 
@@ -106,7 +105,7 @@ def plot_sine(result: Any, directory: str | Path, stem: str = "fig12_sine") -> F
     bx.set_ylabel("error [N]")
     bx.set_title(READING, fontsize=8)
     data = {"t_s": t, "command_n": cmd, "tension_sensor_n": y, "error_n": y - cmd}
-    return save_figure(fig, directory, stem, paper_figure="Fig. 12", data=data,
+    return save_figure(fig, directory, stem, data=data,
                        caption=f"Sinusoidal force tracking; command {READING}.")
 
 
@@ -127,7 +126,7 @@ def plot_passive(result: Any, directory: str | Path, stem: str = "fig13_passive"
     data = {"extension_m": result.extension_m, "measured_n": result.measured_n,
             "mechanism_n": result.mechanism_n, "muscle_n": result.muscle_n,
             "applied_n": result.applied_n}
-    return save_figure(fig, directory, stem, paper_figure="Fig. 13", data=data,
+    return save_figure(fig, directory, stem, data=data,
                        caption="Passive elasticity with the motor held: measured tension "
                                "against the designed mechanism and the muscle's passive curve.")
 
@@ -166,34 +165,3 @@ def plot_limits(result: Any, directory: str | Path, stem: str = "limits") -> Fig
             "max_tension_rate_n_s": [result.max_tension_rate_n_s]}
     return save_figure(fig, directory, stem, data=data,
                        caption="Minimum step time from the hardware profile vs the paper's.")
-
-
-_PLOTS = {"friction": plot_friction, "step": plot_step, "sine": plot_sine,
-          "passive": plot_passive, "bode": plot_bode, "limits": plot_limits}
-
-
-def plot_function(name: str) -> Any:
-    """The plotting function of experiment ``name`` (force or virtual-muscle experiment)."""
-    if name in _PLOTS:
-        return _PLOTS[name]
-    from nseca.report import fig_emulation
-
-    return fig_emulation._PLOTS[name]
-
-
-def write_experiment_figure(name: str, result: Any, directory: str | Path) -> list[Path]:
-    """Figure, run logs and result JSON of experiment ``name`` into ``directory``."""
-    directory = Path(directory)
-    ctl = getattr(result, "controller", None)
-    stem = f"{name}_{ctl}" if ctl else name
-    files = plot_function(name)(result, directory, stem)
-    paths = list(files.files.values())
-    for j, log in enumerate(getattr(result, "logs", ()) or ()):
-        p = directory / f"{stem}_log{j}.csv"
-        log.to_csv(p)
-        paths.append(p)
-    p = directory / f"{stem}.json"
-    with atomic_write(p) as fh:
-        json.dump(to_jsonable(result), fh, indent=2, allow_nan=False)
-    paths.append(p)
-    return paths

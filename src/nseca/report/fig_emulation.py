@@ -3,9 +3,8 @@
 
 Each function draws with matplotlib (Agg), saves ``STEM.png``, ``STEM.svg`` and the plotted
 data as ``STEM.csv`` (atomically, :func:`nseca.report.figures.save_figure`) and returns the
-:class:`~nseca.report.figures.FigureFiles`.
-:func:`nseca.report.fig_control.write_experiment_figure` also writes the run logs
-(``STEM_log*.csv``) and the result (``STEM.json``).
+:class:`~nseca.report.figures.FigureFiles`. They are registered for their experiments in
+:mod:`nseca.report.experiment_figures`.
 """
 
 from __future__ import annotations
@@ -24,6 +23,8 @@ def plot_contraction(result: Any, directory: str | Path, stem: str | None = None
                      ) -> FigureFiles:
     """Fig. 14–15: activation over time; actuator force (tension sensor) against length
     beside the Hill model's active, passive and total force."""
+    from nseca.sim.experiments.contraction import PAPER
+
     stem = stem or f"fig15_contraction_{result.controller}"
     m = result.metrics
     lopt = result.muscle["rest_length_m"]
@@ -42,7 +43,8 @@ def plot_contraction(result: Any, directory: str | Path, stem: str | None = None
     bx.axvline(lopt, color="0.6", ls=":", lw=0.8)
     bx.set_xlabel("actuator (fiber) length [m]")
     bx.set_ylabel(f"force [N] (muscle scaled ×{m['force_scale']:.3g})")
-    bx.set_title(f"Fig. 15: {result.controller}, RMSE {m['rmse_n']:.3f} N (paper 3.3483 N)")
+    bx.set_title(f"Fig. 15: {result.controller}, RMSE {m['rmse_n']:.3f} N "
+                 f"(paper {PAPER['rmse_n']:g} N)")
     bx.legend(fontsize=8)
     cx.plot(result.t, result.hill_total_n, "r-", lw=1, label="Hill total (reference)")
     cx.plot(result.t, result.measured_n, color="k", lw=0.7, label="tension sensor")
@@ -55,7 +57,7 @@ def plot_contraction(result: Any, directory: str | Path, stem: str | None = None
     data = {"t_s": result.t, "length_m": length, "activation": result.activation,
             "measured_n": result.measured_n, "hill_active_n": result.hill_active_n,
             "hill_passive_n": result.hill_passive_n, "hill_total_n": result.hill_total_n}
-    return save_figure(fig, directory, stem, paper_figure="Fig. 14–15", data=data,
+    return save_figure(fig, directory, stem, data=data,
                        caption="Active contraction: tension sensor against the actuator "
                                "length beside the Hill model's active, passive and total "
                                "force at the actuator's true length and velocity.")
@@ -129,7 +131,3 @@ def plot_quick_release(result: Any, directory: str | Path, stem: str | None = No
     return save_figure(fig, directory, stem, data=data,
                        caption="Quick release at full activation: plateau force against "
                                "shortening velocity beside the Hill force–velocity curve.")
-
-
-_PLOTS = {"contraction": plot_contraction, "isometric": plot_isometric,
-          "quick-release": plot_quick_release}

@@ -1,18 +1,25 @@
 """The stages of ``nseca reproduce``, in the paper's order, and the paper-versus-nseca table.
 
 Each stage answers one part of the paper (section and figure in its ``paper_ref``) and
-leaves in ``ctx.shared`` what later stages need: the muscle, the designs, the identified
-friction fit. A stage whose inputs are missing (an earlier stage failed) falls back to
-the built-in defaults and says so in its notes.
+leaves in ``ctx.shared`` what later stages need: the muscle, the designs, the setup and
+its physical limits. A stage whose inputs are missing (an earlier stage failed) falls
+back to the built-in defaults and says so in its notes.
+
+After the muscle and the design, there is one stage per entry of the experiment registry
+(:data:`nseca.sim.experiments.REGISTRY`): its title, paper reference, runs, table rows,
+variants and notes all come from the entry, its figures from the report's figure
+registry (:mod:`nseca.report.experiment_figures`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from nseca.report.pipeline import Context, Stage, StageOutput, StageResult
+from nseca.sim.experiments.registry import REGISTRY
+from nseca.sim.experiments.spec import Experiment
 
 
 def _muscle(ctx: Context):
@@ -53,6 +60,22 @@ def stage_muscle(ctx: Context, out: Path) -> StageOutput:
     return StageOutput(metrics, [save_force_composition(comp, out / "figures")])
 
 
+#: What the design stage's size trade-off answers (it has no paper figure).
+TRADEOFF_ANSWERS = "§3.3's size remark (no paper figure)"
+
+
+def _kab(m: Any) -> str:
+    """A mechanism's k, a and b as the notes name them."""
+    return f"{m.k:g} N/m, {m.a:g} m, {m.b:g} m"
+
+
+def _answering(fig: Any, answers: str) -> Any:
+    """``fig`` labelled with what it answers in the paper when it names no figure."""
+    from dataclasses import replace
+
+    return fig if fig.paper_figure else replace(fig, paper_figure=answers)
+
+
 def stage_design(ctx: Context, out: Path) -> StageOutput:
     """§3.3, Table 1, Fig. 6 and 13: the L9 orthogonal test and the constrained optimizer."""
     from nseca.design import DesignBounds, l9_test, optimize_design, size_tradeoff
@@ -68,10 +91,11 @@ def stage_design(ctx: Context, out: Path) -> StageOutput:
     figs = [
         plot_l9(l9, out / "figures", muscle=m),
         plot_design(best, m, out / "figures", stem="fig13_passive_design_optimized"),
-        _captioned(plot_tradeoff(trade, out / "figures"), "tradeoff", ""),
+        _answering(plot_tradeoff(trade, out / "figures"), TRADEOFF_ANSWERS),
     ]
     best.save(out / "data" / "design_optimized.toml")
     g7 = l9.groups[6]
+    stated = l9.paper_stated
     metrics = {
         "fit_range_m": list(l9.fit_range.as_tuple()),
         "l9_rmse_n": [g.metrics.rmse for g in l9.groups],
@@ -86,10 +110,10 @@ def stage_design(ctx: Context, out: Path) -> StageOutput:
         "tradeoff": trade.to_dict(),
     }
     notes = [
-        f"Best L9 group: {l9.best}; the standard array's group 7 (4250 N/m, 0.01 m, 0.03 m) "
-        f"has RMSE {g7.metrics.rmse:.3g} N. The paper's stated set (4250 N/m, 0.025 m, "
-        f"0.025 m) has a stroke of {l9.paper_stated.metrics.stroke * 1e3:.1f} mm, "
-        + ("which covers" if l9.paper_stated.metrics.covers_range else "short of")
+        f"Best L9 group: {l9.best}; the standard array's group 7 ({_kab(g7.mechanism)}) "
+        f"has RMSE {g7.metrics.rmse:.3g} N. The paper's stated set ({_kab(stated.mechanism)}) "
+        f"has a stroke of {stated.metrics.stroke * 1e3:.1f} mm, "
+        + ("which covers" if stated.metrics.covers_range else "short of")
         + f" the fit range ({l9.fit_range.hi * 1e3:.1f} mm).",
     ]
     return StageOutput(metrics, figs, notes)
@@ -109,122 +133,84 @@ def _setup(ctx: Context):
     return ctx.shared["setup"]
 
 
-#: What each experiment's figure answers in the paper, where it has no figure number.
-_ANSWERS = {"limits": "docs/conventions.md: physical limits (no paper figure)",
-            "bode": "§5.2's bandwidth remark (no paper figure)",
-            "isometric": "§6, future work (no paper figure)",
-            "tradeoff": "§3.3's size remark (no paper figure)",
-            "quick-release": "§6, future work (no paper figure)"}
+def _limits(ctx: Context, setup: Any) -> Any:
+    """The physical limits of the run's setup (computed once per run: every experiment's
+    table rows are measured against them)."""
+    if "limits" not in ctx.shared:  # setdefault would compute them each time
+        from nseca.sim.experiments.limits import run_limits
+
+        ctx.shared["limits"] = run_limits(setup)
+    return ctx.shared["limits"]
 
 
-def _captioned(fig: Any, name: str, controller: str) -> Any:
-    """``fig`` with a caption naming its controller and what in the paper it answers."""
-    from dataclasses import replace
-
-    who = f"`{controller}` controller. " if controller else ""
-    answers = fig.paper_figure or _ANSWERS.get(name, "")
-    return replace(fig, paper_figure=answers, caption=f"{who}{fig.caption}")
+def _scalars(doc: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in doc.items() if isinstance(v, (int, float, str, bool)) or v is None}
 
 
-def _experiment(name: str, *, both: bool = True):
-    """A stage running experiment ``name`` for both controllers (or once)."""
+def _experiment(entry: Experiment) -> Callable[[Context, Path], StageOutput]:
+    """The stage of a registered experiment: its runs (both controllers, or the one run
+    that serves both), their figures and logs, the metrics, its table rows and its
+    variants, and its notes built from those runs' values."""
 
     def run(ctx: Context, out: Path) -> StageOutput:
-        from nseca.report.fig_control import plot_function
-        from nseca.sim.experiments import run_experiment
-        from nseca.sim.experiments.limits import run_limits
+        from nseca.report.experiment_figures import figures_for
+        from nseca.sim.experiments.limits import EXPERIMENT as LIMITS
         from nseca.sim.experiments.setup import CONTROLLERS
-        from nseca.sim.experiments.table import NOTES, rows_for
+        from nseca.sim.experiments.table import rows_for, variant_row
 
         setup = _setup(ctx)
-        if "limits" not in ctx.shared:  # once per run (setdefault would compute it each time)
-            ctx.shared["limits"] = run_limits(setup)
-        lim = ctx.shared["limits"]
-        if name == "limits":
-            results: dict[str, Any] = {}
-            runs = {"": lim}
-        elif both:
-            results = {c: run_experiment(name, setup, c) for c in CONTROLLERS}
-            runs = results
+        lim = _limits(ctx, setup)
+        if entry.controlled:
+            results = {c: entry.run(setup, c) for c in CONTROLLERS}
+            runs: dict[str, Any] = dict(results)
         else:
-            r = run_experiment(name, setup)
+            r = lim if entry is LIMITS else entry.run(setup)
             results = {c: r for c in CONTROLLERS}
             runs = {"": r}
-        figs, metrics = [], {}
+        figs, metrics, docs = [], {}, {}
         for ctl, res in runs.items():
-            stem = f"{name}_{ctl}" if ctl else name
-            fig = plot_function(name)(res, out / "figures", stem)
-            figs.append(_captioned(fig, name, ctl))
+            key = ctl or entry.name
+            stem = f"{entry.name}_{ctl}" if ctl else entry.name
+            figs += [_captioned(f, ctl) for f in figures_for(res, out / "figures", stem)]
             for j, log in enumerate(getattr(res, "logs", ()) or ()):
                 log.to_csv(out / "data" / f"{stem}_log{j}.csv")
-            d = res.to_dict()
-            metrics[ctl or name] = {k: v for k, v in d.items()
-                                    if isinstance(v, (int, float, str, bool)) or v is None}
-        rows = rows_for(name, results, setup, lim)
+            docs[key] = res.to_dict()
+            metrics[key] = _scalars(docs[key])
+        rows = rows_for(entry, results, setup, lim)
+        variants = {}
+        for v in entry.variants:
+            res = v.run(setup)
+            docs[v.key] = res.to_dict()
+            variants[v.key] = {k: res.metrics[k] for k in v.keep}
+            if v.row:
+                rows.append(variant_row(entry, v, res))
         metrics["table_rows"] = [r.to_dict() for r in rows]
-        notes = [n for n in NOTES if n.split(":")[0].split()[0] in (name, "paper")]
-        if name == "contraction":
-            notes += _contraction_extra(setup, results, metrics)
-        return StageOutput(metrics, figs, notes)
+        metrics.update(variants)
+        return StageOutput(metrics, figs, entry.notes(docs))
 
     return run
 
 
-def _contraction_extra(setup: Any, results: dict[str, Any], metrics: dict[str, Any]
-                       ) -> list[str]:
-    """The virtual muscle's other length sources beside its default (sensors + observer):
-    told the planned length (the paper's Fig. 7a), and Eq. 18 alone (no end observer)."""
-    from nseca.sim.experiments.contraction import run_contraction
+def _captioned(fig: Any, controller: str) -> Any:
+    """``fig`` with a caption naming its controller."""
+    from dataclasses import replace
 
-    told = run_contraction(setup, "improved", length_source="reference")
-    eq18 = run_contraction(setup, "improved", end_observer=False)
-    for key, res, label in (("improved_reference_length", told,
-                             "rmse_n, told the planned length (Fig. 7a)"),
-                            ("improved_eq18_only", eq18,
-                             "rmse_n, Eq. 18 only (no end observer)")):
-        metrics[key] = {"rmse_n": res.metrics["rmse_n"],
-                        "max_error_n": res.metrics["max_error_n"]}
-        metrics["table_rows"].append({
-            "experiment": "contraction", "metric": label, "unit": "N",
-            "paper_reported": None, "paper": None, "improved": res.metrics["rmse_n"],
-            "bound": None})
-    d = results["improved"].to_dict()
-    return [
-        f"Muscle force scaled by {d['force_scale']:.3g} (peak {d['peak_reference_n']:.0f} N, "
-        "the actuator's ~50 N design force) and the motion played "
-        f"{d['time_scale']:.3g}× slower (the motor's cable speed cannot follow the 4 s "
-        "motion; the muscle's v_max is scaled alike, so the forces are unchanged).",
-        "The virtual muscle renders the Hill force at its measured length and velocity: "
-        "length by Eq. 18 from encoder and spring sensor, with an end observer that reads "
-        "the tension from the motor current (Eq. 17, 23) while the pulley sticks. Told the "
-        f"planned length instead (the paper's Fig. 7a): {told.metrics['rmse_n']:.3g} N; "
-        f"Eq. 18 alone: {eq18.metrics['rmse_n']:.3g} N. The observer needs the motor's "
-        "constants to about 2 % (a 10 % error in its Coulomb friction gives ≈ 3.5 N).",
-        f"Reference force: {d['reference']}; measured by the {d['metric_source']}.",
-    ]
+    who = f"`{controller}` controller. " if controller else ""
+    return replace(fig, caption=f"{who}{fig.caption}")
 
 
+def _experiment_stage(entry: Experiment) -> Stage:
+    return Stage(entry.name, entry.title, entry.paper.ref, _experiment(entry))
+
+
+#: The stages of ``nseca reproduce``: the muscle and the design, then every registered
+#: experiment in the registry's (the paper's) order.
 STAGES: tuple[Stage, ...] = (
     Stage("muscle", "Hill muscle model: force composition", "§2, Eq. 1–8, Fig. 2",
           stage_muscle),
     Stage("design", "Spring mechanism design: L9 test and optimizer",
           "§3.2–3.3, Eq. 9–16, Table 1, Fig. 6, Fig. 13", stage_design),
-    Stage("limits", "Physical limits of the hardware profile",
-          "§3.1, §4.1 (docs/conventions.md: physical limits)", _experiment("limits")),
-    Stage("friction", "Friction identification and compensation", "§4.1, §5.2, Eq. 19–21, "
-          "Fig. 9–10", _experiment("friction")),
-    Stage("step", "Force step response", "§5.2, Fig. 11", _experiment("step")),
-    Stage("sine", "Sinusoidal force tracking", "§5.2, Fig. 12", _experiment("sine")),
-    Stage("bode", "Closed-loop force frequency response", "§5.2 (bandwidth)",
-          _experiment("bode")),
-    Stage("passive", "Passive elasticity, motor held", "§5.3, Fig. 13",
-          _experiment("passive", both=False)),
-    Stage("contraction", "Active contraction: OpenSim activation in, muscle-like force out",
-          "§5.4, Fig. 14–15", _experiment("contraction")),
-    Stage("isometric", "Isometric contractions against the force–length curve",
-          "§6 (future work)", _experiment("isometric")),
-    Stage("quick-release", "Quick release against the force–velocity curve",
-          "§6 (future work)", _experiment("quick-release")),
+    *(_experiment_stage(e) for e in REGISTRY),
 )
 
 

@@ -21,6 +21,7 @@ from nseca.actuator.limits import max_tension_rate
 from nseca.control.model import ControllerModel
 from nseca.sim.engine import simulate
 from nseca.sim.experiments.setup import ExperimentSetup, check_controller
+from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
 from nseca.sim.runlog import RunLog
 
 FREQUENCIES = (0.1, 0.2, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 15.0, 20.0)
@@ -115,3 +116,14 @@ def run_bode(setup: ExperimentSetup | None = None, controller: str = "paper", *,
     return BodeResult(controller=controller, frequencies_hz=fr, amplitude_n=np.array(amps),
                       gain=ga, phase_deg=np.unwrap(np.radians(phases)) * 180 / np.pi,
                       bandwidth_hz=bandwidth(fr, ga), logs=tuple(logs))
+
+
+EXPERIMENT = Experiment(
+    name="bode", title="Closed-loop force frequency response", runner=run_bode,
+    result=BodeResult, paper=PaperRef("§5.2 (bandwidth)", answers="§5.2's bandwidth remark"),
+    metrics=(
+        Metric("bandwidth_hz", "Hz", "lowest frequency where the gain falls below −3 dB (None: "
+               "above the grid)"),
+        Metric("peak_gain_db", "dB", "largest gain over the frequency grid"),
+    ),
+    rows=(Row("bandwidth_hz"), Row("peak_gain_db")))

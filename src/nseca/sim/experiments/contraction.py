@@ -70,6 +70,7 @@ from nseca.sim.experiments.setup import (
     ExperimentSetup,
     check_controller,
 )
+from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row, Variant
 from nseca.sim.runlog import RunLog
 
 PAPER = {"rmse_n": 3.3483}
@@ -166,10 +167,6 @@ class ContractionResult:
                 "reference": "s_F·(F_CE + F_PE) of the Hill model at the actuator's true "
                              "length and velocity (rig) and the profile's activation",
                 "metric_source": "tension sensor (BSLS-1), not in the loop"}
-
-    def plot(self, directory: str | Path) -> list:
-        from nseca.report.fig_emulation import plot_contraction
-        return [plot_contraction(self, directory)]
 
 
 def run_contraction(setup: ExperimentSetup | None = None, controller: str = "paper",
@@ -275,3 +272,76 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
         activation=act[sel], measured_n=meas[sel], hill_active_n=hill.active[sel],
         hill_passive_n=hill.passive[sel], hill_total_n=hill.total[sel], log=log,
         fault=fault_summary(log), wall_time_s=wall)
+
+
+#: The controller-model error of the ``improved_motor_coulomb`` variant: the end observer's
+#: motor Coulomb friction this much too high (the plant unchanged).
+MOTOR_COULOMB_ERROR = 0.10
+
+
+def _motor_coulomb_off(setup: ExperimentSetup) -> ContractionResult:
+    """The improved render with the model's motor Coulomb friction off by
+    :data:`MOTOR_COULOMB_ERROR`: how much the end observer relies on the motor model."""
+    from dataclasses import replace
+
+    model = setup.identified_model("improved")
+    off = replace(model, motor_coulomb=(1.0 + MOTOR_COULOMB_ERROR) * model.motor_coulomb)
+    return run_contraction(setup, "improved", model=off)
+
+
+def _notes(runs):
+    d = runs.get("improved")
+    if d is None:
+        return []
+    notes = [
+        f"Muscle force scaled by {d['force_scale']:.3g} (peak {d['peak_reference_n']:.0f} N, "
+        f"the actuator's {RATED_FORCE:g} N design force) and the motion played "
+        f"{d['time_scale']:.3g}× slower (the motor's cable speed cannot follow the "
+        f"{d['profile']['duration_s']:.3g} s motion; the muscle's v_max is scaled alike, so "
+        "the forces are unchanged)."]
+    told, eq18 = runs.get("improved_reference_length"), runs.get("improved_eq18_only")
+    off = runs.get("improved_motor_coulomb")
+    if told is not None and eq18 is not None and off is not None:
+        notes.append(
+            "The virtual muscle renders the Hill force at its measured length and velocity: "
+            "length by Eq. 18 from encoder and spring sensor, with an end observer that reads "
+            "the tension from the motor current (Eq. 17, 23) while the pulley sticks. Told the "
+            f"planned length instead (the paper's Fig. 7a): {told['rmse_n']:.3g} N; Eq. 18 "
+            f"alone: {eq18['rmse_n']:.3g} N. The observer needs the motor's constants to "
+            "about 2 % (the end observer's sensitivity study); with its Coulomb friction "
+            f"{100 * MOTOR_COULOMB_ERROR:g} % high it gives {off['rmse_n']:.3g} N.")
+    notes.append(f"Reference force: {d['reference']}; measured by the {d['metric_source']}.")
+    return notes
+
+
+EXPERIMENT = Experiment(
+    name="contraction",
+    title="Active contraction: OpenSim activation in, muscle-like force out",
+    runner=run_contraction, result=ContractionResult, virtual_muscle=True, activation=True,
+    paper=PaperRef("§5.4", figure="Fig. 14–15"),
+    metrics=(
+        Metric("rmse_n", "N", "RMS of the tension sensor against the Hill force at the "
+               "actuator's true length and velocity, after the preroll"),
+        Metric("max_error_n", "N", "largest |tension sensor − Hill force|"),
+        Metric("rmse_true_tension_n", "N", "the RMS error of the true cable tension"),
+        Metric("estimate_rmse_n", "N", "RMS of the controller's force estimate against the "
+               "true tension"),
+        Metric("length_estimate_rmse_m", "m", "RMS of the controller's length estimate"),
+        Metric("velocity_estimate_rmse_m_s", "m/s", "RMS of the controller's velocity "
+               "estimate"),
+        Metric("peak_reference_n", "N", "the largest Hill force rendered"),
+        Metric("force_scale", "", "the muscle's force scale s_F"),
+        Metric("time_scale", "", "how many times slower the motion is played"),
+    ),
+    rows=(Row("rmse_n", PAPER["rmse_n"]), Row("max_error_n")),
+    variants=(
+        Variant("improved_reference_length", "rmse_n, told the planned length (Fig. 7a)",
+                "improved", lambda setup: run_contraction(setup, "improved",
+                                                          length_source="reference")),
+        Variant("improved_eq18_only", "rmse_n, Eq. 18 only (no end observer)", "improved",
+                lambda setup: run_contraction(setup, "improved", end_observer=False)),
+        Variant("improved_motor_coulomb",
+                f"rmse_n, the model's motor Coulomb friction {100 * MOTOR_COULOMB_ERROR:g} % "
+                "high", "improved", _motor_coulomb_off, row=False),
+    ),
+    notes=_notes)

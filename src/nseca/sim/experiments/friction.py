@@ -45,9 +45,10 @@ from nseca.sim.experiments.identification import (
     staircase,
 )
 from nseca.sim.experiments.setup import ExperimentSetup, check_controller
+from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
 from nseca.sim.runlog import RunLog
 
-__all__ = ["LEVELS", "PAPER", "REPEATS", "FrictionResult", "Identification",
+__all__ = ["EXPERIMENT", "LEVELS", "PAPER", "REPEATS", "FrictionResult", "Identification",
            "StaircaseData", "identify_on_plant", "run_friction", "run_sliding_ramp",
            "run_staircase", "staircase"]
 
@@ -126,3 +127,24 @@ def run_friction(setup: ExperimentSetup | None = None, controller: str = "paper"
         max_error_before_unloading_n=float(np.max(np.abs(ident.before.unloading - lv[:-1]))),
         identification=ident, after=after)
 
+
+EXPERIMENT = Experiment(
+    name="friction", title="Friction identification and compensation", runner=run_friction,
+    result=FrictionResult, paper=PaperRef("§4.1, §5.2, Eq. 19–21", figure="Fig. 9–10"),
+    metrics=(
+        Metric("u", "", "Eq. 20 fit of the loading staircase: k1(F) = u·F^v + w"),
+        Metric("v", "", "Eq. 20 exponent"),
+        Metric("w", "", "Eq. 20 offset"),
+        Metric("max_error_before_n", "N", "largest |tension − command| of the loading "
+               "staircase without compensation"),
+        Metric("max_error_before_pct", "%", "the same in % of the measured tension"),
+        Metric("max_error_after_n", "N", "largest |tension − command| of the loading "
+               "staircase with the compensation"),
+        Metric("max_error_before_unloading_n", "N", "the same without compensation, "
+               "unloading branch"),
+        Metric("max_error_after_unloading_n", "N", "the same with compensation, unloading "
+               "branch"),
+    ),
+    rows=(Row("max_error_before_n", PAPER["max_error_before_n"]),
+          Row("max_error_after_n", PAPER["max_error_after_n"]),
+          Row("max_error_after_unloading_n")))

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,6 +29,7 @@ from nseca.errors import ParameterError
 from nseca.sim.engine import simulate
 from nseca.sim.experiments.contraction import RATED_FORCE, emulation_controller
 from nseca.sim.experiments.setup import ExperimentSetup, check_controller
+from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
 from nseca.sim.runlog import RunLog
 
 LENGTHS = (0.8, 0.9, 1.0, 1.1, 1.2, 1.3)
@@ -81,10 +81,6 @@ class IsometricResult:
                 "reference": "s_F·F0·(a·f_l + f_PE) at the fixed length (v = 0)",
                 "metric_source": "tension sensor (BSLS-1), mean of the last "
                                  f"{WINDOW} s of each hold"}
-
-    def plot(self, directory: str | Path) -> list:
-        from nseca.report.fig_emulation import plot_isometric
-        return [plot_isometric(self, directory)]
 
 
 def run_isometric(setup: ExperimentSetup | None = None, controller: str = "paper", *,
@@ -145,3 +141,17 @@ def run_isometric(setup: ExperimentSetup | None = None, controller: str = "paper
     return IsometricResult(controller=controller, metrics=metrics, muscle=vm.to_dict(),
                            lengths_norm=ln, activations=av, measured_n=meas, reference_n=ref,
                            logs=tuple(logs), faults=tuple(faults), wall_time_s=wall)
+
+
+EXPERIMENT = Experiment(
+    name="isometric", title="Isometric contractions against the force–length curve",
+    runner=run_isometric, result=IsometricResult, virtual_muscle=True,
+    paper=PaperRef("§6 (future work)", answers="§6, future work"),
+    metrics=(
+        Metric("rmse_n", "N", "RMS of the held tension against s_F·F0·(a·f_l + f_PE) over all "
+               "(length, activation) points"),
+        Metric("max_error_n", "N", "the largest of those errors"),
+        Metric("force_scale", "", "the muscle's force scale s_F"),
+        Metric("peak_reference_n", "N", "the largest isometric force of the grid"),
+    ),
+    rows=(Row("rmse_n"),))

@@ -13,8 +13,11 @@ from typing import Any
 
 from nseca.actuator.limits import physical_limits
 from nseca.sim.experiments.setup import ExperimentSetup
+from nseca.sim.experiments.spec import Bound, Experiment, Metric, PaperRef, Row
 
 PAPER_STEP_TIME = 0.82 - 0.17
+#: The step the bounds are computed for [N]: the paper's Fig. 11 step, preload → command.
+STEP_F0, STEP_F1 = 0.6, 20.0
 
 
 @dataclass(frozen=True)
@@ -50,8 +53,8 @@ def run_limits(setup: ExperimentSetup | None = None) -> LimitsResult:
     """The ``limits`` experiment (module docstring)."""
     setup = ExperimentSetup() if setup is None else setup
     lim = physical_limits(setup.profile, setup.mechanism, friction=setup.true_friction,
-                          coulomb=setup.profile.pulley.coulomb_friction)
-    free = physical_limits(setup.profile, setup.mechanism)
+                          coulomb=setup.profile.pulley.coulomb_friction, f0=STEP_F0, f1=STEP_F1)
+    free = physical_limits(setup.profile, setup.mechanism, f0=STEP_F0, f1=STEP_F1)
     return LimitsResult(
         max_motor_speed_rad_s=lim.max_motor_speed, max_cable_speed_m_s=lim.max_cable_speed,
         max_tension_rate_n_s=lim.max_tension_rate_f1,
@@ -60,3 +63,54 @@ def run_limits(setup: ExperimentSetup | None = None) -> LimitsResult:
         travel_m=lim.travel, paper_step_time_s=PAPER_STEP_TIME,
         paper_step_possible=bool(lim.min_step_time <= PAPER_STEP_TIME),
         paper_step_ratio_to_bound=PAPER_STEP_TIME / lim.min_step_time)
+
+
+#: The bound of step times: the profile's minimum 0.6 → 20 N step time, true friction.
+MIN_STEP_TIME = Bound("min step time", lambda lim: lim.min_step_time_s)
+
+
+def paper_step_note(min_step_time_s: float | None = None) -> str:
+    """The note on the paper's step time beside the physical bound (``min_step_time_s``:
+    the bound computed in the run, when known)."""
+    here = "" if min_step_time_s is None else f" ({min_step_time_s:.3g} s here)"
+    return (f"paper step: {STEP_F1:g} N reached {PAPER_STEP_TIME:.2g} s after the command; "
+            f"the bound is the profile's minimum {STEP_F0:g} → {STEP_F1:g} N step time with "
+            f"the true plant's friction{here}")
+
+
+def _notes(runs):
+    run = runs.get("limits")
+    return [paper_step_note(None if run is None else run["min_step_time_s"])]
+
+
+EXPERIMENT = Experiment(
+    name="limits", title="Physical limits of the hardware profile", runner=run_limits,
+    result=LimitsResult, controlled=False,  # the bounds: one result, no controller
+    paper=PaperRef("§3.1, §4.1 (docs/conventions.md: physical limits)",
+                   answers="docs/conventions.md: physical limits"),
+    metrics=(
+        Metric("max_motor_speed_rad_s", "rad/s", "the motor's no-load speed at the driver's "
+               "supply voltage"),
+        Metric("max_cable_speed_m_s", "m/s", "the cable speed at that motor speed"),
+        Metric("max_tension_rate_n_s", "N/s", "the largest tension rate at 20 N, fixed end, "
+               "true friction"),
+        Metric("max_tension_rate_f0_n_s", "N/s", "the largest tension rate at the 0.6 N "
+               "preload"),
+        Metric("min_step_time_s", "s", "the shortest 0.6 → 20 N step at a fixed end under the "
+               "motor's speed, voltage and current limits, true friction"),
+        Metric("min_step_time_frictionless_s", "s", "the same without the pulley and "
+               "guide-rod friction"),
+        Metric("travel_m", "m", "the cable the motor reels in during that step"),
+        Metric("paper_step_time_s", "s", f"the paper's step: 20 N reached {PAPER_STEP_TIME:.2g} "
+               "s after the command (Fig. 11)"),
+        Metric("paper_step_possible", "", "whether the paper's step time is at least the "
+               "minimum one"),
+        Metric("paper_step_ratio_to_bound", "", "the paper's step time over the minimum one"),
+    ),
+    rows=(Row("max_cable_speed_m_s", bound=Bound("profile", lambda lim: lim.max_cable_speed_m_s),
+              controllers=False),
+          Row("max_tension_rate_n_s",
+              bound=Bound("profile", lambda lim: lim.max_tension_rate_n_s), controllers=False),
+          Row("min_step_time_s", paper=PAPER_STEP_TIME,
+              bound=Bound("profile", lambda lim: lim.min_step_time_s), controllers=False)),
+    notes=_notes)

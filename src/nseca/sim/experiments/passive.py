@@ -26,6 +26,7 @@ from nseca.design.target import passive_force
 from nseca.muscle import get_muscle
 from nseca.sim.engine import simulate
 from nseca.sim.experiments.setup import ExperimentSetup
+from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
 from nseca.sim.runlog import RunLog
 
 HOLD, WINDOW, F_MAX, N_STEPS = 0.6, 0.2, 60.0, 12
@@ -113,3 +114,17 @@ def run_passive(setup: ExperimentSetup | None = None, *, f_max: float = F_MAX,
         rmse_vs_mechanism_n=float(np.sqrt(np.mean((ten_a - f_mech) ** 2))),
         rmse_vs_muscle_n=float(np.sqrt(np.mean((ten_a - f_mus) ** 2))),
         design_rmse_n=design_rmse, log=log)
+
+
+EXPERIMENT = Experiment(
+    name="passive", title="Passive elasticity, motor held", runner=run_passive,
+    result=PassiveResult, controlled=False,  # the motor is held: no force controller
+    paper=PaperRef("§5.3", figure="Fig. 13"),
+    metrics=(
+        Metric("rmse_vs_mechanism_n", "N", "RMS of the tension sensor against the designed "
+               "mechanism's frictionless curve at the measured displacement"),
+        Metric("rmse_vs_muscle_n", "N", "RMS of the tension sensor against the muscle's "
+               "passive curve at the measured displacement"),
+    ),
+    rows=(Row("rmse_vs_mechanism_n"), Row("rmse_vs_muscle_n")),
+    notes=lambda runs: ["passive: motor held, controller-independent"])

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -49,6 +48,7 @@ from nseca.hardware.limits import max_cable_speed
 from nseca.sim.engine import simulate
 from nseca.sim.experiments.contraction import emulation_controller
 from nseca.sim.experiments.setup import ExperimentSetup, check_controller
+from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
 from nseca.sim.runlog import RunLog
 
 FRACTIONS = (0.9, 0.8, 0.7, 0.6)
@@ -92,10 +92,6 @@ class QuickReleaseResult:
                              "velocity, a = 1",
                 "metric_source": "tension sensor (BSLS-1) and the rig's end velocity, means "
                                  f"over {WINDOW[0]}–{WINDOW[1]} s after the release"}
-
-    def plot(self, directory: str | Path) -> list:
-        from nseca.report.fig_emulation import plot_quick_release
-        return [plot_quick_release(self, directory)]
 
 
 def _ramp(t: np.ndarray, t0: float, width: float) -> np.ndarray:
@@ -201,3 +197,25 @@ def run_quick_release(setup: ExperimentSetup | None = None, controller: str = "p
         velocity_m_s=np.array(vmeas), length_m=np.array(lm), reference_n=fref_a,
         hill_velocity_m_s=np.array(vh), logs=tuple(logs), faults=tuple(faults),
         wall_time_s=wall)
+
+
+EXPERIMENT = Experiment(
+    name="quick-release", title="Quick release against the force–velocity curve",
+    runner=run_quick_release, result=QuickReleaseResult, virtual_muscle=True,
+    paper=PaperRef("§6 (future work)", answers="§6, future work"),
+    metrics=(
+        Metric("rmse_n", "N", "RMS of the plateau tension against the Hill force at the "
+               "measured plateau length and velocity, over the releases"),
+        Metric("max_error_n", "N", "the largest of those errors"),
+        Metric("velocity_rmse_m_s", "m/s", "RMS of the plateau velocity against the Hill "
+               "velocity for the measured force"),
+        Metric("isometric_rmse_n", "N", "RMS of the tension before each release against the "
+               "isometric force"),
+        Metric("plateau_velocity_std_m_s", "m/s", "the velocity's ringing in the plateau "
+               "window (mean standard deviation)"),
+        Metric("plateau_tension_std_n", "N", "the tension's ringing in the plateau window"),
+        Metric("isometric_force_n", "N", "the isometric force before the releases"),
+        Metric("force_scale", "", "the muscle's force scale s_F"),
+        Metric("time_scale", "", "how many times slower the muscle is"),
+    ),
+    rows=(Row("rmse_n"),))

@@ -23,11 +23,14 @@ from nseca.control.model import ControllerModel
 from nseca.sim.engine import simulate
 from nseca.sim.experiments.metrics import smooth, tracking_metrics
 from nseca.sim.experiments.setup import ExperimentSetup, check_controller
+from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
 from nseca.sim.runlog import RunLog
 
 PRELOAD, AMPLITUDE, PERIOD, PERIODS = 2.5, 22.0, 4.0, 3
-READING = ("F(t) = 2.5 N + 22 N·(1 − cos(2πt/4 s))/2 (2.5 N to 24.5 N): the paper gives no "
-           "offset and a cable cannot push (docs/conventions.md: sine offset)")
+#: The command as read (module docstring), and why.
+COMMAND = f"F(t) = {PRELOAD:g} N + {AMPLITUDE:g} N·(1 − cos(2πt/{PERIOD:g} s))/2"
+READING = (f"{COMMAND} ({PRELOAD:g} N to {PRELOAD + AMPLITUDE:g} N): the paper gives no offset "
+           "and a cable cannot push (docs/conventions.md: sine offset)")
 PAPER = {"peak_error_n": 1.5}
 
 
@@ -85,3 +88,21 @@ def run_sine(setup: ExperimentSetup | None = None, controller: str = "paper", *,
     return SineResult(controller=controller, metrics=m, whole_run=whole,
                       max_command_rate_n_s=rate, tension_rate_bound_n_s=bound, log=log,
                       fault=fault_summary(log))
+
+
+def _notes(runs):
+    return [f"sine command read as {COMMAND} (docs/conventions.md: sine offset)"]
+
+
+EXPERIMENT = Experiment(
+    name="sine", title="Sinusoidal force tracking", runner=run_sine, result=SineResult,
+    paper=PaperRef("§5.2", figure="Fig. 12"),
+    metrics=(
+        Metric("peak_error_n", "N", "largest |tension sensor − command| after the first "
+               "period"),
+        Metric("rms_error_n", "N", "RMS of tension sensor − command after the first period"),
+        Metric("phase_lag_s", "s", "delay of the tension behind the command "
+               "(cross-correlation)"),
+    ),
+    rows=(Row("peak_error_n", PAPER["peak_error_n"]), Row("rms_error_n"), Row("phase_lag_s")),
+    notes=_notes)

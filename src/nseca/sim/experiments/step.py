@@ -18,8 +18,10 @@ from nseca.actuator.limits import min_step_time
 from nseca.control.force import fault_summary
 from nseca.control.model import ControllerModel
 from nseca.sim.engine import simulate
+from nseca.sim.experiments.limits import MIN_STEP_TIME, paper_step_note
 from nseca.sim.experiments.metrics import smooth, step_metrics
 from nseca.sim.experiments.setup import ExperimentSetup, check_controller, command_series
+from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
 from nseca.sim.runlog import RunLog
 
 F0, F1, T_CMD, DURATION = 0.6, 20.0, 0.17, 2.5
@@ -74,3 +76,32 @@ def run_step(setup: ExperimentSetup | None = None, controller: str = "paper", *,
 def command(log: RunLog) -> np.ndarray:
     """The raw command of a step log (the shaped reference is ``ctrl_force_ref``)."""
     return np.where(log.t >= T_CMD - 1e-12, F1, F0)
+
+
+def _notes(runs):
+    bounds = [r["min_step_time_s"] for r in runs.values() if "min_step_time_s" in r]
+    return [paper_step_note(bounds[0] if bounds else None)]
+
+
+EXPERIMENT = Experiment(
+    name="step", title="Force step response", runner=run_step, result=StepResult,
+    paper=PaperRef("§5.2", figure="Fig. 11"),
+    metrics=(
+        Metric("rise_time_s", "s", "10 % → 90 % of the step (tension sensor, smoothed)"),
+        Metric("time_to_target_s", "s", "from the command to the first entry into the 2 % "
+               "band: the paper's \"reaches 20 N\""),
+        Metric("settling_time_s", "s", "from the command until the tension stays in the "
+               "2 % band"),
+        Metric("overshoot_n", "N", "the largest tension above the command"),
+        Metric("steady_state_error_n", "N", "mean tension minus the command over the last "
+               "0.3 s"),
+        Metric("peak_n", "N", "the largest tension after the command"),
+        Metric("overshoot_vs_final_pct", "%", "the overshoot over the response's own final "
+               "value, in % of the step to it"),
+    ),
+    rows=(Row("time_to_target_s", PAPER["time_to_target_s"], MIN_STEP_TIME),
+          Row("settling_time_s", PAPER["settling_time_s"], MIN_STEP_TIME),
+          Row("rise_time_s", None, MIN_STEP_TIME),
+          Row("overshoot_n", PAPER["overshoot_n"]),
+          Row("steady_state_error_n")),
+    notes=_notes)

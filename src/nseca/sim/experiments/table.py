@@ -4,15 +4,24 @@ the minimum step time of the hardware profile). Errors have no physical bound bu
 the bandwidth is measured with amplitudes kept under the slew-rate bound (ratio None);
 the ``limits`` rows give the bounds themselves (and the paper's step time beside the
 minimum one).
+
+Which rows an experiment has, with the paper's value and the bound of each, is declared by
+the experiment itself (its :class:`~nseca.sim.experiments.spec.Row` s in the registry);
+this module computes and formats them.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from nseca.sim.experiments.limits import EXPERIMENT as LIMITS
+from nseca.sim.experiments.limits import run_limits
+from nseca.sim.experiments.registry import REGISTRY
 from nseca.sim.experiments.setup import CONTROLLERS, ExperimentSetup
+from nseca.sim.experiments.spec import Experiment, Variant
 
 
 @dataclass(frozen=True)
@@ -79,91 +88,68 @@ class ComparisonTable:
         return "\n".join(out + [f"note: {n}" for n in self.notes])
 
 
-def rows_for(experiment: str, results: dict[str, Any], setup: ExperimentSetup,
-             limits: Any) -> list[TableRow]:
-    """Table rows of one experiment from ``{controller: result}`` (a controller may be
-    missing)."""
+def _entry(experiment: Experiment | str) -> Experiment:
+    return experiment if isinstance(experiment, Experiment) else REGISTRY[experiment]
+
+
+def rows_for(experiment: Experiment | str, results: Mapping[str, Any],
+             setup: ExperimentSetup | None, limits: Any) -> list[TableRow]:
+    """Table rows of one experiment (its declared :class:`~.spec.Row` s) from
+    ``{controller: result}`` (a controller may be missing) and the ``limits`` result."""
+    entry = _entry(experiment)
+    docs = {c: r.to_dict() for c, r in results.items() if r is not None}
+
     def val(c: str, key: str) -> float | None:
-        r = results.get(c)
-        if r is None:
-            return None
-        d = r.to_dict()
-        v = d.get(key)
+        v = docs[c].get(key) if c in docs else None
         return None if v is None else float(v)
 
-    vals = lambda key: {c: val(c, key) for c in CONTROLLERS}  # noqa: E731
-    t_min = limits.min_step_time_s
-    if experiment == "friction":
-        from nseca.sim.experiments.friction import PAPER
-        return [TableRow("friction", "max_error_before_n", "N", PAPER["max_error_before_n"],
-                         vals("max_error_before_n")),
-                TableRow("friction", "max_error_after_n", "N", PAPER["max_error_after_n"],
-                         vals("max_error_after_n")),
-                TableRow("friction", "max_error_after_unloading_n", "N", None,
-                         vals("max_error_after_unloading_n"))]
-    if experiment == "step":
-        from nseca.sim.experiments.step import PAPER
-        return [TableRow("step", "time_to_target_s", "s", PAPER["time_to_target_s"],
-                         vals("time_to_target_s"), t_min, "min step time"),
-                TableRow("step", "settling_time_s", "s", PAPER["settling_time_s"],
-                         vals("settling_time_s"), t_min, "min step time"),
-                TableRow("step", "rise_time_s", "s", None, vals("rise_time_s"), t_min,
-                         "min step time"),
-                TableRow("step", "overshoot_n", "N", PAPER["overshoot_n"],
-                         vals("overshoot_n")),
-                TableRow("step", "steady_state_error_n", "N", None,
-                         vals("steady_state_error_n"))]
-    if experiment == "sine":
-        from nseca.sim.experiments.sine import PAPER
-        return [TableRow("sine", "peak_error_n", "N", PAPER["peak_error_n"],
-                         vals("peak_error_n")),
-                TableRow("sine", "rms_error_n", "N", None, vals("rms_error_n")),
-                TableRow("sine", "phase_lag_s", "s", None, vals("phase_lag_s"))]
-    if experiment == "passive":
-        return [TableRow("passive", "rmse_vs_mechanism_n", "N", None,
-                         vals("rmse_vs_mechanism_n")),
-                TableRow("passive", "rmse_vs_muscle_n", "N", None, vals("rmse_vs_muscle_n"))]
-    if experiment == "bode":
-        return [TableRow("bode", "bandwidth_hz", "Hz", None, vals("bandwidth_hz")),
-                TableRow("bode", "peak_gain_db", "dB", None, vals("peak_gain_db"))]
-    if experiment == "contraction":
-        return [TableRow("contraction", "rmse_n", "N", 3.3483, vals("rmse_n")),
-                TableRow("contraction", "max_error_n", "N", None, vals("max_error_n"))]
-    if experiment in ("isometric", "quick-release"):
-        return [TableRow(experiment, "rmse_n", "N", None, vals("rmse_n"))]
-    if experiment == "limits":
-        return [TableRow("limits", k, u, p, {}, float(getattr(limits, k)), "profile")
-                for k, u, p in (("max_cable_speed_m_s", "m/s", None),
-                                ("max_tension_rate_n_s", "N/s", None),
-                                ("min_step_time_s", "s", limits.paper_step_time_s))]
-    raise KeyError(experiment)
+    rows = []
+    for row in entry.rows:
+        values = {c: val(c, row.metric) for c in CONTROLLERS} if row.controllers else {}
+        bound = None if row.bound is None else float(row.bound.of(limits))
+        rows.append(TableRow(entry.name, row.metric, entry.metric(row.metric).unit, row.paper,
+                             values, bound, "" if row.bound is None else row.bound.name))
+    return rows
 
 
-NOTES = ("sine command read as F(t) = 2.5 N + 22 N·(1 − cos(2πt/4 s))/2 "
-         "(docs/conventions.md: sine offset)",
-         "paper step: 20 N reached 0.65 s after the command; the bound is the profile's "
-         "minimum 0.6 → 20 N step time with the true plant's friction",
-         "passive: motor held, controller-independent")
+def variant_row(experiment: Experiment | str, variant: Variant, result: Any) -> TableRow:
+    """The table row of a :class:`~.spec.Variant`'s run: its first kept metric."""
+    entry = _entry(experiment)
+    metric = variant.keep[0]
+    return TableRow(entry.name, variant.label, entry.metric(metric).unit, None,
+                    {variant.controller: result.metrics[metric]})
+
+
+def notes_for(experiments: Iterable[tuple[Experiment, Mapping[str, Mapping[str, Any]]]]
+              ) -> tuple[str, ...]:
+    """The notes of ``(experiment, runs)`` pairs (:data:`~.spec.Notes`), each once."""
+    out: dict[str, None] = {}
+    for entry, runs in experiments:
+        out.update(dict.fromkeys(entry.notes(runs)))
+    return tuple(out)
+
+
+#: The experiments of ``nseca experiment table``: the force experiments, paper order.
+TABLE_EXPERIMENTS = tuple(e.name for e in REGISTRY if not e.virtual_muscle)
 
 
 def comparison_table(setup: ExperimentSetup | None = None,
-                     experiments: tuple[str, ...] = ("limits", "friction", "step", "sine",
-                                                     "passive", "bode")) -> ComparisonTable:
-    """Run the experiments for both controllers and tabulate (module docstring)."""
-    from nseca.sim.experiments import run_experiment
-    from nseca.sim.experiments.limits import run_limits
-
+                     experiments: Iterable[Experiment | str] = TABLE_EXPERIMENTS
+                     ) -> ComparisonTable:
+    """Run the experiments for both controllers (once where one run serves both) and
+    tabulate (module docstring), with the experiments' notes."""
     setup = ExperimentSetup() if setup is None else setup
     lim = run_limits(setup)
     rows: list[TableRow] = []
-    for name in experiments:
-        if name == "limits":
-            rows += rows_for("limits", {}, setup, lim)
-            continue
-        if name == "passive":
-            r = run_experiment("passive", setup)
-            res = {c: r for c in CONTROLLERS}
+    runs = []
+    for entry in map(_entry, experiments):
+        if entry.controlled:
+            res = {c: entry.run(setup, c) for c in CONTROLLERS}
+            docs = {c: r.to_dict() for c, r in res.items()}
         else:
-            res = {c: run_experiment(name, setup, c) for c in CONTROLLERS}
-        rows += rows_for(name, res, setup, lim)
-    return ComparisonTable(rows=tuple(rows), notes=NOTES)
+            r = lim if entry is LIMITS else entry.run(setup)
+            res = {c: r for c in CONTROLLERS}
+            docs = {entry.name: r.to_dict()}
+        rows += rows_for(entry, res, setup, lim)
+        runs.append((entry, docs))
+    return ComparisonTable(rows=tuple(rows), notes=notes_for(runs))
