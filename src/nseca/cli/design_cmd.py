@@ -12,7 +12,9 @@ import argparse
 import contextlib
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from nseca.cli.args import add_force, add_seed, int_in
 from nseca.cli.common import print_json, progress
@@ -85,9 +87,62 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run, flags=FLAGS)
 
 
+# -- options -----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class DesignOptions:
+    """The options of ``nseca design``, typed, with ``--tradeoff`` folded into ``method``
+    (:meth:`from_args` refuses flags that the method would ignore)."""
+
+    name: str | None
+    all: bool
+    osim: str | None
+    fit_range: str | None
+    target: str
+    method: str
+    envelope: str | None
+    free_c: bool
+    sizes: str | None
+    seed: int
+    starts: int
+    out: str | None
+    plot: str | None
+    json: bool
+    force: bool
+
+    @classmethod
+    def from_args(cls, ns: argparse.Namespace) -> DesignOptions:
+        method = ns.method
+        if ns.tradeoff:
+            if method not in ("optimize", "tradeoff"):
+                raise ParameterError("--tradeoff", True, f"not combined with --method {method}")
+            method = "tradeoff"
+        if method == "l9":  # Table 1 fixes the levels: a bound given here would be ignored
+            for flag, given in (("--envelope", ns.envelope), ("--free-c", ns.free_c or None)):
+                if given is not None:
+                    raise ParameterError(flag, given, "omitted with --method l9 (the L9 test "
+                                                      "evaluates Table 1's levels)")
+        if ns.sizes is not None and method != "tradeoff":
+            raise ParameterError("--sizes", ns.sizes, "omitted unless --method tradeoff")
+        return cls(name=ns.name, all=bool(ns.all), osim=ns.osim, fit_range=ns.fit_range,
+                   target=ns.target, method=method, envelope=ns.envelope,
+                   free_c=bool(ns.free_c), sizes=ns.sizes, seed=ns.seed, starts=ns.starts,
+                   out=ns.out, plot=ns.plot, json=bool(ns.json), force=bool(ns.force))
+
+
+@dataclass(frozen=True)
+class DesignInputs:
+    """What the designs are computed from, every part checked: the muscles by name, each
+    one's fit range, and the design bounds."""
+
+    muscles: dict[str, Any]
+    ranges: dict[str, Any]
+    bounds: Any
+
+
 # -- input -------------------------------------------------------------------------------
 
-def _muscles(args) -> dict:
+def _muscles(args: DesignOptions) -> dict:
     from nseca import muscle as mus
 
     if args.osim:
@@ -108,7 +163,7 @@ def _muscles(args) -> dict:
     return {args.name: mus.get_muscle(args.name)}
 
 
-def _bounds(args):
+def _bounds(args: DesignOptions):
     from nseca.design import parse_envelope
 
     bounds = parse_envelope(args.envelope)
@@ -180,7 +235,7 @@ def _print_l9(r) -> None:
           "stroke ends before the range does")
 
 
-def _result_for(muscle, args, fr, bounds):
+def _result_for(muscle, args: DesignOptions, fr, bounds):
     from nseca.design import l9_test, optimize_design, size_tradeoff
 
     if args.method == "l9":
@@ -192,7 +247,7 @@ def _result_for(muscle, args, fr, bounds):
                            n_starts=args.starts)
 
 
-def _write_outputs(name: str, muscle, result, args, out_path: Path | None,
+def _write_outputs(name: str, muscle, result, args: DesignOptions, out_path: Path | None,
                    plot_dir: Path | None) -> dict:
     from nseca.design import DesignResult, L9Result, TradeoffResult
     from nseca.report import fig_design
@@ -219,7 +274,7 @@ def _new_directory(stack: contextlib.ExitStack, final: Path) -> Path:
     return stack.enter_context(output_directory(final))
 
 
-def _write_all(results: dict, muscles: dict, args) -> dict[str, dict]:
+def _write_all(results: dict, muscles: dict, args: DesignOptions) -> dict[str, dict]:
     """Write every design file and figure; a failure leaves no new directory behind."""
     outputs: dict[str, dict] = {}
     moves: list[tuple[str, str]] = []
@@ -252,75 +307,89 @@ def _moved(path: str, moves: list[tuple[str, str]]) -> str:
     return path
 
 
-def run(args) -> int:
-    from nseca.design import (
-        DesignResult,
-        L9Result,
-        TradeoffResult,
-        check_reachable,
-        default_fit_range,
-        parse_range,
-    )
+# -- the command -------------------------------------------------------------------------
 
-    if args.tradeoff:
-        if args.method not in ("optimize", "tradeoff"):
-            raise ParameterError("--tradeoff", True, f"not combined with --method {args.method}")
-        args.method = "tradeoff"
-    if args.method == "l9":  # Table 1 fixes the levels: a bound given here would be ignored
-        for flag, given in (("--envelope", args.envelope), ("--free-c", args.free_c or None)):
-            if given is not None:
-                raise ParameterError(flag, given, "omitted with --method l9 (the L9 test "
-                                                  "evaluates Table 1's levels)")
-    if args.sizes is not None and args.method != "tradeoff":
-        raise ParameterError("--sizes", args.sizes, "omitted unless --method tradeoff")
-    user_range = parse_range(args.fit_range) if args.fit_range is not None else None
-    bounds = _bounds(args)
-    if args.method == "tradeoff":
-        _sizes(args.sizes)
-        if args.out is not None:
-            raise ParameterError("--out", args.out, "not used with --method tradeoff "
-                                                    "(use --plot for the table's CSV)")
-    if args.out is not None:
-        check_output(args.out, flag="--out", kind="dir" if args.all else "file",
-                     force=args.force)
-    if args.plot is not None:
-        check_output(args.plot, flag="--plot", kind="dir", force=args.force)
-    muscles = _muscles(args)
-    ranges = {n: user_range or default_fit_range(m, args.target) for n, m in muscles.items()}
-    if args.method == "optimize":  # detect an unreachable range before any work
+def _check_outputs(opts: DesignOptions) -> None:
+    """Output paths allowed for the method and safe to write, before any work."""
+    if opts.method == "tradeoff" and opts.out is not None:
+        raise ParameterError("--out", opts.out, "not used with --method tradeoff "
+                                                "(use --plot for the table's CSV)")
+    if opts.out is not None:
+        check_output(opts.out, flag="--out", kind="dir" if opts.all else "file",
+                     force=opts.force)
+    if opts.plot is not None:
+        check_output(opts.plot, flag="--plot", kind="dir", force=opts.force)
+
+
+def _inputs(opts: DesignOptions) -> DesignInputs:
+    """Every input checked before any work: range, envelope, sizes, outputs, muscles, and
+    (for ``optimize``) that each range is reachable within the envelope."""
+    from nseca.design import check_reachable, default_fit_range, parse_range
+
+    user_range = parse_range(opts.fit_range) if opts.fit_range is not None else None
+    bounds = _bounds(opts)
+    if opts.method == "tradeoff":
+        _sizes(opts.sizes)
+    _check_outputs(opts)
+    muscles = _muscles(opts)
+    ranges = {n: user_range or default_fit_range(m, opts.target) for n, m in muscles.items()}
+    if opts.method == "optimize":  # detect an unreachable range before any work
         for n, fr in ranges.items():
             try:
                 check_reachable(fr, bounds)
             except DomainError as exc:
                 raise DomainError(f"{n}: {exc}") from None
-    results = {}
-    items = list(muscles.items())
-    for n, m in progress(items, total=len(items), desc="designing", quiet=args.json):
-        results[n] = _result_for(m, args, ranges[n], bounds)
-    # every result computed: only now write files
-    outputs = _write_all(results, muscles, args)
-    if args.json:
-        docs = []
-        for n, r in results.items():
-            doc = r.to_dict()
-            doc.update(outputs[n])
-            docs.append(doc)
-        print_json({"muscles": docs} if args.all else docs[0])
-        return 0
+    return DesignInputs(muscles, ranges, bounds)
+
+
+def _design_all(opts: DesignOptions, inputs: DesignInputs) -> dict:
+    """The design of every muscle (a progress bar on a terminal, not with ``--json``)."""
+    items = list(inputs.muscles.items())
+    return {n: _result_for(m, opts, inputs.ranges[n], inputs.bounds)
+            for n, m in progress(items, total=len(items), desc="designing", quiet=opts.json)}
+
+
+def _print_results_json(opts: DesignOptions, results: dict, outputs: dict) -> None:
+    docs = [{**r.to_dict(), **outputs[n]} for n, r in results.items()]
+    print_json({"muscles": docs} if opts.all else docs[0])
+
+
+def _print_tradeoff(name: str, r) -> None:
+    print(f"{name}: size-accuracy trade-off (target: {r.target}), envelope a <= s, "
+          f"b + c <= s")
+    print(f"  {_range_text(r.fit_range)}")
+    print("\n".join("  " + line for line in r.table().splitlines()))
+
+
+def _print_written(written: dict) -> None:
+    for key, value in written.items():
+        if key == "design_file":
+            print(f"  wrote {value}")
+        else:
+            for f in value:
+                print("  wrote " + ", ".join(f["files"].values()))
+
+
+def _print_results_text(results: dict, outputs: dict) -> None:
+    from nseca.design import DesignResult, L9Result, TradeoffResult
+
     for n, r in results.items():
         if isinstance(r, L9Result):
             _print_l9(r)
         elif isinstance(r, TradeoffResult):
-            print(f"{n}: size-accuracy trade-off (target: {r.target}), envelope a <= s, "
-                  f"b + c <= s")
-            print(f"  {_range_text(r.fit_range)}")
-            print("\n".join("  " + line for line in r.table().splitlines()))
+            _print_tradeoff(n, r)
         elif isinstance(r, DesignResult):
             _print_design(r)
-        for key, value in outputs[n].items():
-            if key == "design_file":
-                print(f"  wrote {value}")
-            else:
-                for f in value:
-                    print("  wrote " + ", ".join(f["files"].values()))
+        _print_written(outputs[n])
+
+
+def run(args: argparse.Namespace) -> int:
+    opts = DesignOptions.from_args(args)
+    inputs = _inputs(opts)
+    results = _design_all(opts, inputs)
+    outputs = _write_all(results, inputs.muscles, opts)  # every result computed: now write
+    if opts.json:
+        _print_results_json(opts, results, outputs)
+    else:
+        _print_results_text(results, outputs)
     return 0
