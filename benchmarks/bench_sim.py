@@ -41,7 +41,7 @@ BASELINE_DURATION = 0.5
 def controller(plant: Plant, duration: float) -> MotorPositionController:
     pr = plant.profile
     kp, ki, kd = gains_for_bandwidth(pr.motor_inertia_total, pr.motor.torque_constant, 30.0)
-    th0 = plant.initial_state(0.6)[kn.Y_THETA]
+    th0 = plant.initial_state(0.6)[kn.Y.theta]
     n = round(duration / pr.control_period) + 1
     t = np.arange(n) * pr.control_period
     per_mm = pr.reducer.ratio / pr.wheel.radius / 1000.0
@@ -73,7 +73,7 @@ def accuracy() -> dict:
         kp, ki, kd = gains_for_bandwidth(pr.motor_inertia_total, pr.motor.torque_constant,
                                          30.0)
         y0 = plant.initial_state(0.6)
-        ref = np.full(61, y0[kn.Y_THETA])
+        ref = np.full(61, y0[kn.Y.theta])
         ref[10:] -= step
         ctl = MotorPositionController(kp, ki, kd, dt=1e-3, current_limit=3.0, reference=ref)
         i_ref = simulate(plant, ctl, 0.06, initial_state=y0)["i_ref"]
@@ -83,7 +83,7 @@ def accuracy() -> dict:
         for n in (3, 4, 8, 16):
             lg = simulate(plant, CurrentReplay(i_ref, 1e-3), 0.06, initial_state=y0, substeps=n)
             errs[n] = (float(np.max(np.abs(lg["tension"] - t_ref))),
-                       float(np.max(np.abs(lg["theta"] - states[:, kn.Y_THETA]))))
+                       float(np.max(np.abs(lg["theta"] - states[:, kn.Y.theta]))))
         out[label] = {
             "tension_error_default_step_n": errs[3][0], "theta_error_default_step_rad": errs[3][1],
             "tension_error_by_substeps": {str(n): e[0] for n, e in errs.items()},

@@ -48,32 +48,32 @@ def test_pointwise_power_balance_with_independent_stored_energy(load):
     worst = 0.0
     for _ in range(400):
         y = plant.initial_state(rng.uniform(0.0, 60.0))
-        y[kn.Y_OMEGA] = rng.normal(0.0, 300.0)
-        y[kn.Y_I] += rng.normal(0.0, 1.0)
-        y[kn.Y_Z] += rng.normal(0.0, 1e-3)
-        y[kn.Y_XI] += rng.normal(0.0, 3e-4)  # off the static balance: the pulley slides
+        y[kn.Y.omega] = rng.normal(0.0, 300.0)
+        y[kn.Y.current] += rng.normal(0.0, 1.0)
+        y[kn.Y.drv_int] += rng.normal(0.0, 1e-3)
+        y[kn.Y.xi] += rng.normal(0.0, 3e-4)  # off the static balance: the pulley slides
         if load is not None:
-            y[kn.Y_V] = rng.normal(0.0, 0.05)
+            y[kn.Y.v_end] = rng.normal(0.0, 0.05)
         if rng.random() < 0.2:  # some states with a slack cable
-            y[kn.Y_THETA] += 300.0
+            y[kn.Y.theta] += 300.0
         x_end, v_end = rng.normal(0.0, 1e-3), rng.normal(0.0, 0.02)
-        dy = np.zeros(kn.NY)
+        dy = np.zeros(kn.PLANT_STATE.size)
         enabled = 1.0 if rng.random() < 0.8 else 0.0  # some with the bridge released
         kn.rhs(y, p, rng.uniform(-3.0, 3.0), x_end, v_end, 0.0, dy, enabled)
         if load is not None:  # dynamic load: the end is a state
-            x_end, v_end = y[kn.Y_X], y[kn.Y_V]
+            x_end, v_end = y[kn.Y.x_end], y[kn.Y.v_end]
 
         def energy(s, y=y, dy=dy, x_end=x_end, v_end=v_end):
             z = y + s * dy
-            return stored_energy_np(plant, z[kn.Y_THETA], z[kn.Y_OMEGA], z[kn.Y_I],
-                                    z[kn.Y_XI], x_end + s * v_end)
+            return stored_energy_np(plant, z[kn.Y.theta], z[kn.Y.omega], z[kn.Y.current],
+                                    z[kn.Y.xi], x_end + s * v_end)
 
         h = 1e-7
         de = (energy(h) - energy(-h)) / (2 * h)
-        losses = [dy[kn.STATE_NAMES.index(c)] for c in LOSSES]
+        losses = [dy[kn.PLANT_STATE.names.index(c)] for c in LOSSES]
         assert min(losses) >= 0.0  # every loss only dissipates (second law)
-        resid = dy[kn.Y_EIN] - dy[kn.Y_WOUT] - sum(losses) - de
-        scale = abs(dy[kn.Y_EIN]) + abs(dy[kn.Y_WOUT]) + sum(losses) + abs(de)
+        resid = dy[kn.Y.e_in] - dy[kn.Y.w_out] - sum(losses) - de
+        scale = abs(dy[kn.Y.e_in]) + abs(dy[kn.Y.w_out]) + sum(losses) + abs(de)
         worst = max(worst, abs(resid) / scale)
     # central difference error O(h²·E''') and rounding: ≈ 1e-8 observed; 1e-6 leaves
     # room while any wrong sign or factor gives O(1)
@@ -93,7 +93,7 @@ def test_closed_loop_balance_with_independent_stored_energy_and_work():
     t = np.linspace(0.0, 3.0, 301)
     plant = Plant(load=PrescribedEnd((t, 0.004 * np.sin(2 * np.pi * 0.7 * t))))
     pr = plant.profile
-    th0 = plant.initial_state(2.0)[kn.Y_THETA]
+    th0 = plant.initial_state(2.0)[kn.Y.theta]
     per_mm = pr.reducer.ratio / pr.wheel.radius / 1000.0
     ref = np.full(3001, th0)
     ref[100:] = th0 - 9 * per_mm
@@ -134,7 +134,7 @@ def test_fast_excursion_to_slack_and_back_closes_the_balance():
     plant = Plant(load=PrescribedEnd(
         lambda t: -0.02 * (s((t - 0.1) / T) - s((t - 0.5) / T)),
         velocity=lambda t: -0.02 * (ds((t - 0.1) / T) - ds((t - 0.5) / T)) / T))
-    th0 = plant.initial_state(30.0)[kn.Y_THETA]
+    th0 = plant.initial_state(30.0)[kn.Y.theta]
     res = []
     for n in (3, 6):
         log = simulate(plant, _position_ctl(plant, th0), 1.0, initial_tension=30.0, substeps=n)

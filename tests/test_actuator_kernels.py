@@ -56,7 +56,7 @@ def test_pulley_friction_opposes_sliding_and_matches_eq21_while_loading():
         xi = rng.uniform(0, m.b)
         t = rng.uniform(0, 60)
         xid, g = kn.pulley_rate(xi, t, p)
-        fr = g - xid * p[kn.P_CP]  # the friction force
+        fr = g - xid * p[kn.P.pulley_damping]  # the friction force
         assert fr * xid >= 0.0  # dissipative: opposes the pulley's motion
         assert g * xid >= 0.0  # total pulley loss (friction + damping) ≥ 0
     # quasi-static loading (spring compressing at a steady 1 mm/s, ≫ the regularization
@@ -74,7 +74,7 @@ def test_pulley_friction_opposes_sliding_and_matches_eq21_while_loading():
                 lo = xi
         cs = m.cos_alpha(xi) + m.cos_beta(xi)
         expected = (m.tension(xi) + (f_end - fr_paper.spring_side_tension(f_end)) + 0.3 / cs
-                    + p[kn.P_CP] * v / cs)
+                    + p[kn.P.pulley_damping] * v / cs)
         # remaining: the dead zone's smoothing, δ²/(8·c_p·v) ≈ 3e-6 N at 40 N: < 1e-4 N
         assert abs(f_end - expected) < 1e-4
 

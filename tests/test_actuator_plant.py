@@ -81,7 +81,7 @@ def test_slack_and_taut_again_without_blow_up():
     # 4.3 mm extension at 5 N: the cable goes slack), holds, then reels in 25 mm.
     plant = Plant()
     y0 = plant.initial_state(5.0)
-    th0 = y0[kn.Y_THETA]
+    th0 = y0[kn.Y.theta]
     per_mm = plant.profile.reducer.ratio / plant.profile.wheel.radius / 1000.0
     ref = np.full(3001, th0)
     ref[200:] = th0 + 20 * per_mm
@@ -110,17 +110,17 @@ def test_fastest_mode_estimate_bounds_the_jacobian():
     for tension in (0.0, 0.5, 5.0, 20.0, 100.0, 170.0):
         for omega, dxi in ((0.0, 0.0), (3.0, 0.0), (300.0, 0.0), (0.0, 2e-4), (0.0, -2e-4)):
             y = plant.initial_state(tension)
-            y[kn.Y_OMEGA] = omega
-            y[kn.Y_I] += rng.normal(0, 0.1)
-            y[kn.Y_XI] += dxi  # off the stick band: the pulley slides (relaxation mode)
-            f0 = np.zeros(kn.NY)
+            y[kn.Y.omega] = omega
+            y[kn.Y.current] += rng.normal(0, 0.1)
+            y[kn.Y.xi] += dxi  # off the stick band: the pulley slides (relaxation mode)
+            f0 = np.zeros(kn.PLANT_STATE.size)
             kn.rhs(y, p, 0.1, 0.0, 0.0, 0.0, f0)
             jac = np.zeros((7, 7))
             for j in range(7):
                 h = 1e-7 * max(1.0, abs(y[j]))
                 yp = y.copy()
                 yp[j] += h
-                fp = np.zeros(kn.NY)
+                fp = np.zeros(kn.PLANT_STATE.size)
                 kn.rhs(yp, p, 0.1, 0.0, 0.0, 0.0, fp)
                 jac[:, j] = (fp[:7] - f0[:7]) / h
             worst = max(worst, np.abs(np.linalg.eigvals(jac)).max())

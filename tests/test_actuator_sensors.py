@@ -13,11 +13,14 @@ import pytest
 from nseca.actuator import HardwareProfile, Plant
 from nseca.actuator import kernels as kn
 from nseca.control.position import MotorPositionController, gains_for_bandwidth
+from nseca.interface import MEASUREMENT
 from nseca.sim.engine import simulate
+
+M = MEASUREMENT.index
 
 
 def _sense(plant: Plant, clean, noise=(0.0, 0.0, 0.0)) -> np.ndarray:
-    meas = np.zeros(kn.NMEAS)
+    meas = MEASUREMENT.zeros()
     kn.sense(0.0, np.asarray(clean, dtype=float), plant.sensor_params,
              np.asarray(noise, dtype=float), meas)
     return meas
@@ -36,7 +39,7 @@ def test_ksf50_linearity_is_0p1_percent_of_full_scale():
     plant = _quiet(**{"spring_sensor.adc_bits": 32})
     ks = plant.profile.spring_sensor
     d = np.linspace(-ks.offset, ks.stroke - ks.offset, 2001)
-    err = np.array([_sense(plant, (x, 0.0, 0.0, 0.0))[1] - x for x in d])
+    err = np.array([_sense(plant, (x, 0.0, 0.0, 0.0))[M.spring_deflection] - x for x in d])
     lsb = ks.stroke / (2**32 - 1)
     assert np.max(np.abs(err)) == pytest.approx(ks.linearity * ks.stroke, abs=lsb)
     mid = np.argmin(np.abs(d + ks.offset - ks.stroke / 2))
@@ -50,13 +53,14 @@ def test_ksf50_adc_levels_and_stroke_limits():
     lsb = ks.stroke / (2**ks.adc_bits - 1)  # 12 bits over 50 mm: 12.2 µm
     rng = np.random.default_rng(0)
     for x in rng.uniform(-ks.offset, ks.stroke - ks.offset, 300):
-        r = _sense(plant, (x, 0.0, 0.0, 0.0))[1]
+        r = _sense(plant, (x, 0.0, 0.0, 0.0))[M.spring_deflection]
         level = (r + ks.offset) / lsb
         assert abs(level - round(level)) < 1e-6  # a 12-bit level
         assert abs(r - x) <= lsb / 2 + 1e-12  # rounding to the nearest level
     # beyond the track ends the wiper saturates: [−offset, stroke − offset]
-    assert _sense(plant, (ks.stroke, 0, 0, 0))[1] == pytest.approx(ks.stroke - ks.offset)
-    assert _sense(plant, (-0.01, 0, 0, 0))[1] == pytest.approx(-ks.offset)
+    assert _sense(plant, (ks.stroke, 0, 0, 0))[M.spring_deflection] == pytest.approx(
+        ks.stroke - ks.offset)
+    assert _sense(plant, (-0.01, 0, 0, 0))[M.spring_deflection] == pytest.approx(-ks.offset)
 
 
 def test_encoder_whole_counts_floor():
@@ -64,7 +68,7 @@ def test_encoder_whole_counts_floor():
     cpr = plant.profile.encoder.counts_per_rev
     step = 2 * math.pi / cpr
     for theta in np.linspace(-500.0, 500.0, 1001):
-        r = _sense(plant, (0.0, theta, 0.0, 0.0))[2]
+        r = _sense(plant, (0.0, theta, 0.0, 0.0))[M.motor_angle]
         assert abs(r / step - round(r / step)) < 1e-6
         assert r <= theta + 1e-12 and theta - r < step  # floor to whole counts
 
@@ -74,12 +78,12 @@ def test_current_sensor_range_and_adc():
     cs = plant.profile.current_sensor
     lsb = 2 * cs.range / (2**cs.adc_bits - 1)
     for i in np.linspace(-5.0, 5.0, 101):
-        r = _sense(plant, (0.0, 0.0, i, 0.0))[3]
+        r = _sense(plant, (0.0, 0.0, i, 0.0))[M.motor_current]
         assert abs(r - i) <= lsb / 2 + 1e-12
         assert abs(r / lsb - round(r / lsb)) < 1e-6
     # beyond ±range the reading clips (to the ADC level nearest the range)
-    assert abs(_sense(plant, (0, 0, 50.0, 0))[3] - cs.range) <= lsb / 2
-    assert abs(_sense(plant, (0, 0, -50.0, 0))[3] + cs.range) <= lsb / 2
+    assert abs(_sense(plant, (0, 0, 50.0, 0))[M.motor_current] - cs.range) <= lsb / 2
+    assert abs(_sense(plant, (0, 0, -50.0, 0))[M.motor_current] + cs.range) <= lsb / 2
 
 
 def test_bsls1_range_and_converter():
@@ -88,9 +92,10 @@ def test_bsls1_range_and_converter():
     assert ts.range == pytest.approx(196.133)  # ±20 kg
     lsb = 2 * ts.range / (2**ts.adc_bits - 1)  # 16 bits: 6 mN
     for f in np.linspace(0.0, 190.0, 77):
-        r = _sense(plant, (0, 0, 0, f))[4]
+        r = _sense(plant, (0, 0, 0, f))[M.tension]
         assert abs(r - f) <= lsb / 2 + 1e-12
-    assert math.isnan(_sense(plant, (0, 0, 0, 1.01 * ts.range))[4])  # over range: no reading
+    # over range: no reading
+    assert math.isnan(_sense(plant, (0, 0, 0, 1.01 * ts.range))[M.tension])
 
 
 def test_seeded_noise_has_the_profile_sigma():
@@ -108,8 +113,9 @@ def test_seeded_noise_has_the_profile_sigma():
     cs_lsb = 2 * cs.range / (2**cs.adc_bits - 1)
     ts_lsb = 2 * ts.range / (2**ts.adc_bits - 1)
     sigma_ts = 0.5 * ts.precision * ts.range  # 0.03 % FS read as the 2σ band: 29 mN
-    for col, sig, lsb, x in ((1, ks.noise, ks_lsb, clean[0]), (3, cs.noise, cs_lsb, clean[2]),
-                             (4, sigma_ts, ts_lsb, clean[3])):
+    for col, sig, lsb, x in ((M.spring_deflection, ks.noise, ks_lsb, clean[0]),
+                             (M.motor_current, cs.noise, cs_lsb, clean[2]),
+                             (M.tension, sigma_ts, ts_lsb, clean[3])):
         assert np.std(r[:, col] - x) == pytest.approx(math.hypot(sig, lsb / math.sqrt(12)),
                                                       rel=0.02), col
         assert abs(np.mean(r[:, col] - x)) < 4 * sig / math.sqrt(n) + lsb / 2
@@ -124,11 +130,11 @@ def test_each_sensor_delays_by_its_sample_count():
               "tension_sensor.delay": 4}
     plant = Plant().ideal_sensors()
     plant = Plant(plant.profile.replace(**delays), plant.mechanism, plant.friction)
-    for idx in (kn.S_ENC_CPR, kn.S_KS_LSB, kn.S_CUR_LSB, kn.S_TEN_LSB):
-        plant.sensor_params[idx] = 0.0  # exact readings, as in Plant.ideal_sensors
+    for name in ("encoder_cpr", "spring_lsb", "current_lsb", "tension_lsb"):
+        plant.sensor_params[kn.SENSOR_PARAMS.offset(name)] = 0.0  # exact, as ideal_sensors
     pr = plant.profile
     kp, ki, kd = gains_for_bandwidth(pr.motor_inertia_total, pr.motor.torque_constant, 30.0)
-    th0 = plant.initial_state(0.6)[kn.Y_THETA]
+    th0 = plant.initial_state(0.6)[kn.Y.theta]
     ctl = MotorPositionController(kp, ki, kd, dt=1e-3, current_limit=3.0,
                                   reference=th0 - 200.0)
     log = simulate(plant, ctl, 0.2, initial_tension=0.6)
@@ -145,7 +151,7 @@ def test_each_sensor_delays_by_its_sample_count():
 def test_noise_is_reproducible_per_seed():
     plant = Plant()
     ctl = MotorPositionController(0.2, 0.0, 0.0, dt=1e-3, current_limit=3.0,
-                                  reference=plant.initial_state(1.0)[kn.Y_THETA])
+                                  reference=plant.initial_state(1.0)[kn.Y.theta])
     a = simulate(plant, ctl, 0.05, initial_tension=1.0, seed=5)
     b = simulate(plant, ctl, 0.05, initial_tension=1.0, seed=5)
     c = simulate(plant, ctl, 0.05, initial_tension=1.0, seed=6)

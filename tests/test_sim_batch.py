@@ -17,7 +17,7 @@ def _job(profile: HardwareProfile, seed: int) -> tuple[float, float]:
     plant = Plant(profile)
     kp, ki, kd = gains_for_bandwidth(profile.motor_inertia_total,
                                      profile.motor.torque_constant, 30.0)
-    th0 = plant.initial_state(0.6)[kn.Y_THETA]
+    th0 = plant.initial_state(0.6)[kn.Y.theta]
     ctl = MotorPositionController(kp, ki, kd, dt=1e-3, current_limit=3.0,
                                   reference=th0 - 200.0)
     log = simulate(plant, ctl, 0.3, initial_tension=0.6, seed=seed)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from nseca.actuator import HardwareProfile, Plant, SimulatedActuator
+from nseca.actuator.kernels import Y
 from nseca.cli import main
 from nseca.interface import Actuator, MotorCommand
 from nseca.sim.runlog import RunLog
@@ -51,9 +52,9 @@ def test_simulated_actuator_is_an_actuator():
     assert abs(act.time() - 0.02) < 1e-15
     assert s1.motor_angle < s0.motor_angle  # positive current winds in (θ_m decreases)
     assert s1.spring_deflection > s0.spring_deflection
-    i_on = act.state[2]
+    i_on = act.state[Y.current]
     act.command(MotorCommand(0.5, enabled=False))
     for _ in range(3):
         act.advance()
     # released: the bridge stops driving, the current decays with L/R ≈ 0.26 ms
-    assert i_on > 0.1 and abs(act.state[2]) < 0.01 * i_on
+    assert i_on > 0.1 and abs(act.state[Y.current]) < 0.01 * i_on

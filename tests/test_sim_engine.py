@@ -14,7 +14,7 @@ from nseca.actuator import kernels as kn
 from nseca.control.pid import CompiledController
 from nseca.control.position import MotorPositionController, gains_for_bandwidth
 from nseca.errors import DomainError, FileFormatError, ParameterError
-from nseca.interface import MotorCommand, SensorSample
+from nseca.interface import MEASUREMENT, SENSOR_CHANNELS, MotorCommand, SensorSample
 from nseca.sim.engine import simulate
 from nseca.sim.runlog import RunLog
 
@@ -28,7 +28,7 @@ def _position_ctl(plant, ref, bandwidth=30.0):
 
 
 def _steps(plant, n, tension=0.6):
-    th0 = plant.initial_state(tension)[kn.Y_THETA]
+    th0 = plant.initial_state(tension)[kn.Y.theta]
     per_mm = plant.profile.reducer.ratio / plant.profile.wheel.radius / 1000.0
     ref = np.full(n + 1, th0)
     ref[100:] = th0 - 9 * per_mm
@@ -155,12 +155,12 @@ def test_ksf50_saturates_at_track_end():
     # below its 0 end saturates at −offset
     plant = Plant(HardwareProfile.default().replace(**{"spring_sensor.offset": 0.0}))
     y = plant.initial_state(0.0)
-    y[kn.Y_XI] = plant.mechanism.b + 0.001
-    meas = np.zeros(5)
-    clean = np.zeros(4)
+    y[kn.Y.xi] = plant.mechanism.b + 0.001
+    meas = MEASUREMENT.zeros()
+    clean = SENSOR_CHANNELS.zeros()
     kn.true_readings(y, plant.params, 0.0, clean)
-    kn.sense(0.0, clean, plant.sensor_params, np.zeros(3), meas)
-    assert meas[1] == 0.0
+    kn.sense(0.0, clean, plant.sensor_params, kn.SENSOR_NOISE.zeros(), meas)
+    assert meas[MEASUREMENT.index.spring_deflection] == 0.0
 
 
 def test_runlog_csv_round_trip_is_lossless(tmp_path):

@@ -23,7 +23,7 @@ def _scenario(plant, n_ticks, tension=0.6, step=150.0):
     stays linear (no kinks of the right-hand side)."""
     pr = plant.profile
     kp, ki, kd = gains_for_bandwidth(pr.motor_inertia_total, pr.motor.torque_constant, 30.0)
-    th0 = plant.initial_state(tension)[kn.Y_THETA]
+    th0 = plant.initial_state(tension)[kn.Y.theta]
     ref = np.full(n_ticks + 1, th0)
     ref[10:] = th0 - step
     ctl = MotorPositionController(kp, ki, kd, dt=pr.control_period,
@@ -38,7 +38,7 @@ def _errors(plant, i_ref, y0, ref_states, substeps):
                    initial_state=y0, substeps=substeps)
     out = {}
     for c in COLS:
-        idx = kn.STATE_NAMES.index(c)
+        idx = kn.PLANT_STATE.names.index(c)
         out[c] = np.max(np.abs(log[c] - ref_states[:, idx]))
     tref = np.array([kn.tension_of(y, plant.params, 0.0) for y in ref_states])
     out["tension"] = np.max(np.abs(log["tension"] - tref))
@@ -84,7 +84,7 @@ def test_closed_loop_reference_tracks_engine():
     plant = Plant().ideal_sensors()
     pr = plant.profile
     kp, ki, kd = gains_for_bandwidth(pr.motor_inertia_total, pr.motor.torque_constant, 30.0)
-    th0 = plant.initial_state(0.6)[kn.Y_THETA]
+    th0 = plant.initial_state(0.6)[kn.Y.theta]
     ref = np.full(301, th0)
     ref[20:] = th0 - 6e-3 * pr.reducer.ratio / pr.wheel.radius
     ctl = MotorPositionController(kp, ki, kd, dt=pr.control_period, current_limit=3.0,

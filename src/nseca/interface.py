@@ -8,6 +8,11 @@ interface. A controller never reads plant state that a real sensor would not giv
 
 Units are SI. Sign conventions follow docs/conventions.md, "Signs": tension positive, a
 cable cannot push; actuator length grows when the cable is pulled out.
+
+The same two records as the compiled kernels see them (flat float64 vectors,
+:mod:`nseca.layout`): :data:`MEASUREMENT` (the fields of :class:`SensorSample`, in order;
+its sensor part :data:`SENSOR_CHANNELS`) and :data:`COMMAND` (:class:`MotorCommand`: the
+first slots of every compiled controller's output vector).
 """
 
 from __future__ import annotations
@@ -15,6 +20,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
+
+from nseca.layout import Layout
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,6 +67,16 @@ class MotorCommand:
 
     current: float
     enabled: bool = True
+
+
+#: The sensors of a sample, in order (the plant's sensor history and delays use it too).
+SENSOR_CHANNELS = Layout("SensorChannels", ["spring_deflection", "motor_angle",
+                                            "motor_current", "tension"])
+#: A :class:`SensorSample` as a compiled controller's ``meas`` vector.
+MEASUREMENT = Layout("Measurement", ["t", SENSOR_CHANNELS])
+#: A :class:`MotorCommand` as the first slots of a compiled controller's ``out`` vector
+#: (``enabled``: 1.0 or 0.0).
+COMMAND = Layout("Command", ["current", "enabled"])
 
 
 @runtime_checkable

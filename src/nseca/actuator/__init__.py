@@ -10,7 +10,8 @@ from nseca.actuator.loads import (
     MassSpringLoad,
     PrescribedEnd,
 )
-from nseca.actuator.plant import Plant, PlantMode, SimulatedActuator
+from nseca.actuator.plant import Plant, PlantMode
+from nseca.actuator.stepper import SimulatedActuator
 from nseca.hardware.profile import HardwareProfile
 
 __all__ = [

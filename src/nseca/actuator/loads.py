@@ -29,8 +29,14 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from nseca.errors import DomainError, ParameterError, finite_real
+from nseca.layout import Layout
 
 TimeFunction = Callable[[np.ndarray], np.ndarray]
+
+#: One row of :meth:`Load.sample`: end position [m], end velocity [m/s] (kinematic loads)
+#: and the external force on a dynamic load [N].
+LOAD_SAMPLE = Layout("LoadSample", ["x_end", "v_end", "f_ext"])
+LS = LOAD_SAMPLE.index
 
 
 def _call_vectorized(fn: Callable, t: np.ndarray, name: str) -> np.ndarray:
@@ -109,7 +115,8 @@ class Load:
         raise NotImplementedError
 
     def sample(self, t: np.ndarray) -> np.ndarray:
-        """(len(t), 3) array of (x_end, v_end, f_ext) at times ``t`` [s]."""
+        """(len(t), :data:`LOAD_SAMPLE`.size) array of (x_end, v_end, f_ext) at times ``t``
+        [s]."""
         raise NotImplementedError
 
     def mass_spring(self) -> tuple[float, float, float, float]:
@@ -118,7 +125,7 @@ class Load:
 
     def position_range(self, duration: float) -> tuple[float, float]:
         """Lowest and highest end position over [0, duration] (kinematic loads)."""
-        x = self.sample(np.linspace(0.0, duration, 2001))[:, 0]
+        x = self.sample(np.linspace(0.0, duration, 2001))[:, LS.x_end]
         return float(x.min()), float(x.max())
 
     def validate(self, duration: float) -> None:
@@ -142,8 +149,8 @@ class FixedEnd(Load):
         return float(self.position)
 
     def sample(self, t: np.ndarray) -> np.ndarray:
-        out = np.zeros((len(t), 3))
-        out[:, 0] = self.position
+        out = np.zeros((len(t), LOAD_SAMPLE.size))
+        out[:, LS.x_end] = self.position
         return out
 
     def position_range(self, duration: float) -> tuple[float, float]:
@@ -187,26 +194,26 @@ class PrescribedEnd(Load):
 
     def sample(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)
-        out = np.zeros((len(t), 3))
+        out = np.zeros((len(t), LOAD_SAMPLE.size))
         if self._spline is not None:
             t0, t1 = self._t_range()
             tc = np.clip(t, t0, t1)
-            out[:, 0] = self._spline(tc)
-            out[:, 1] = np.where((t >= t0) & (t <= t1), self._spline(tc, 1), 0.0)
+            out[:, LS.x_end] = self._spline(tc)
+            out[:, LS.v_end] = np.where((t >= t0) & (t <= t1), self._spline(tc, 1), 0.0)
         else:
-            out[:, 0] = _call_vectorized(self.trajectory, t, "trajectory")
+            out[:, LS.x_end] = _call_vectorized(self.trajectory, t, "trajectory")
             if self.velocity is not None:
-                out[:, 1] = _call_vectorized(self.velocity, t, "velocity")
+                out[:, LS.v_end] = _call_vectorized(self.velocity, t, "velocity")
             else:
                 dt = 1e-6
-                out[:, 1] = (_call_vectorized(self.trajectory, t + dt, "trajectory")
+                out[:, LS.v_end] = (_call_vectorized(self.trajectory, t + dt, "trajectory")
                              - _call_vectorized(self.trajectory, t - dt, "trajectory")) / (2 * dt)
         if not np.all(np.isfinite(out)):
             raise DomainError("PrescribedEnd: the trajectory gives non-finite values")
         return out
 
     def initial_position(self) -> float:
-        return float(self.sample(np.array([0.0]))[0, 0])
+        return float(self.sample(np.array([0.0]))[0, LS.x_end])
 
     def validate(self, duration: float) -> None:
         rng = self._t_range()
@@ -219,7 +226,7 @@ class PrescribedEnd(Load):
         t = np.linspace(0.0, duration, 4001)
         if self._spline is not None:
             t = np.union1d(t, self._spline.x[self._spline.x <= duration])
-        x = self.sample(t)[:, 0]
+        x = self.sample(t)[:, LS.x_end]
         return float(x.min()), float(x.max())
 
     def to_dict(self) -> dict[str, Any]:
@@ -264,8 +271,8 @@ class MassSpringLoad(Load):
         return float(self.rest_position if self.start_position is None else self.start_position)
 
     def sample(self, t: np.ndarray) -> np.ndarray:
-        out = np.zeros((len(t), 3))
-        out[:, 2] = self.force(np.asarray(t, dtype=float))
+        out = np.zeros((len(t), LOAD_SAMPLE.size))
+        out[:, LS.f_ext] = self.force(np.asarray(t, dtype=float))
         return out
 
     def mass_spring(self) -> tuple[float, float, float, float]:

@@ -48,6 +48,9 @@ Energy bookkeeping (states 7–12): electrical input ∫u_a i, work on the load 
 copper, motor-friction, reducer and pulley losses, and the stored energy
 ½Li² + ½Jω² + ½k_c e₊² + ½k(b − ξ)² + ½k_stop ξ₋² close the balance exactly in
 continuous time (:meth:`Plant.energy`).
+
+The plant is stepped tick by tick, and put behind the
+:class:`~nseca.interface.Actuator` seam, by :mod:`nseca.actuator.stepper`.
 """
 
 from __future__ import annotations
@@ -62,8 +65,11 @@ from nseca.actuator import kernels as kn
 from nseca.actuator.loads import FixedEnd, Load
 from nseca.errors import ParameterError
 from nseca.hardware.profile import HardwareProfile
-from nseca.interface import MotorCommand, SensorSample
+from nseca.interface import SENSOR_CHANNELS
 from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
+
+P = kn.P
+Y = kn.Y
 
 #: RK4's stability limit on the negative real axis is |λh| ≤ 2.785. The engine requires
 #: every plant eigenvalue λ to lie inside RK4's stability region shrunk by the margin
@@ -160,66 +166,60 @@ class Plant:
     # -- parameter vectors --------------------------------------------------------------
 
     def _build_params(self) -> np.ndarray:
+        """The :data:`~nseca.actuator.kernels.PLANT_PARAMS` vector of this plant."""
         pr = self.profile
         m = self.mechanism
-        p = np.zeros(kn.NP)
+        f = self.friction
         wc = 2.0 * math.pi * pr.driver.current_bandwidth
-        p[kn.P_R] = pr.motor.resistance
-        p[kn.P_L] = pr.motor.inductance
-        p[kn.P_KT] = pr.motor.torque_constant
-        p[kn.P_J] = pr.motor_inertia_total
-        p[kn.P_BM] = pr.motor.viscous_friction
-        p[kn.P_TC] = pr.motor.coulomb_friction
-        p[kn.P_WEPS] = pr.motor.friction_speed
-        p[kn.P_N] = pr.reducer.ratio
-        p[kn.P_ETA] = pr.reducer.efficiency
-        p[kn.P_RW] = pr.wheel.radius
-        p[kn.P_VBUS] = pr.driver.supply_voltage
-        p[kn.P_IMAX] = pr.driver.current_limit
-        p[kn.P_KPI] = pr.motor.inductance * wc
-        p[kn.P_KII] = pr.motor.resistance * wc
-        p[kn.P_KC] = pr.cable.stiffness
-        p[kn.P_K], p[kn.P_A], p[kn.P_B], p[kn.P_C] = m.k, m.a, m.b, m.c
-        p[kn.P_CP] = pr.pulley.damping
-        p[kn.P_FCOUL] = pr.pulley.coulomb_friction
-        p[kn.P_FSM] = pr.pulley.friction_smoothing
-        p[kn.P_KSTOP] = pr.pulley.stop_stiffness
-        if self.friction is not None:
-            p[kn.P_FU], p[kn.P_FV], p[kn.P_FW] = self.friction.u, self.friction.v, self.friction.w
-            p[kn.P_K1MAX] = self.friction.k1_max
-            p[kn.P_FON] = 1.0
-        p[kn.P_LOAD] = kn.LOAD_DYNAMIC if self.load.dynamic else kn.LOAD_KINEMATIC
-        p[kn.P_LM], p[kn.P_LK], p[kn.P_LC], p[kn.P_LX0] = self.load.mass_spring()
+        mass, stiffness, damping, rest = self.load.mass_spring()
+        p = kn.PLANT_PARAMS.zeros()
+        inputs = {
+            "resistance": pr.motor.resistance, "inductance": pr.motor.inductance,
+            "torque_constant": pr.motor.torque_constant, "inertia": pr.motor_inertia_total,
+            "viscous": pr.motor.viscous_friction, "coulomb": pr.motor.coulomb_friction,
+            "friction_speed": pr.motor.friction_speed,
+            "gear_ratio": pr.reducer.ratio, "efficiency": pr.reducer.efficiency,
+            "wheel_radius": pr.wheel.radius,
+            "supply": pr.driver.supply_voltage, "current_limit": pr.driver.current_limit,
+            "kp_i": pr.motor.inductance * wc, "ki_i": pr.motor.resistance * wc,
+            "cable_stiffness": pr.cable.stiffness, "k": m.k, "a": m.a, "b": m.b, "c": m.c,
+            "pulley_damping": pr.pulley.damping, "rod_friction": pr.pulley.coulomb_friction,
+            "friction_smoothing": pr.pulley.friction_smoothing,
+            "stop_stiffness": pr.pulley.stop_stiffness,
+            "fric_u": 0.0 if f is None else f.u, "fric_v": 0.0 if f is None else f.v,
+            "fric_w": 0.0 if f is None else f.w, "friction_on": f is not None,
+            "k1_max": 0.0 if f is None else f.k1_max,
+            "load_kind": kn.LOAD_DYNAMIC if self.load.dynamic else kn.LOAD_KINEMATIC,
+            "load_mass": mass, "load_stiffness": stiffness, "load_damping": damping,
+            "load_rest": rest,
+        }
+        kn.PLANT_INPUTS.pack(inputs, out=p[:kn.PLANT_INPUTS.size], owner="Plant.params")
         return kn.finish_params(p)
 
     def _build_sensor_params(self) -> np.ndarray:
+        """The :data:`~nseca.actuator.kernels.SENSOR_PARAMS` vector of this plant."""
         pr = self.profile
-        s = np.zeros(kn.NSP)
         ks, cs, ts = pr.spring_sensor, pr.current_sensor, pr.tension_sensor
-        s[kn.S_B] = self.mechanism.b
-        s[kn.S_KS_STROKE] = ks.stroke
-        s[kn.S_KS_LIN] = ks.linearity
-        s[kn.S_KS_LSB] = ks.stroke / (2**ks.adc_bits - 1)
-        s[kn.S_KS_NOISE] = ks.noise
-        s[kn.S_KS_OFF] = ks.offset
-        s[kn.S_ENC_CPR] = pr.encoder.counts_per_rev
-        s[kn.S_CUR_RANGE] = cs.range
-        s[kn.S_CUR_LSB] = 2.0 * cs.range / (2**cs.adc_bits - 1)
-        s[kn.S_CUR_NOISE] = cs.noise
-        s[kn.S_TEN_RANGE] = ts.range
-        s[kn.S_TEN_LSB] = 2.0 * ts.range / (2**ts.adc_bits - 1)
-        s[kn.S_TEN_NOISE] = 0.5 * ts.precision * ts.range
-        s[kn.S_KC] = pr.cable.stiffness
-        s[kn.S_KS_ON] = 1.0
-        s[kn.S_TEN_ON] = 1.0
-        return s
+        return kn.SENSOR_PARAMS.pack({
+            "spring_stroke": ks.stroke, "spring_bow": ks.linearity,
+            "spring_lsb": ks.stroke / (2**ks.adc_bits - 1), "spring_noise": ks.noise,
+            "spring_offset": ks.offset,
+            "encoder_cpr": pr.encoder.counts_per_rev,
+            "current_range": cs.range, "current_lsb": 2.0 * cs.range / (2**cs.adc_bits - 1),
+            "current_noise": cs.noise,
+            "tension_range": ts.range, "tension_lsb": 2.0 * ts.range / (2**ts.adc_bits - 1),
+            "tension_noise": 0.5 * ts.precision * ts.range,
+            "spring_on": 1.0, "tension_on": 1.0,
+        }, owner="Plant.sensor_params")
 
     @property
     def sensor_delays(self) -> tuple[int, int, int, int]:
-        """Sample delays [control periods] of (KSF50, encoder, current, BSLS-1)."""
+        """Sample delays [control periods] of the sensors, in the order of
+        :data:`~nseca.interface.SENSOR_CHANNELS` (KSF50, encoder, current, BSLS-1)."""
         pr = self.profile
-        return (pr.spring_sensor.delay, pr.encoder.delay, pr.current_sensor.delay,
-                pr.tension_sensor.delay)
+        delays = {"spring_deflection": pr.spring_sensor.delay, "motor_angle": pr.encoder.delay,
+                  "motor_current": pr.current_sensor.delay, "tension": pr.tension_sensor.delay}
+        return tuple(delays[name] for name in SENSOR_CHANNELS.fields)
 
     def ideal_sensors(self) -> Plant:
         """A copy whose sensors are exact (no noise, quantization, bow or delay)."""
@@ -232,10 +232,8 @@ class Plant:
             "tension_sensor.precision": 0.0, "tension_sensor.adc_bits": 32,
             "tension_sensor.delay": 0, "tension_sensor.range": 1e5})
         new = Plant(pr, self.mechanism, self.friction, self.load)
-        new.sensor_params[kn.S_ENC_CPR] = 0.0
-        new.sensor_params[kn.S_KS_LSB] = 0.0
-        new.sensor_params[kn.S_CUR_LSB] = 0.0
-        new.sensor_params[kn.S_TEN_LSB] = 0.0
+        for name in ("encoder_cpr", "spring_lsb", "current_lsb", "tension_lsb"):
+            new.sensor_params[kn.SENSOR_PARAMS.offset(name)] = 0.0
         return new
 
     def with_load(self, load: Load) -> Plant:
@@ -255,26 +253,27 @@ class Plant:
                                  owner="Plant.initial_state")
         x0 = self.load.initial_position() if end_position is None else float(end_position)
         p = self.params
-        y = np.zeros(kn.NY)
+        y = kn.PLANT_STATE.zeros()
         xi = float(m.xi_from_tension(tension)) if tension > 0 else m.b
-        e = tension / p[kn.P_KC]
-        y[kn.Y_XI] = xi
-        y[kn.Y_THETA] = p[kn.P_N] * (x0 - float(m.extension(xi)) - e) / p[kn.P_RW]
-        i0 = tension * p[kn.P_RW] / (p[kn.P_N] * p[kn.P_KT])
-        y[kn.Y_I] = i0
-        y[kn.Y_Z] = p[kn.P_R] * i0 / p[kn.P_KII]
-        y[kn.Y_X] = x0
+        e = tension / p[P.cable_stiffness]
+        y[Y.xi] = xi
+        y[Y.theta] = p[P.gear_ratio] * (x0 - float(m.extension(xi)) - e) / p[P.wheel_radius]
+        i0 = tension * p[P.wheel_radius] / (p[P.gear_ratio] * p[P.torque_constant])
+        y[Y.current] = i0
+        y[Y.drv_int] = p[P.resistance] * i0 / p[P.ki_i]
+        y[Y.x_end] = x0
         return y
 
     def holding_current(self, tension: float) -> float:
         """Current [A] that holds ``tension`` [N] statically: F·r/(k_gear·k_t)."""
         p = self.params
-        return float(tension) * p[kn.P_RW] / (p[kn.P_N] * p[kn.P_KT])
+        return float(tension) * p[P.wheel_radius] / (p[P.gear_ratio] * p[P.torque_constant])
 
     def energy(self, y: np.ndarray, x_end: float | None = None) -> dict[str, float]:
         """Energy terms [J] of state ``y``: the integrated ones and ``stored``."""
-        xe = float(y[kn.Y_X]) if x_end is None else float(x_end)
-        out = {name: float(y[idx]) for idx, name in enumerate(kn.STATE_NAMES) if idx >= kn.Y_EIN}
+        xe = float(y[Y.x_end]) if x_end is None else float(x_end)
+        energy = kn.PLANT_STATE.start_of(kn.PLANT_ENERGY)
+        out = {name: float(y[energy + i]) for i, name in enumerate(kn.PLANT_ENERGY.names)}
         out["stored"] = float(kn.stored_energy(y, self.params, xe))
         return out
 
@@ -310,25 +309,25 @@ class Plant:
         if self.friction is not None:
             f = self.friction
             k1b = min(f.k1_max, max(0.0, f.w)) if f.u <= 0 else f.k1_max
-        f_end = 1.2 * (np.asarray(m.tension(xi)) + p[kn.P_FCOUL] / cs) / (1.0 - k1b)
+        f_end = 1.2 * (np.asarray(m.tension(xi)) + p[P.rod_friction] / cs) / (1.0 - k1b)
         f_peak = float(f_end.max())
         # slope of the friction loss dΔT/dF (it stiffens the unloading branch)
         dloss = 0.0
         if self.friction is not None:
             fg = np.linspace(0.0, f_peak, 2001)
             dloss = float(np.max(1.0 - np.asarray(self.friction.dspring_side_tension(fg))))
-        pulley = (p[kn.P_K] + cs**2 * p[kn.P_KC] * (1.0 + dloss)
-                  + dcs * f_end * (1.0 + k1b)) / p[kn.P_CP]
-        stop = pulley[0] + p[kn.P_KSTOP] / p[kn.P_CP]  # the stop acts only beyond ξ = 0
+        pulley = (p[P.k] + cs**2 * p[P.cable_stiffness] * (1.0 + dloss)
+                  + dcs * f_end * (1.0 + k1b)) / p[P.pulley_damping]
+        stop = pulley[0] + p[P.stop_stiffness] / p[P.pulley_damping]  # only beyond ξ = 0
         # armature + driver PI + rotor (+ friction slope at ω = 0) are coupled through the
         # back-EMF (k_t/√(L·J) ≈ 3000 /s): eigenvalues of their linearization, driver
         # closed (unsaturated) and open (voltage clamped), over the tension range
-        r_, l_, kt, j_ = p[kn.P_R], p[kn.P_L], p[kn.P_KT], p[kn.P_J]
-        kpi, kii = p[kn.P_KPI], p[kn.P_KII]
+        r_, l_, kt, j_ = p[P.resistance], p[P.inductance], p[P.torque_constant], p[P.inertia]
+        kpi, kii = p[P.kp_i], p[P.ki_i]
         em: list[complex] = []
         for f in (0.0, f_peak):
-            cf = (p[kn.P_TC] + (1 / p[kn.P_ETA] - 1) * f * p[kn.P_RN]) / p[kn.P_WEPS] \
-                + p[kn.P_BM]
+            cf = (p[P.coulomb] + (1 / p[P.efficiency] - 1) * f * p[P.rn]) \
+                / p[P.friction_speed] + p[P.viscous]
             closed = np.array([[-(r_ + kpi) / l_, kii / l_, kt / l_],
                                [-1.0, 0.0, 0.0],
                                [-kt / j_, 0.0, -cf / j_]])
@@ -338,16 +337,18 @@ class Plant:
         modes = [
             PlantMode("armature–driver–rotor (coupled by back-EMF)",
                       max(abs(x) for x in em), tuple(em)),
-            PlantMode("electrical L/R", p[kn.P_R] / p[kn.P_L]),
+            PlantMode("electrical L/R", p[P.resistance] / p[P.inductance]),
             PlantMode("driver current loop", 2 * math.pi * self.profile.driver.current_bandwidth),
             PlantMode("pulley relaxation (spring, cable, stop)/c_p",
                       float(max(pulley.max(), stop))),
             PlantMode("motor friction regularization",
-                      (p[kn.P_TC] + (1 / p[kn.P_ETA] - 1) * f_peak * p[kn.P_RW] / p[kn.P_N])
-                      / (p[kn.P_WEPS] * p[kn.P_J]) + p[kn.P_BM] / p[kn.P_J]),
+                      (p[P.coulomb] + (1 / p[P.efficiency] - 1) * f_peak * p[P.wheel_radius]
+                       / p[P.gear_ratio]) / (p[P.friction_speed] * p[P.inertia])
+                      + p[P.viscous] / p[P.inertia]),
         ]
         if self.load.dynamic:
-            modes.append(PlantMode("end mass on the cable", math.sqrt(p[kn.P_KC] / p[kn.P_LM])))
+            modes.append(PlantMode("end mass on the cable",
+                                   math.sqrt(p[P.cable_stiffness] / p[P.load_mass])))
         self._modes = tuple(sorted(modes, key=lambda md: -md.rate))
         return list(self._modes)
 
@@ -418,63 +419,3 @@ class Plant:
         return {"profile": self.profile.to_dict(), "mechanism": self.mechanism.to_dict(),
                 "friction": None if self.friction is None else self.friction.to_dict(),
                 "load": self.load.to_dict()}
-
-
-class SimulatedActuator:
-    """The simulated plant behind the :class:`~nseca.interface.Actuator` seam.
-
-    ``read()`` gives the latest :class:`SensorSample` (taken at the current control tick,
-    with the profile's noise, quantization, range limits and delays), ``command()``
-    latches a :class:`MotorCommand` (zero-order hold), ``time()`` is the simulated clock.
-    The simulated clock runs only in :meth:`advance`, which integrates the plant over
-    one control period with the latched command — the place where a hardware loop waits
-    for its next tick. A controller loop is therefore::
-
-        s = act.read(); act.command(ctrl.step(s)); act.advance()
-
-    ``enabled=False`` puts the driver in its released state: its current loop regulates
-    to zero current (no torque, motor free). Noise is drawn from ``seed``.
-    """
-
-    def __init__(self, plant: Plant, *, dt: float | None = None, substeps: int | None = None,
-                 initial_tension: float = 0.0, state: np.ndarray | None = None,
-                 seed: int = 0, duration_hint: float = 10.0) -> None:
-        from nseca.actuator.stepper import PlantStepper
-
-        if isinstance(plant, Plant):  # a trajectory leaving the rig's travel: refuse now
-            plant._check_travel(duration_hint)
-        self.plant = plant
-        self._stepper = PlantStepper(plant, dt=dt, substeps=substeps,
-                                     initial_tension=initial_tension, state=state,
-                                     seed=seed, duration_hint=duration_hint)
-        self._cmd = MotorCommand(0.0, True)
-
-    @classmethod
-    def from_stepper(cls, stepper: Any) -> SimulatedActuator:
-        """Wrap an existing :class:`~nseca.actuator.stepper.PlantStepper`."""
-        act = cls.__new__(cls)
-        act.plant = stepper.plant
-        act._stepper = stepper
-        act._cmd = MotorCommand(0.0, True)
-        return act
-
-    def read(self) -> SensorSample:
-        m = self._stepper.measure()
-        return SensorSample(t=float(m[0]), spring_deflection=float(m[1]),
-                            motor_angle=float(m[2]), motor_current=float(m[3]),
-                            tension=float(m[4]))
-
-    def command(self, cmd: MotorCommand) -> None:
-        self._cmd = cmd
-
-    def time(self) -> float:
-        return self._stepper.t
-
-    def advance(self) -> None:
-        """Integrate one control period with the latched command."""
-        self._stepper.advance(self._cmd.current, self._cmd.enabled)
-
-    @property
-    def state(self) -> np.ndarray:
-        """The true plant state (for logging and tests; a controller never reads it)."""
-        return self._stepper.y.copy()

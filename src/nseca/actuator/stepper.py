@@ -1,28 +1,88 @@
-"""Tick-by-tick stepping of the plant: one control period at a time under a held command.
+"""The plant's tick, in one place: sense → (the controller) → actuate → integrate.
 
-:class:`PlantStepper` holds the true state, the sampled load, the sensor noise and the
-sensor history, and integrates the plant's equations (:mod:`nseca.actuator.kernels`,
-fixed-step RK4, Eq. 14, 17–23) over one control period. It is the machinery under both
-:class:`~nseca.actuator.plant.SimulatedActuator` (the hardware-style loop) and the
-engine's :func:`nseca.sim.engine.simulate`. SI units.
+One control period of the plant, compiled, shared by every loop that runs it — the
+engine's compiled loop (:func:`nseca.sim.engine.simulate`), its Python loop and
+:class:`SimulatedActuator` (the hardware-style loop, and a hardware loop's simulated
+twin):
+
+1. :func:`plant_sense` — the sensors sample the true state at tick k (noise, quantization,
+   range limits, per-sensor delays): the :data:`~nseca.interface.MEASUREMENT` vector;
+2. the controller computes its command from the sample (a compiled kernel, or any
+   :class:`~nseca.interface.Controller` from Python);
+3. :func:`plant_actuate` — the driver takes the command: the current reference clamped to
+   its limit, 0 when released;
+4. :func:`plant_integrate` — the plant's equations (:mod:`nseca.actuator.kernels`,
+   Eq. 14, 17–23) advance by ``n_sub`` fixed RK4 steps to tick k + 1 under the held
+   command.
+
+The tick functions take the plant's arrays in the order of :data:`TICK_ARGS`
+(``*stepper.tick_args()``); :class:`PlantStepper` holds them (the true state, the sampled
+load, the noise and the sensor history). SI units.
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Any
 
+import numba as nb
 import numpy as np
 
 from nseca.actuator import kernels as kn
+from nseca.actuator.plant import Plant
 from nseca.errors import DomainError, ParameterError
+from nseca.interface import MEASUREMENT, SENSOR_CHANNELS, MotorCommand, SensorSample
 
-if TYPE_CHECKING:
-    from nseca.actuator.plant import Plant
+_JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+# the tick functions are inlined into the loops that call them (no per-call array
+# reference counting inside the engine's compiled loop)
+_JIT_TICK = dict(_JIT, inline="always")
+
+#: The arguments every tick function takes after its own, in this order: the state, the
+#: plant and sensor parameters, the load on the half-step grid, the noise per tick, the
+#: sensor history, the sensor delays [ticks], the RK4 scratch rows, the RK4 steps per
+#: period, the RK4 step [s] and the control period [s].
+TICK_ARGS = ("y", "p", "sp", "traj", "noise", "hist", "delays", "work", "n_sub", "h", "dt")
+
+M = MEASUREMENT.index
+Y = kn.Y
+P = kn.P
+LS = kn.LS
+
+
+@nb.njit(**_JIT_TICK)
+def plant_sense(k, meas, y, p, sp, traj, noise, hist, delays, work, n_sub, h, dt):
+    """1. The sensor sample of tick ``k`` into ``meas`` (:data:`MEASUREMENT`)."""
+    kn.measure_tick(y, p, sp, traj, noise, hist, delays, k, 2 * n_sub * k, dt, meas)
+
+
+@nb.njit(**_JIT_TICK)
+def plant_actuate(current, enabled, y, p, sp, traj, noise, hist, delays, work, n_sub, h,
+                  dt):
+    """3. The driver's current reference [A] for a command (``enabled`` ≥ 0.5: driving):
+    clamped to ±limit, 0 when released or not a number."""
+    return kn.applied_current(p, current, enabled)
+
+
+@nb.njit(**_JIT_TICK)
+def plant_integrate(k, iref, enabled, y, p, sp, traj, noise, hist, delays, work, n_sub, h,
+                    dt):
+    """4. Advance ``y`` from tick ``k`` to k + 1 with the driver at ``iref`` (released if
+    ``enabled`` < 0.5): ``n_sub`` RK4 steps of ``h``."""
+    kn.rk4_steps(y, p, iref, traj, 2 * n_sub * k, h, n_sub, work,
+                 1.0 if enabled >= 0.5 else 0.0)
+
+
+@nb.njit(**_JIT_TICK)
+def plant_end_position(k, y, p, sp, traj, noise, hist, delays, work, n_sub, h, dt):
+    """The cable-end position at tick ``k`` [m] (the state's for a dynamic load)."""
+    if p[P.load_kind] == kn.LOAD_DYNAMIC:
+        return y[Y.x_end]
+    return traj[2 * n_sub * k, LS.x_end]
 
 
 def plant_timing(plant: Plant, dt: float | None, substeps: int | str | None
-            ) -> tuple[float, int, float]:
+                 ) -> tuple[float, int, float]:
     """(control period, plant steps per period, plant step) — validated, and the plant step
     checked against the integrator's stability region (:meth:`Plant.check_step`)."""
     dt = plant.profile.control_period if dt is None else dt
@@ -42,8 +102,9 @@ def plant_timing(plant: Plant, dt: float | None, substeps: int | str | None
 
 class PlantStepper:
     """Tick-by-tick stepping of a :class:`Plant` (used by :class:`SimulatedActuator` and
-    :func:`simulate`): holds the true state, the sampled load, the noise and the sensor
-    history. Extends its precomputed arrays when run past ``duration_hint``."""
+    :func:`~nseca.sim.engine.simulate`): holds the true state, the sampled load, the noise
+    and the sensor history, and runs the tick functions on them. Extends its precomputed
+    arrays when run past ``duration_hint``."""
 
     def __init__(self, plant: Plant, *, dt: float | None = None,
                  substeps: int | str | None = None,
@@ -54,21 +115,22 @@ class PlantStepper:
         self.p = plant.params
         self.sp = plant.sensor_params
         self.delays = np.array(plant.sensor_delays, dtype=np.int64)
+        ny = kn.PLANT_STATE.size
         if state is None:
             self.y = plant.initial_state(initial_tension)
         else:
             self.y = np.array(state, dtype=float).copy()
-            if self.y.shape != (kn.NY,) or not np.all(np.isfinite(self.y)):
-                raise ParameterError("state", self.y.shape, f"{kn.NY} finite values")
+            if self.y.shape != (ny,) or not np.all(np.isfinite(self.y)):
+                raise ParameterError("state", self.y.shape, f"{ny} finite values")
         self.k = 0
         self._rng = np.random.default_rng(seed)
         self._n_ticks = 0
-        self.traj = np.zeros((1, 3))
-        self.noise = np.zeros((0, 3))
-        self.hist = np.zeros((0, 4))
+        self.traj = np.zeros((1, kn.LOAD_SAMPLE.size))
+        self.noise = np.zeros((0, kn.SENSOR_NOISE.size))
+        self.hist = np.zeros((0, SENSOR_CHANNELS.size))
         self._ensure(max(1, math.ceil(duration_hint / self.dt - 1e-9)) + 1)
-        self._work = np.zeros((6, kn.NY))
-        self._meas = np.zeros(kn.NMEAS)
+        self.work = np.zeros((kn.RK4_WORK.size, ny))
+        self._meas = MEASUREMENT.zeros()
         self._measured_k = -1
 
     def _ensure(self, n_ticks: int) -> None:
@@ -80,9 +142,15 @@ class PlantStepper:
         t_grid = np.arange(2 * self.n_sub * n_ticks + 1) * (0.5 * self.h)
         self.traj = np.ascontiguousarray(self.plant.load.sample(t_grid))
         extra = n_ticks + 1 - self.noise.shape[0]
-        self.noise = np.vstack([self.noise, self._rng.standard_normal((extra, 3))])
-        self.hist = np.vstack([self.hist, np.zeros((extra, 4))])
+        self.noise = np.vstack([self.noise,
+                                self._rng.standard_normal((extra, kn.SENSOR_NOISE.size))])
+        self.hist = np.vstack([self.hist, np.zeros((extra, SENSOR_CHANNELS.size))])
         self._n_ticks = n_ticks
+
+    def tick_args(self) -> tuple[Any, ...]:
+        """The plant's arrays and timing for the tick functions (:data:`TICK_ARGS`)."""
+        return (self.y, self.p, self.sp, self.traj, self.noise, self.hist, self.delays,
+                self.work, self.n_sub, self.h, self.dt)
 
     @property
     def t(self) -> float:
@@ -90,28 +158,90 @@ class PlantStepper:
 
     def x_end(self) -> float:
         """Cable-end position now [m]."""
-        if self.plant.load.dynamic:
-            return float(self.y[kn.Y_X])
-        return float(self.traj[2 * self.n_sub * self.k, 0])
+        return float(plant_end_position(self.k, *self.tick_args()))
 
     def measure(self) -> np.ndarray:
-        """Sensor sample at the current tick (computed once per tick)."""
+        """1. The sensor sample at the current tick (:data:`MEASUREMENT`; computed once
+        per tick)."""
         if self._measured_k != self.k:
             self._ensure(self.k + 1)
-            kn.measure_tick(self.y, self.p, self.sp, self.traj, self.noise, self.hist,
-                           self.delays, self.k, 2 * self.n_sub * self.k, self.dt, self._meas)
+            plant_sense(self.k, self._meas, *self.tick_args())
             self._measured_k = self.k
         return self._meas
 
+    def actuate(self, current: float, enabled: bool = True) -> float:
+        """3. The driver's current reference [A] for a command."""
+        return float(plant_actuate(float(current), 1.0 if enabled else 0.0,
+                                   *self.tick_args()))
+
     def advance(self, current: float, enabled: bool = True) -> float:
-        """Integrate one control period with the command; returns the applied i_ref."""
+        """3–4. Take the command and integrate one control period; returns the applied
+        current reference."""
         if not math.isfinite(current):
             raise DomainError(f"the controller commanded a non-finite current {current!r} A "
                               f"at t = {self.t:.6g} s")
         self.measure()  # the sample of this tick must exist before time moves on
         self._ensure(self.k + 2)
-        iref = kn.applied_current(self.p, float(current), 1.0 if enabled else 0.0)
-        kn.rk4_steps(self.y, self.p, iref, self.traj, 2 * self.n_sub * self.k, self.h,
-                     self.n_sub, self._work, 1.0 if enabled else 0.0)
+        iref = self.actuate(current, enabled)
+        plant_integrate(self.k, iref, 1.0 if enabled else 0.0, *self.tick_args())
         self.k += 1
         return iref
+
+
+class SimulatedActuator:
+    """The simulated plant behind the :class:`~nseca.interface.Actuator` seam.
+
+    ``read()`` gives the latest :class:`SensorSample` (taken at the current control tick,
+    with the profile's noise, quantization, range limits and delays), ``command()``
+    latches a :class:`MotorCommand` (zero-order hold), ``time()`` is the simulated clock.
+    The simulated clock runs only in :meth:`advance`, which integrates the plant over
+    one control period with the latched command — the place where a hardware loop waits
+    for its next tick. A controller loop is therefore::
+
+        s = act.read(); act.command(ctrl.step(s)); act.advance()
+
+    ``enabled=False`` puts the driver in its released state: its current loop regulates
+    to zero current (no torque, motor free). Noise is drawn from ``seed``.
+    """
+
+    def __init__(self, plant: Plant, *, dt: float | None = None, substeps: int | None = None,
+                 initial_tension: float = 0.0, state: np.ndarray | None = None,
+                 seed: int = 0, duration_hint: float = 10.0) -> None:
+        if isinstance(plant, Plant):  # a trajectory leaving the rig's travel: refuse now
+            plant._check_travel(duration_hint)
+        self.plant = plant
+        self._stepper = PlantStepper(plant, dt=dt, substeps=substeps,
+                                     initial_tension=initial_tension, state=state,
+                                     seed=seed, duration_hint=duration_hint)
+        self._cmd = MotorCommand(0.0, True)
+
+    @classmethod
+    def from_stepper(cls, stepper: PlantStepper) -> SimulatedActuator:
+        """Wrap an existing :class:`PlantStepper`."""
+        act = cls.__new__(cls)
+        act.plant = stepper.plant
+        act._stepper = stepper
+        act._cmd = MotorCommand(0.0, True)
+        return act
+
+    def read(self) -> SensorSample:
+        m = self._stepper.measure()
+        return SensorSample(t=float(m[M.t]), spring_deflection=float(m[M.spring_deflection]),
+                            motor_angle=float(m[M.motor_angle]),
+                            motor_current=float(m[M.motor_current]),
+                            tension=float(m[M.tension]))
+
+    def command(self, cmd: MotorCommand) -> None:
+        self._cmd = cmd
+
+    def time(self) -> float:
+        return self._stepper.t
+
+    def advance(self) -> None:
+        """Integrate one control period with the latched command."""
+        self._stepper.advance(self._cmd.current, self._cmd.enabled)
+
+    @property
+    def state(self) -> np.ndarray:
+        """The true plant state (for logging and tests; a controller never reads it)."""
+        return self._stepper.y.copy()

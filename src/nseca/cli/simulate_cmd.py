@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     plant = Plant(prof)
     kp, ki, kd = gains_for_bandwidth(prof.motor_inertia_total, prof.motor.torque_constant, 30.0)
     n = round(args.duration / prof.control_period) + 1
-    th0 = plant.initial_state(args.preload)[kn.Y_THETA]
+    th0 = plant.initial_state(args.preload)[kn.Y.theta]
     ref = np.full(n, th0)
     ref[round(0.17 / prof.control_period):] -= (args.step_mm * 1e-3 * prof.reducer.ratio
                                                 / prof.wheel.radius)

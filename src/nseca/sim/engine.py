@@ -25,10 +25,12 @@ Per tick k (t_k = k·dt), both for Python and compiled controllers:
 3. the row is logged (command, sample, true state at t_k);
 4. the plant advances to t_k+1 under the command (not after the last row).
 
-A :class:`~nseca.control.pid.CompiledController` runs inside one compiled loop (its
-kernel is the same function its Python ``step`` calls; results are bit-identical to the
-Python path). Any other :class:`~nseca.interface.Controller` runs through a
-:class:`~nseca.actuator.plant.SimulatedActuator` (read → step → command → advance).
+Both loops run the plant's one tick (:mod:`nseca.actuator.stepper`: ``plant_sense``,
+``plant_actuate``, ``plant_integrate``). A :class:`~nseca.control.pid.CompiledController`
+runs inside one compiled loop (its kernel is the same function its Python ``step`` calls;
+results are bit-identical to the Python path). Any other
+:class:`~nseca.interface.Controller` runs through a
+:class:`~nseca.actuator.stepper.SimulatedActuator` (read → step → command → advance).
 Deterministic for a given seed.
 """
 
@@ -42,51 +44,71 @@ import numba as nb
 import numpy as np
 
 from nseca.actuator import kernels as kn
-from nseca.actuator.plant import Plant, SimulatedActuator
-from nseca.actuator.stepper import PlantStepper, plant_timing
+from nseca.actuator.plant import Plant
+from nseca.actuator.stepper import (
+    PlantStepper,
+    SimulatedActuator,
+    plant_actuate,
+    plant_end_position,
+    plant_integrate,
+    plant_sense,
+    plant_timing,
+)
 from nseca.control.pid import CompiledController
 from nseca.control.rates import check_rates
 from nseca.errors import DomainError, ParameterError
-from nseca.interface import Controller
+from nseca.interface import COMMAND, MEASUREMENT, SENSOR_CHANNELS, Controller
 from nseca.sim.memory import check_run_memory
 from nseca.sim.runlog import RunLog
 
-MEAS_COLUMNS = ("meas_spring_deflection", "meas_motor_angle", "meas_motor_current",
-                "meas_tension")
+#: RunLog columns of the sensor sample (:data:`~nseca.interface.SENSOR_CHANNELS`).
+MEAS_COLUMNS = tuple(f"meas_{name}" for name in SENSOR_CHANNELS.fields)
+
+M = MEASUREMENT.index
+CMD = COMMAND.index
+Y = kn.Y
+DC = kn.DC
 
 
 @nb.njit(cache=False, nogil=True)
-def _run_compiled(kernel, reset_kernel, y, p, sp, traj, noise, hist, delays, n_ticks, n_sub,
-                  h, dt, cstate, cparams, ctable, out, log_y, log_meas, log_out, log_iref,
-                  log_x):
-    work = np.zeros((6, y.shape[0]))
-    meas = np.zeros(kn.NMEAS)
+def _run_compiled(kernel, reset_kernel, plant, control, logs, n_ticks):
+    """The tick loop of a compiled controller: ``plant`` = the stepper's
+    :meth:`~nseca.actuator.stepper.PlantStepper.tick_args`, ``control`` = the controller's
+    (state, params, table, out), ``logs`` = :func:`_log_buffers`. Returns the first tick
+    with a non-finite command, or −1."""
+    cstate, cparams, ctable, out = control
+    log_y, log_meas, log_out, log_iref, log_x = logs
+    y, p, sp, traj, noise, hist, delays, work, n_sub, h, dt = plant  # TICK_ARGS
+    meas = np.zeros(log_meas.shape[1])
     for k in range(n_ticks + 1):
-        j = 2 * n_sub * k
-        kn.measure_tick(y, p, sp, traj, noise, hist, delays, k, j, dt, meas)
+        plant_sense(k, meas, y, p, sp, traj, noise, hist, delays, work, n_sub, h, dt)  # 1.
         if k == 0:
-            reset_kernel(meas[0], k, meas, cstate, cparams, ctable)
-        kernel(meas[0], k, meas, cstate, cparams, ctable, out)
-        iref = kn.applied_current(p, out[0], out[1])
+            reset_kernel(meas[M.t], k, meas, cstate, cparams, ctable)
+        kernel(meas[M.t], k, meas, cstate, cparams, ctable, out)              # 2. control
+        iref = plant_actuate(out[CMD.current], out[CMD.enabled], y, p, sp, traj, noise,
+                             hist, delays, work, n_sub, h, dt)                # 3. actuate
         for q in range(y.shape[0]):
             log_y[k, q] = y[q]
-        for q in range(kn.NMEAS):
+        for q in range(meas.shape[0]):
             log_meas[k, q] = meas[q]
         for q in range(out.shape[0]):
             log_out[k, q] = out[q]
         log_iref[k] = iref
-        log_x[k] = y[kn.Y_X] if p[kn.P_LOAD] == kn.LOAD_DYNAMIC else traj[j, 0]
-        if not abs(out[0]) < math.inf:  # NaN or ±inf: stop, as the Python path does
+        log_x[k] = plant_end_position(k, y, p, sp, traj, noise, hist, delays, work, n_sub,
+                                      h, dt)
+        if not abs(out[CMD.current]) < math.inf:  # NaN or ±inf: stop, as the Python path does
             return k
         if k < n_ticks:
-            kn.rk4_steps(y, p, iref, traj, j, h, n_sub, work, 1.0 if out[1] >= 0.5 else 0.0)
+            plant_integrate(k, iref, out[CMD.enabled], y, p, sp, traj, noise, hist, delays,
+                            work, n_sub, h, dt)                               # 4. integrate
     return -1
 
 
 def _python_loop(stepper: PlantStepper, controller: Controller, n_ticks: int,
                  diag: tuple[str, ...], log_y: np.ndarray, log_meas: np.ndarray,
                  log_out: np.ndarray, log_iref: np.ndarray, log_x: np.ndarray) -> None:
-    """The tick loop for a Python controller, through the Actuator seam."""
+    """The tick loop of a Python controller, through the Actuator seam (the same tick:
+    ``read`` senses, ``advance`` actuates and integrates)."""
     act = SimulatedActuator.from_stepper(stepper)
     get_diag = getattr(controller, "last_diagnostics", None)
     for k in range(n_ticks + 1):
@@ -97,27 +119,27 @@ def _python_loop(stepper: PlantStepper, controller: Controller, n_ticks: int,
         act.command(cmd)
         log_y[k] = stepper.y
         log_meas[k] = stepper.measure()
-        log_out[k, 0] = cmd.current
-        log_out[k, 1] = 1.0 if cmd.enabled else 0.0
+        log_out[k, CMD.current] = cmd.current
+        log_out[k, CMD.enabled] = 1.0 if cmd.enabled else 0.0
         if diag and get_diag is not None:
-            log_out[k, 2:] = get_diag()
-        log_iref[k] = kn.applied_current(stepper.p, float(cmd.current), log_out[k, 1])
+            log_out[k, COMMAND.size:] = get_diag()
+        log_iref[k] = stepper.actuate(cmd.current, cmd.enabled)
         log_x[k] = stepper.x_end()
         if k < n_ticks:
             act.advance()
 
 
 def _log_buffers(n_rows: int, n_diag: int) -> tuple[np.ndarray, ...]:
-    """Zeroed per-tick buffers: states, measurements, controller outputs (current,
-    enabled, diagnostics), applied current reference, end position."""
-    return (np.zeros((n_rows, kn.NY)), np.zeros((n_rows, kn.NMEAS)),
-            np.zeros((n_rows, 2 + n_diag)), np.zeros(n_rows), np.zeros(n_rows))
+    """Zeroed per-tick buffers: states, measurements, controller outputs (command,
+    diagnostics), applied current reference, end position."""
+    return (np.zeros((n_rows, kn.PLANT_STATE.size)), np.zeros((n_rows, MEASUREMENT.size)),
+            np.zeros((n_rows, COMMAND.size + n_diag)), np.zeros(n_rows), np.zeros(n_rows))
 
 
 def _row_bytes(n_diag: int) -> int:
     """Bytes per logged tick, counted generously: the loop's buffers, the stepper's
     per-tick noise and trajectory tables, the RunLog's columns and their derived copies."""
-    loop = kn.NY + kn.NMEAS + 2 + n_diag + 2
+    loop = kn.PLANT_STATE.size + MEASUREMENT.size + COMMAND.size + n_diag + 2
     return 8 * (3 * loop + 64)
 
 
@@ -158,7 +180,7 @@ def simulate(plant: Plant, controller: Controller, duration: float, *,
     if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (
             math.isfinite(duration) and duration > 0):
         raise ParameterError("duration", duration, "a finite time > 0 s")
-    dt_, n_sub, h = plant_timing(plant, dt, substeps)
+    dt_, n_sub, _h = plant_timing(plant, dt, substeps)
     n_ticks = round(duration / dt_)
     if n_ticks < 1:
         raise ParameterError("duration", duration, f"≥ one control period ({dt_} s)")
@@ -182,13 +204,13 @@ def simulate(plant: Plant, controller: Controller, duration: float, *,
         c: CompiledController = controller  # type: ignore[assignment]
         c.state[:] = 0.0
         c.out[:] = 0.0
-        bad = _run_compiled(c.kernel, c.reset_kernel, stepper.y, stepper.p, stepper.sp,
-                            stepper.traj, stepper.noise, stepper.hist, stepper.delays,
-                            n_ticks, n_sub, h, dt_, c.state, c.params, c.table, c.out,
-                            log_y, log_meas, log_out, log_iref, log_x)
+        bad = _run_compiled(c.kernel, c.reset_kernel, stepper.tick_args(),
+                            (c.state, c.params, c.table, c.out),
+                            (log_y, log_meas, log_out, log_iref, log_x), n_ticks)
         if bad >= 0:
             raise DomainError(f"the controller commanded a non-finite current "
-                              f"{float(log_out[bad, 0])!r} A at t = {bad * dt_:.6g} s")
+                              f"{float(log_out[bad, CMD.current])!r} A at t = "
+                              f"{bad * dt_:.6g} s")
     else:
         _python_loop(stepper, controller, n_ticks, diag, log_y, log_meas, log_out, log_iref,
                      log_x)
@@ -202,32 +224,34 @@ def _make_log(plant: Plant, controller: Any, dt: float, n_sub: int, seed: int,
               log_iref: np.ndarray, log_x: np.ndarray,
               diag: tuple[str, ...], wall: float, compiled: bool,
               meta: dict[str, Any] | None) -> RunLog:
-    derived = np.zeros((log_y.shape[0], 6))
-    kn.derived_columns(log_y, plant.params, log_x, log_iref, log_out[:, 1].copy(), derived)
-    log_tension, log_u = derived[:, 4], derived[:, 5]
+    derived = np.zeros((log_y.shape[0], kn.DERIVED_COLUMNS.size))
+    kn.derived_columns(log_y, plant.params, log_x, log_iref,
+                       log_out[:, CMD.enabled].copy(), derived)
     cols: dict[str, np.ndarray] = {
         "t": np.arange(log_y.shape[0]) * dt,
-        "cmd_current": log_out[:, 0],
-        "cmd_enabled": log_out[:, 1],
+        "cmd_current": log_out[:, CMD.current],
+        "cmd_enabled": log_out[:, CMD.enabled],
         "i_ref": log_iref,
     }
-    for q, name in enumerate(MEAS_COLUMNS):
-        cols[name] = log_meas[:, q + 1]
+    for name, column in zip(SENSOR_CHANNELS.fields, MEAS_COLUMNS, strict=True):
+        cols[column] = log_meas[:, MEASUREMENT.offset(name)]
     cols.update({
-        "theta": log_y[:, kn.Y_THETA], "omega": log_y[:, kn.Y_OMEGA],
-        "current": log_y[:, kn.Y_I], "voltage": log_u, "drv_int": log_y[:, kn.Y_Z],
-        "xi": log_y[:, kn.Y_XI], "spring_deflection": plant.mechanism.b - log_y[:, kn.Y_XI],
-        "extension": derived[:, 1], "spring_tension": derived[:, 0],
-        "tension": log_tension, "cable_stretch": derived[:, 2],
+        "theta": log_y[:, Y.theta], "omega": log_y[:, Y.omega],
+        "current": log_y[:, Y.current], "voltage": derived[:, DC.voltage],
+        "drv_int": log_y[:, Y.drv_int],
+        "xi": log_y[:, Y.xi], "spring_deflection": plant.mechanism.b - log_y[:, Y.xi],
+        "extension": derived[:, DC.extension], "spring_tension": derived[:, DC.spring_tension],
+        "tension": derived[:, DC.tension], "cable_stretch": derived[:, DC.cable_stretch],
         "x_end": log_x,
-        "v_end": (log_y[:, kn.Y_V] if plant.load.dynamic
+        "v_end": (log_y[:, Y.v_end] if plant.load.dynamic
                   else _v_end(plant, log_y.shape[0], dt)),
     })
-    for idx in range(kn.Y_EIN, kn.NY):
-        cols[kn.STATE_NAMES[idx]] = log_y[:, idx]
-    cols["stored"] = derived[:, 3]
+    energy = kn.PLANT_STATE.start_of(kn.PLANT_ENERGY)
+    for i, name in enumerate(kn.PLANT_ENERGY.names):
+        cols[name] = log_y[:, energy + i]
+    cols["stored"] = derived[:, DC.stored]
     for q, name in enumerate(diag):
-        cols[f"ctrl_{name}"] = log_out[:, 2 + q]
+        cols[f"ctrl_{name}"] = log_out[:, COMMAND.size + q]
     m = {"dt": dt, "substeps": n_sub, "plant_step": dt / n_sub, "seed": seed,
          "controller": type(controller).__name__, "compiled": compiled,
          "wall_time": wall, "plant": plant.to_dict()}
@@ -237,4 +261,4 @@ def _make_log(plant: Plant, controller: Any, dt: float, n_sub: int, seed: int,
 
 
 def _v_end(plant: Plant, n_rows: int, dt: float) -> np.ndarray:
-    return plant.load.sample(np.arange(n_rows) * dt)[:, 1]
+    return plant.load.sample(np.arange(n_rows) * dt)[:, kn.LS.v_end]

@@ -26,23 +26,31 @@ from nseca.actuator import kernels as kn
 from nseca.actuator.plant import Plant
 from nseca.control.pid import CompiledController, table_row
 from nseca.errors import ConvergenceError, ParameterError
-from nseca.interface import Controller
+from nseca.interface import COMMAND, Controller
+from nseca.layout import Layout
 from nseca.sim import engine
 from nseca.sim.runlog import RunLog
 
 #: Absolute tolerances per state (scaled to each state's size; rtol does the rest).
-ATOL = np.array([1e-9, 1e-7, 1e-12, 1e-15, 1e-14, 1e-14, 1e-12, 1e-13, 1e-13, 1e-13,
-                 1e-13, 1e-13, 1e-13])
+ATOL = kn.PLANT_STATE.pack({
+    "theta": 1e-9, "omega": 1e-7, "current": 1e-12, "drv_int": 1e-15, "xi": 1e-14,
+    "x_end": 1e-14, "v_end": 1e-12, "e_in": 1e-13, "w_out": 1e-13, "d_copper": 1e-13,
+    "d_motor": 1e-13, "d_gear": 1e-13, "d_pulley": 1e-13})
+LS = kn.LS
+CMD = COMMAND.index
+#: The per-tick table of :class:`CurrentReplay`.
+REPLAY_TABLE = Layout("ReplayTable", ["current"])
+RT = REPLAY_TABLE.index
 
 
 def _fun(plant: Plant, iref: float, enabled: float = 1.0):
     p = plant.params
     load = plant.load
-    dy = np.zeros(kn.NY)
+    dy = kn.PLANT_STATE.zeros()
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
         row = load.sample(np.array([t]))[0]
-        kn.rhs(y, p, iref, row[0], row[1], row[2], dy, enabled)
+        kn.rhs(y, p, iref, row[LS.x_end], row[LS.v_end], row[LS.f_ext], dy, enabled)
         return dy.copy()
 
     return f
@@ -60,14 +68,14 @@ def _integrate_period(plant: Plant, y: np.ndarray, t0: float, t1: float, iref: f
 
 def replay_reference(plant: Plant, i_ref: np.ndarray, dt: float, initial_state: np.ndarray,
                      *, rtol: float = 1e-10, method: str = "Radau") -> np.ndarray:
-    """States (len(i_ref), NY) at ticks 0..N−1 from integrating the plant with current
+    """States (len(i_ref), PLANT_STATE.size) at ticks 0..N−1 from integrating the plant with current
     reference ``i_ref[k]`` [A] held over [k·dt, (k+1)·dt) (the last value is not used)."""
     i_ref = np.asarray(i_ref, dtype=float)
     if i_ref.ndim != 1 or i_ref.size < 2 or not np.all(np.isfinite(i_ref)):
         raise ParameterError("i_ref", i_ref.shape, "≥ 2 finite currents, one per tick")
     if not (rtol > 0 and math.isfinite(dt) and dt > 0):
         raise ParameterError("(dt, rtol)", (dt, rtol), "positive")
-    out = np.zeros((i_ref.size, kn.NY))
+    out = np.zeros((i_ref.size, kn.PLANT_STATE.size))
     y = np.array(initial_state, dtype=float)
     out[0] = y
     for k in range(i_ref.size - 1):
@@ -85,7 +93,7 @@ class _ReferenceStepper(engine.PlantStepper):
     def advance(self, current: float, enabled: bool = True) -> float:
         self.measure()
         self._ensure(self.k + 2)
-        iref = kn.applied_current(self.p, float(current), 1.0 if enabled else 0.0)
+        iref = self.actuate(current, enabled)
         self.y = _integrate_period(self.plant, self.y, self.k * self.dt, (self.k + 1) * self.dt,
                                    iref, self.rtol, self.method, 1.0 if enabled else 0.0)
         self.k += 1
@@ -120,8 +128,8 @@ def simulate_reference(plant: Plant, controller: Controller, duration: float, *,
 
 @nb.njit(cache=True)
 def _replay_kernel(t, k, meas, state, params, table, out):
-    out[0] = table[table_row(table, k), 0]
-    out[1] = 1.0
+    out[CMD.current] = table[table_row(table, k), RT.current]
+    out[CMD.enabled] = 1.0
 
 
 @nb.njit(cache=True)
