@@ -143,9 +143,11 @@ def test_a_design_the_sensor_cannot_read_names_the_file_field(home):
 
 
 def test_home_is_never_an_output(home):
+    # caches (matplotlib's, numba's) live elsewhere here, so any change to home is a write
     before = snapshot(home)
     proc = subprocess.run([NSECA, "reproduce", "--out", str(home), "--force"], cwd=home / "mydocs",
-                          env=dict(os.environ, HOME=str(home), MPLCONFIGDIR=str(home.parent)),
+                          env=dict(os.environ, HOME=str(home), MPLCONFIGDIR=str(home.parent),
+                                   NSECA_CACHE_DIR=str(home.parent / "cache")),
                           capture_output=True, text=True, timeout=300)
     assert_refused(proc, "home directory")
     assert snapshot(home) == before
