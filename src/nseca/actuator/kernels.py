@@ -163,7 +163,8 @@ def spring_geometry(xi, p):
 @nb.njit(**_JIT_INLINE)
 def cable_stretch(y, p, x_end):
     """e = Δl_mt − Δl(ξ) − r·θ_m/k_gear [m] (Eq. 18 with an elastic cable)."""
-    return x_end - spring_geometry(y[Y.xi], p)[0] - p[P.rn] * y[Y.theta]
+    dl, _cs = spring_geometry(y[Y.xi], p)
+    return x_end - dl - p[P.rn] * y[Y.theta]
 
 
 @nb.njit(**_JIT_INLINE)
@@ -221,7 +222,8 @@ def _pulley(xi, cs, tension, p):
 @nb.njit(**_JIT)
 def pulley_rate(xi, tension, p):
     """(dξ/dt, g) of the quasi-static pulley at spring state ``xi`` and tension [N]."""
-    return _pulley(xi, spring_geometry(xi, p)[1], tension, p)
+    _dl, cs = spring_geometry(xi, p)
+    return _pulley(xi, cs, tension, p)
 
 
 @nb.njit(**_JIT)
@@ -241,7 +243,7 @@ def rhs(y, p, iref, x_end, v_end, f_ext, dy, enabled=1.0):
     xi = y[Y.xi]
     # cable (Eq. 18) and the pulley's cos α + cos β: the same roots (merged once inlined)
     tension = tension_of_stretch(cable_stretch(y, p, x_end), p)
-    cs = spring_geometry(xi, p)[1]
+    _dl, cs = spring_geometry(xi, p)
     # driver + armature (Eq. 22): u = R i + L di/dt − k_b dθ/dt
     i = y[Y.current]
     om = y[Y.omega]
@@ -254,8 +256,8 @@ def rhs(y, p, iref, x_end, v_end, f_ext, dy, enabled=1.0):
         dy[Y.drv_int] = -p[P.ki_i] / p[P.resistance] * y[Y.drv_int]
     # motor + reducer + wheel (Eq. 17, 23): torque k_t·i winds the cable in (−θ)
     tau_load = tension * p[P.rn]
-    tau_fric, tau_gear = motor_friction(om, om * p[P.inv_weps], tau_load, p[P.viscous],
-                                        p[P.coulomb], p[P.gear_loss], ALGEBRAIC)
+    tau_fric, tau_gear, _s = motor_friction(om, om * p[P.inv_weps], tau_load, p[P.viscous],
+                                            p[P.coulomb], p[P.gear_loss], ALGEBRAIC)
     dy[Y.theta] = om
     dy[Y.omega] = (-p[P.torque_constant] * i + tau_load - tau_fric - tau_gear) * p[P.inv_j]
     # pulley (quasi-static)
@@ -417,7 +419,8 @@ def derived_columns(ys, p, x_end, iref, enabled, out):
         out[r, DC.cable_stretch] = e
         out[r, DC.stored] = stored_energy(y, p, xe)
         out[r, DC.tension] = tension_of_stretch(e, p)
-        out[r, DC.voltage] = driver_voltage(y, p, iref[r], enabled[r])[1]
+        _u_un, u = driver_voltage(y, p, iref[r], enabled[r])
+        out[r, DC.voltage] = u
 
 
 @nb.njit(**_JIT_INLINE)
