@@ -11,9 +11,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nseca.actuator import HardwareProfile
-from nseca.control.force import ForceController, ForceGains
+from nseca.control.force import FORCE_OUTPUT, FORCE_STATE, ForceController, ForceGains
 from nseca.control.kernels import braking_curve_limiter, interp_uniform, play_operator
 from nseca.control.model import ControllerModel
+from nseca.control.pid import PID_STATE
 from nseca.control.reference import build_table, loading_path, shape_reference
 from nseca.errors import ParameterError
 from nseca.interface import MotorCommand, SensorSample
@@ -198,13 +199,14 @@ def test_bumpless_force_gain_change():
                             log["meas_motor_current"], log["meas_tension"]])
     ctl.reset(SensorSample(*rows[0]))
     out = []
+    integral = FORCE_STATE.index.force_pid + PID_STATE.index.integral  # the force PID's I
     for k in range(len(log)):
         if k == 200:
-            before = float(ctl.state[0])  # PID integral
+            before = float(ctl.state[integral])
             ctl.set_force_gains(4 * ctl.gains.kp, 0.5 * ctl.gains.ki)
-            assert float(ctl.state[0]) != before
+            assert float(ctl.state[integral]) != before
         ctl.step(SensorSample(*rows[k]))
-        out.append(float(ctl.out[5]))
+        out.append(float(ctl.out[FORCE_OUTPUT.index.dl_ref]))
     jump = abs(out[200] - out[199])
     typical = np.median(np.abs(np.diff(out[150:199])))
     assert jump < max(1e-6, 5 * typical)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from nseca.actuator import ExternalForce, HardwareProfile, PrescribedEnd
-from nseca.control.force import fault_summary
+from nseca.control.force import FORCE_OUTPUT, fault_summary
 from nseca.control.safety import FAULTS, SafetyLimits, fault_info
 from nseca.errors import ParameterError
 from nseca.interface import SensorSample
@@ -142,7 +142,7 @@ def test_nan_and_absurd_readings_never_raise(bad):
         cmd = ctl.step(SensorSample(0.001 * (k + 1), bad, bad, bad, bad))
         assert math.isfinite(cmd.current)
         assert cmd.enabled is False
-    assert fault_info(ctl.out[6])["safe_state"] == "release"
+    assert fault_info(ctl.out[FORCE_OUTPUT.index.fault])["safe_state"] == "release"
 
 
 def test_limits_validation_names_the_field():

@@ -20,7 +20,7 @@ Per control tick (sensor sample only — the tension sensor is never read):
      > 0, for a Δl_mt,ref that is an independent estimate of the end — the virtual
      muscle's current-based end observer — rather than a plan), the stuck estimate
      relaxes towards the absolute T = k_c·(Δl_mt,ref − r·θ_m/k_gear − Δl(ξ̂)). The
-     sliding state (+1 loading, −1 unloading, 0 stuck) is kept in the state (``S_SLIDE``).
+     sliding state (+1 loading, −1 unloading, 0 stuck) is kept in the state (``sliding``).
 2. **Force loop**: a PID on F_ref − F̂ gives the passive displacement reference
    Δl_ref = Δl_ff + PID (Δl_ff = 0 in ``paper``; the inverse mechanism with the
    friction band in ``improved``, see :mod:`nseca.control.reference`).
@@ -49,12 +49,12 @@ import numpy as np
 from nseca.control.kernels import interp_uniform
 from nseca.control.model import BRANCH_POINTS, ControllerModel
 from nseca.control.pid import (
-    MEAS_ANGLE,
-    MEAS_CURRENT,
-    MEAS_SPRING,
-    PID_NPARAM,
-    PID_NSTATE,
+    CMD,
+    PID_PARAMS,
+    PID_STATE,
     CompiledController,
+    M,
+    output_layout,
     pid_params,
     pid_reset,
     pid_set_gains,
@@ -63,9 +63,9 @@ from nseca.control.pid import (
 )
 from nseca.control.position import position_loop_reset, position_loop_step
 from nseca.control.safety import (
-    SAFETY_NPARAM,
-    SAFETY_NSTATE,
-    SS_THHOLD,
+    SAFETY_PARAMS,
+    SAFETY_STATE,
+    SS,
     SafetyLimits,
     fault_info,
     is_release,
@@ -73,70 +73,84 @@ from nseca.control.safety import (
     supervise,
 )
 from nseca.errors import ParameterError
+from nseca.interface import COMMAND
+from nseca.layout import Layout
 from nseca.mechanism import kernels as kn
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
-# parameter layout ---------------------------------------------------------------------
-C_DT, C_K, C_A, C_B, C_C, C_KC, C_N, C_RW = 0, 1, 2, 3, 4, 5, 6, 7
-C_OBS, C_ALPHA, C_GMAX, C_GN, C_DLMIN, C_DLMAX, C_SLIDE, C_FUSE = 8, 9, 10, 11, 12, 13, 14, 15
-C_NHEAD = 16
-C_FPID = C_NHEAD
-C_PPID = C_FPID + PID_NPARAM
-C_SAFE = C_PPID + PID_NPARAM
-C_GRID = C_SAFE + SAFETY_NPARAM
-# state layout
-S_FPID = 0
-S_PPID = S_FPID + PID_NSTATE
-S_TEST = S_PPID + PID_NSTATE
-S_DEFL, S_THPREV, S_DLPREV, S_XPREV, S_ICMD = S_TEST + 1, S_TEST + 2, S_TEST + 3, S_TEST + 4, \
-    S_TEST + 5
-S_SLIDE = S_TEST + 6   # the observer's last sliding state: +1 loading, −1 unloading, 0 stuck
-S_SAFE = S_TEST + 7
-NSTATE = S_SAFE + SAFETY_NSTATE
+#: The force controller's parameters: the controller's mechanism k [N/m], a, b, c [m],
+#: cable stiffness k_c [N/m], gear ratio, wheel radius r [m]; the observer on (1/0), its
+#: correction gain α, the friction tables' largest spring-side tension [N], the sliding
+#: detection threshold [m] and the fusion gain; then its blocks: the force PID, the
+#: position PID, the safety supervisor, and the end tension on the loading and the
+#: unloading branch at BRANCH_POINTS spring-side tensions
+#: (:meth:`~nseca.control.model.ControllerModel.branch_table`).
+FORCE_PARAMS = Layout("ForceParams", [
+    "k", "a", "b", "c", "cable_stiffness", "gear_ratio", "wheel_radius",
+    "observer", "alpha", "grid_max", "slide_detect", "fusion",
+    ("force_pid", PID_PARAMS), ("position_pid", PID_PARAMS), ("safety", SAFETY_PARAMS),
+    ("t_load", BRANCH_POINTS), ("t_unload", BRANCH_POINTS)])
+#: Its state: the two PIDs, the tension estimate T̂ [N] and the observer's spring state ξ̂
+#: [m], the motor angle [rad] and Δl_mt,ref [m] of the previous tick, the current
+#: commanded in the previous tick [A], the observer's sliding state (+1 loading, −1
+#: unloading, 0 stuck), the supervisor.
+FORCE_STATE = Layout("ForceState", [
+    ("force_pid", PID_STATE), ("position_pid", PID_STATE), "tension_est", "xi_est",
+    "theta_prev", "x_prev", "i_cmd", "sliding", ("safety", SAFETY_STATE)])
+#: Its per-tick table (:func:`nseca.control.reference.build_table`).
+FORCE_TABLE = Layout("ForceTable", ["force_ref", "dl_mt_ref", "dl_ff", "i_ff"])
+#: Its outputs: the command, then the diagnostics (module docstring).
+FORCE_OUTPUT = output_layout("ForceOutput", ["force_est", "force_ref", "theta_ref", "dl_ref",
+                                             "fault"])
+C = FORCE_PARAMS.index
+S = FORCE_STATE.index
+T = FORCE_TABLE.index
+O = FORCE_OUTPUT.index
+_NGRID = BRANCH_POINTS
 
 #: Observer correction of ξ̂ per tick [m] above which the spring is taken to be sliding
 #: (≈ 10× the correction noise of the KSF50 at the default 20 ms correction time).
 SLIDE_DETECT = 2.0e-6
 
-OUTPUT_NAMES = ("force_est", "force_ref", "theta_ref", "dl_ref", "fault")
-TABLE_COLUMNS = ("force_ref", "dl_mt_ref", "dl_ff", "i_ff")
+OUTPUT_NAMES = FORCE_OUTPUT.fields[COMMAND.size:]
+TABLE_COLUMNS = FORCE_TABLE.fields
 
 
 @nb.njit(**_JIT)
 def _band(params, xi):
     """(F_c(ξ), T_unload, T_load) [N] at spring state ξ (the model's stick band)."""
-    fc = kn.mech_tension(xi, params[C_K], params[C_A], params[C_B], params[C_C])
-    n = int(params[C_GN])
-    lo = interp_uniform(params, C_GRID + n, n, params[C_GMAX], fc)
-    hi = interp_uniform(params, C_GRID, n, params[C_GMAX], fc)
+    fc = kn.mech_tension(xi, params[C.k], params[C.a], params[C.b], params[C.c])
+    lo = interp_uniform(params, C.t_unload, _NGRID, params[C.grid_max], fc)
+    hi = interp_uniform(params, C.t_load, _NGRID, params[C.grid_max], fc)
     return fc, lo, hi
 
 
 @nb.njit(**_JIT)
 def _estimate(state, params, defl, theta, x_ref, init):
     """Tension estimate [N] (module docstring, step 1); updates the observer state."""
-    b = params[C_B]
+    b = params[C.b]
     xi_m = kn.xi_from_reading(defl, b)
-    if params[C_OBS] < 0.5:  # paper: Eq. 21 on the measured ξ
-        fc = kn.mech_tension(xi_m, params[C_K], params[C_A], b, params[C_C])
-        est = interp_uniform(params, C_GRID, int(params[C_GN]), params[C_GMAX], fc)
-        state[S_TEST] = est
+    if params[C.observer] < 0.5:  # paper: Eq. 21 on the measured ξ
+        fc = kn.mech_tension(xi_m, params[C.k], params[C.a], b, params[C.c])
+        est = interp_uniform(params, C.t_load, _NGRID, params[C.grid_max], fc)
+        state[S.tension_est] = est
         return est
-    kc = params[C_KC]
+    kc = params[C.cable_stiffness]
     if init == 1:
-        state[S_DEFL] = xi_m
+        state[S.xi_est] = xi_m
         fc, lo, hi = _band(params, xi_m)
-        state[S_TEST] = fc
-        state[S_THPREV] = theta
-        state[S_XPREV] = x_ref
+        state[S.tension_est] = fc
+        state[S.theta_prev] = theta
+        state[S.x_prev] = x_ref
         return fc
-    xi = state[S_DEFL]
+    xi = state[S.xi_est]
     # 1. predict with the motor motion: stick (ξ fixed, T moves with the cable stretch) ...
-    t_try = state[S_TEST] + kc * ((x_ref - state[S_XPREV])
-                                  - params[C_RW] * (theta - state[S_THPREV]) / params[C_N])
-    state[S_THPREV] = theta
-    state[S_XPREV] = x_ref
+    t_try = state[S.tension_est] + kc * (
+        (x_ref - state[S.x_prev])
+        - params[C.wheel_radius] * (theta - state[S.theta_prev]) / params[C.gear_ratio])
+    state[S.theta_prev] = theta
+    state[S.x_prev] = x_ref
     fc, lo, hi = _band(params, xi)
     sliding = 0
     if t_try > hi or t_try < lo:
@@ -147,23 +161,23 @@ def _estimate(state, params, defl, theta, x_ref, init):
         _fc2, lo2, hi2 = _band(params, xi - h)
         edge2 = hi2 if sliding > 0 else lo2
         de = (edge2 - edge) / (-h)
-        cs = kn.mech_cos_sum(xi, params[C_A], params[C_C])
+        cs = kn.mech_cos_sum(xi, params[C.a], params[C.c])
         den = de - kc * cs
         dxi = (t_try - edge) / den if den < 0.0 else 0.0
         xi = kn.clip_xi(xi + dxi, b)
     # 2. correct ξ towards the reading (low-pass, gain α): while sliding T stays on the
     #    edge; while stuck the cable stretch follows the corrected ξ
-    cs = kn.mech_cos_sum(xi, params[C_A], params[C_C])
-    alpha = params[C_ALPHA] if params[C_ALPHA] > 0.0 else 1.0
+    cs = kn.mech_cos_sum(xi, params[C.a], params[C.c])
+    alpha = params[C.alpha] if params[C.alpha] > 0.0 else 1.0
     dxc = alpha * (xi_m - xi)
     xi = kn.clip_xi(xi + dxc, b)
     fc, lo, hi = _band(params, xi)
     # 3. a spring that visibly moves is sliding whatever the prediction said (an end
     #    pulled or released by the load): compressing → loading edge, extending → unloading
-    if sliding == 0 and params[C_SLIDE] > 0.0:
-        if dxc < -params[C_SLIDE]:
+    if sliding == 0 and params[C.slide_detect] > 0.0:
+        if dxc < -params[C.slide_detect]:
             sliding = 1
-        elif dxc > params[C_SLIDE]:
+        elif dxc > params[C.slide_detect]:
             sliding = -1
     if sliding > 0:
         est = hi
@@ -171,22 +185,22 @@ def _estimate(state, params, defl, theta, x_ref, init):
         est = lo
     else:
         est = t_try + kc * cs * dxc
-        if params[C_FUSE] > 0.0:
+        if params[C.fusion] > 0.0:
             # 4. (optional) pull the stuck estimate towards the absolute tension that
             #    Δl_mt,ref implies, T = k_c·(Δl_mt,ref − r·θ_m/k_gear − Δl(ξ̂)), when
             #    Δl_mt,ref is an independent estimate of the end (ForceGains.fusion_time)
-            t_abs = kc * (x_ref - params[C_RW] * theta / params[C_N]
-                          - kn.mech_extension(xi, params[C_A], b, params[C_C]))
-            est += params[C_FUSE] * (t_abs - est)
+            t_abs = kc * (x_ref - params[C.wheel_radius] * theta / params[C.gear_ratio]
+                          - kn.mech_extension(xi, params[C.a], b, params[C.c]))
+            est += params[C.fusion] * (t_abs - est)
     if est < lo:
         est = lo
     if est > hi:
         est = hi
     if est < 0.0:
         est = 0.0
-    state[S_DEFL] = xi
-    state[S_TEST] = est
-    state[S_SLIDE] = sliding
+    state[S.xi_est] = xi
+    state[S.tension_est] = est
+    state[S.sliding] = sliding
     return est
 
 
@@ -194,14 +208,14 @@ def _estimate(state, params, defl, theta, x_ref, init):
 def force_kernel(t, k, meas, state, params, table, out):
     """One tick of the cascaded force controller (module docstring)."""
     row = table_row(table, k)
-    f_ref = table[row, 0]
-    x_ref = table[row, 1]
-    dl_ff = table[row, 2]
-    i_ff = table[row, 3]
-    defl = meas[MEAS_SPRING]
-    theta = meas[MEAS_ANGLE]
-    cur = meas[MEAS_CURRENT]
-    est = state[S_TEST]
+    f_ref = table[row, T.force_ref]
+    x_ref = table[row, T.dl_mt_ref]
+    dl_ff = table[row, T.dl_ff]
+    i_ff = table[row, T.i_ff]
+    defl = meas[M.spring_deflection]
+    theta = meas[M.motor_angle]
+    cur = meas[M.motor_current]
+    est = state[S.tension_est]
     upper = est
     reading = est
     valid = defl == defl and theta == theta
@@ -209,35 +223,36 @@ def force_kernel(t, k, meas, state, params, table, out):
         est = _estimate(state, params, defl, theta, x_ref, 0)
         # the safety check uses the largest tension consistent with the reading (the
         # loading edge of the band), whatever the observer believes
-        fc = kn.mech_tension(kn.xi_from_reading(defl, params[C_B]), params[C_K],
-                            params[C_A], params[C_B], params[C_C])
-        reading = interp_uniform(params, C_GRID, int(params[C_GN]), params[C_GMAX], fc)
+        fc = kn.mech_tension(kn.xi_from_reading(defl, params[C.b]), params[C.k],
+                            params[C.a], params[C.b], params[C.c])
+        reading = interp_uniform(params, C.t_load, _NGRID, params[C.grid_max], fc)
         upper = max(est, reading)
-    code = supervise(state, S_SAFE, params, C_SAFE, t, defl, theta, cur, upper, reading,
-                     f_ref, state[S_ICMD])
-    out[2] = est
-    out[3] = f_ref
-    out[6] = code
+    code = supervise(state, S.safety, params, C.safety, t, defl, theta, cur, upper, reading,
+                     f_ref, state[S.i_cmd])
+    out[O.force_est] = est
+    out[O.force_ref] = f_ref
+    out[O.fault] = code
     if code != 0:
-        out[4] = state[S_SAFE + SS_THHOLD]
-        out[5] = math.nan
+        out[O.theta_ref] = state[S.safety + SS.theta_hold]
+        out[O.dl_ref] = math.nan
         if is_release(code):
-            out[0] = 0.0
-            out[1] = 0.0
+            out[CMD.current] = 0.0
+            out[CMD.enabled] = 0.0
         else:
-            out[0] = position_loop_step(state, S_PPID, params, C_PPID,
-                                        state[S_SAFE + SS_THHOLD], theta, 0.0)
-            out[1] = 1.0
-        state[S_ICMD] = out[0]
+            out[CMD.current] = position_loop_step(state, S.position_pid, params,
+                                                  C.position_pid,
+                                                  state[S.safety + SS.theta_hold], theta, 0.0)
+            out[CMD.enabled] = 1.0
+        state[S.i_cmd] = out[CMD.current]
         return
-    dl_ref = pid_update(state, S_FPID, params, C_FPID, f_ref, est, dl_ff)
-    theta_ref = params[C_N] * (x_ref - dl_ref) / params[C_RW]
-    i = position_loop_step(state, S_PPID, params, C_PPID, theta_ref, theta, i_ff)
-    out[0] = i
-    out[1] = 1.0
-    out[4] = theta_ref
-    out[5] = dl_ref
-    state[S_ICMD] = i
+    dl_ref = pid_update(state, S.force_pid, params, C.force_pid, f_ref, est, dl_ff)
+    theta_ref = params[C.gear_ratio] * (x_ref - dl_ref) / params[C.wheel_radius]
+    i = position_loop_step(state, S.position_pid, params, C.position_pid, theta_ref, theta, i_ff)
+    out[CMD.current] = i
+    out[CMD.enabled] = 1.0
+    out[O.theta_ref] = theta_ref
+    out[O.dl_ref] = dl_ref
+    state[S.i_cmd] = i
 
 
 @nb.njit(**_JIT)
@@ -245,23 +260,23 @@ def force_reset(t, k, meas, state, params, table):
     """Bumpless start: the force PID outputs the current Δl_ref = Δl_mt,ref − r·θ_m/k_gear
     and the position loop starts from the measured current."""
     row = table_row(table, k)
-    f_ref = table[row, 0]
-    x_ref = table[row, 1]
-    dl_ff = table[row, 2]
-    defl = meas[MEAS_SPRING]
-    theta = meas[MEAS_ANGLE]
-    cur = meas[MEAS_CURRENT]
-    safety_reset(state, S_SAFE, defl, theta)
+    f_ref = table[row, T.force_ref]
+    x_ref = table[row, T.dl_mt_ref]
+    dl_ff = table[row, T.dl_ff]
+    defl = meas[M.spring_deflection]
+    theta = meas[M.motor_angle]
+    cur = meas[M.motor_current]
+    safety_reset(state, S.safety, defl, theta)
     if not (defl == defl and theta == theta):
-        state[S_TEST] = 0.0
+        state[S.tension_est] = 0.0
         return
     est = _estimate(state, params, defl, theta, x_ref, 1)
-    dl0 = x_ref - params[C_RW] * theta / params[C_N]
-    pid_reset(state, S_FPID, params, C_FPID, f_ref, est, dl0 - dl_ff)
+    dl0 = x_ref - params[C.wheel_radius] * theta / params[C.gear_ratio]
+    pid_reset(state, S.force_pid, params, C.force_pid, f_ref, est, dl0 - dl_ff)
     i0 = cur if cur == cur else 0.0
-    position_loop_reset(state, S_PPID, params, C_PPID,
-                        params[C_N] * (x_ref - dl0) / params[C_RW], theta, i0)
-    state[S_ICMD] = i0
+    position_loop_reset(state, S.position_pid, params, C.position_pid,
+                        params[C.gear_ratio] * (x_ref - dl0) / params[C.wheel_radius], theta, i0)
+    state[S.i_cmd] = i0
 
 
 @dataclass(frozen=True)
@@ -348,37 +363,33 @@ class ForceController(CompiledController):
         self.safety = SafetyLimits() if safety is None else safety
         self.name = name
         mech = model.mechanism
-        head = np.zeros(C_NHEAD)
-        head[C_DT] = dt
-        head[C_K], head[C_A], head[C_B], head[C_C] = mech.k, mech.a, mech.b, mech.c
-        head[C_KC] = model.cable_stiffness
-        head[C_N] = model.gear_ratio
-        head[C_RW] = model.wheel_radius
-        head[C_OBS] = 1.0 if observer else 0.0
-        head[C_ALPHA] = dt / (gains.filter_time + dt) if gains.filter_time > 0 else 0.0
         fmax, t_load, t_unload = model.branch_table(BRANCH_POINTS)
-        head[C_GMAX] = fmax
-        head[C_GN] = BRANCH_POINTS
         dl_max = mech.stroke + mech.peak_tension / model.cable_stiffness
-        head[C_DLMIN], head[C_DLMAX] = -0.005, dl_max
-        head[C_SLIDE] = SLIDE_DETECT
-        head[C_FUSE] = dt / (gains.fusion_time + dt) if gains.fusion_time > 0 else 0.0
         fpid = pid_params(gains.kp, gains.ki, gains.kd, dt=dt, output_limits=(-0.005, dl_max),
                           owner="ForceController")
         ppid = pid_params(gains.pos_kp, gains.pos_ki, gains.pos_kd, dt=dt,
                           output_limits=(-model.current_limit, model.current_limit),
                           derivative_on="error" if gains.pos_derivative_on_error
                           else "measurement", owner="ForceController.position")
-        sp = self.safety.params(dt, model.gear_ratio, model.wheel_radius, model.current_limit)
-        params = np.concatenate([head, fpid, ppid, sp, t_load, t_unload])
-        super().__init__(force_kernel, force_reset, params, NSTATE, dt, table,
-                         output_names=OUTPUT_NAMES)
+        params = FORCE_PARAMS.pack({
+            "k": mech.k, "a": mech.a, "b": mech.b, "c": mech.c,
+            "cable_stiffness": model.cable_stiffness, "gear_ratio": model.gear_ratio,
+            "wheel_radius": model.wheel_radius, "observer": bool(observer),
+            "alpha": dt / (gains.filter_time + dt) if gains.filter_time > 0 else 0.0,
+            "grid_max": fmax, "slide_detect": SLIDE_DETECT,
+            "fusion": dt / (gains.fusion_time + dt) if gains.fusion_time > 0 else 0.0,
+            "force_pid": fpid, "position_pid": ppid,
+            "safety": self.safety.params(dt, model.gear_ratio, model.wheel_radius,
+                                         model.current_limit),
+            "t_load": t_load, "t_unload": t_unload}, owner="ForceController")
+        super().__init__(force_kernel, force_reset, params, FORCE_STATE, dt, table,
+                         output_names=FORCE_OUTPUT)
 
     def set_force_gains(self, kp: float, ki: float, kd: float = 0.0) -> None:
         """Change the force PID's gains between ticks without a jump of its output
         (bumpless: the integral absorbs the change, :func:`nseca.control.pid.pid_set_gains`)."""
         g = self.gains.replace(kp=kp, ki=ki, kd=kd)  # validates
-        pid_set_gains(self.state, S_FPID, self.params, C_FPID, g.kp, g.ki, g.kd)
+        pid_set_gains(self.state, S.force_pid, self.params, C.force_pid, g.kp, g.ki, g.kd)
         self.gains = g
 
     def describe(self) -> dict[str, Any]:

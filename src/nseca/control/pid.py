@@ -23,11 +23,14 @@ in a Python :class:`PID`, inside a :class:`CompiledController`'s kernel, and on 
     kernel(t, k, meas, state, params, table, out) -> None
     reset_kernel(t, k, meas, state, params, table) -> None
 
-``meas`` = (t, spring_deflection, motor_angle, motor_current, tension) as in
-:class:`~nseca.interface.SensorSample`; ``state`` (float64[:]) is the controller's
-memory, ``params`` (float64[:]) its constants, ``table`` (float64[:, :]) per-tick inputs
+``meas`` is the :data:`~nseca.interface.MEASUREMENT` vector (the fields of
+:class:`~nseca.interface.SensorSample`); ``state`` (float64[:]) is the controller's
+memory, ``params`` (float64[:]) its constants — each declared once as a
+:class:`~nseca.layout.Layout`, a composed controller nesting its parts' layouts (the PID
+slices :data:`PID_PARAMS`, :data:`PID_STATE`) —, ``table`` (float64[:, :]) per-tick inputs
 (references; row ``k`` = tick k = round(t/dt), clamp with :func:`table_row`), ``out``
-(float64[:]) = (current [A], enabled (1.0/0.0), diagnostics...). Its Python
+(float64[:]) = the :data:`~nseca.interface.COMMAND` (current [A], enabled 1.0/0.0), then
+the diagnostics (:func:`output_layout`). Its Python
 :meth:`~CompiledController.step` calls the kernel (that is the code a hardware backend
 runs); the simulation engine calls the same kernel inside its compiled loop.
 """
@@ -41,17 +44,24 @@ import numba as nb
 import numpy as np
 
 from nseca.errors import ParameterError
-from nseca.interface import MotorCommand, SensorSample
+from nseca.interface import COMMAND, MEASUREMENT, MotorCommand, SensorSample
+from nseca.layout import Layout
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
-# PID parameter slice layout
-PID_KP, PID_KI, PID_KD, PID_TF, PID_DT, PID_UMIN, PID_UMAX = 0, 1, 2, 3, 4, 5, 6
-PID_BETA, PID_AW, PID_TT, PID_DON = 7, 8, 9, 10
-PID_NPARAM = 11
-# PID state slice layout
-PIDS_I, PIDS_D, PIDS_YPREV, PIDS_EPREV, PIDS_U, PIDS_V, PIDS_INIT, PIDS_R = 0, 1, 2, 3, 4, 5, 6, 7
-PID_NSTATE = 8
+#: A PID's parameter slice: gains k_p, k_i, k_d, derivative filter T_f [s], period T_s
+#: [s], output limits, setpoint weight β, anti-windup mode (AW_*), tracking time T_t [s],
+#: derivative on the error (1) or on the measurement (0).
+PID_PARAMS = Layout("PidParams", ["kp", "ki", "kd", "tf", "dt", "u_min", "u_max",
+                                  "setpoint_weight", "antiwindup", "tracking_time",
+                                  "derivative_on_error"])
+#: A PID's state slice: integral I, filtered derivative d, previous measurement and error,
+#: last clamped and unclamped outputs, started (1/0), last setpoint.
+PID_STATE = Layout("PidState", ["integral", "derivative", "y_prev", "e_prev", "output",
+                                "unclamped", "started", "setpoint"])
+PP = PID_PARAMS.index
+PS = PID_STATE.index
+_NPS = PID_STATE.size
 
 AW_NONE, AW_CLAMP, AW_BACKCALC = 0.0, 1.0, 2.0
 _AW = {"none": AW_NONE, "clamp": AW_CLAMP, "backcalc": AW_BACKCALC}
@@ -61,40 +71,41 @@ _AW = {"none": AW_NONE, "clamp": AW_CLAMP, "backcalc": AW_BACKCALC}
 def pid_update(s, s0, p, p0, r, y, ff):
     """One PID period: returns the clamped output u and updates state slice s[s0:].
 
-    ``p[p0:]`` holds the parameters (PID_* layout), ``r`` the setpoint, ``y`` the
+    ``p[p0:]`` holds the parameters (:data:`PID_PARAMS`), ``s[s0:]`` the state
+    (:data:`PID_STATE`), ``r`` the setpoint, ``y`` the
     measurement, ``ff`` a feedforward added before the clamp.
     """
-    kp = p[p0 + PID_KP]
-    ki = p[p0 + PID_KI]
-    kd = p[p0 + PID_KD]
-    ts = p[p0 + PID_DT]
+    kp = p[p0 + PP.kp]
+    ki = p[p0 + PP.ki]
+    kd = p[p0 + PP.kd]
+    ts = p[p0 + PP.dt]
     e = r - y
-    if s[s0 + PIDS_INIT] < 0.5:
-        s[s0 + PIDS_YPREV] = y
-        s[s0 + PIDS_EPREV] = e
-        s[s0 + PIDS_INIT] = 1.0
-    a = p[p0 + PID_TF] / (p[p0 + PID_TF] + ts)
-    if p[p0 + PID_DON] > 0.5:
-        slope = (e - s[s0 + PIDS_EPREV]) / ts
+    if s[s0 + PS.started] < 0.5:
+        s[s0 + PS.y_prev] = y
+        s[s0 + PS.e_prev] = e
+        s[s0 + PS.started] = 1.0
+    a = p[p0 + PP.tf] / (p[p0 + PP.tf] + ts)
+    if p[p0 + PP.derivative_on_error] > 0.5:
+        slope = (e - s[s0 + PS.e_prev]) / ts
     else:
-        slope = -(y - s[s0 + PIDS_YPREV]) / ts
-    d = a * s[s0 + PIDS_D] + (1.0 - a) * slope
-    s[s0 + PIDS_D] = d
-    v = kp * (p[p0 + PID_BETA] * r - y) + s[s0 + PIDS_I] + kd * d + ff
-    u = min(max(v, p[p0 + PID_UMIN]), p[p0 + PID_UMAX])
-    aw = p[p0 + PID_AW]
+        slope = -(y - s[s0 + PS.y_prev]) / ts
+    d = a * s[s0 + PS.derivative] + (1.0 - a) * slope
+    s[s0 + PS.derivative] = d
+    v = kp * (p[p0 + PP.setpoint_weight] * r - y) + s[s0 + PS.integral] + kd * d + ff
+    u = min(max(v, p[p0 + PP.u_min]), p[p0 + PP.u_max])
+    aw = p[p0 + PP.antiwindup]
     di = ki * ts * e
     if aw == AW_BACKCALC:
-        di += ts / p[p0 + PID_TT] * (u - v)
-    elif aw == AW_CLAMP and ((v > p[p0 + PID_UMAX] and e > 0.0)
-                             or (v < p[p0 + PID_UMIN] and e < 0.0)):
+        di += ts / p[p0 + PP.tracking_time] * (u - v)
+    elif aw == AW_CLAMP and ((v > p[p0 + PP.u_max] and e > 0.0)
+                             or (v < p[p0 + PP.u_min] and e < 0.0)):
         di = 0.0
-    s[s0 + PIDS_I] += di
-    s[s0 + PIDS_YPREV] = y
-    s[s0 + PIDS_EPREV] = e
-    s[s0 + PIDS_U] = u
-    s[s0 + PIDS_V] = v
-    s[s0 + PIDS_R] = r
+    s[s0 + PS.integral] += di
+    s[s0 + PS.y_prev] = y
+    s[s0 + PS.e_prev] = e
+    s[s0 + PS.output] = u
+    s[s0 + PS.unclamped] = v
+    s[s0 + PS.setpoint] = r
     return u
 
 
@@ -102,29 +113,29 @@ def pid_update(s, s0, p, p0, r, y, ff):
 def pid_reset(s, s0, p, p0, r, y, u0):
     """Bumpless start: clear the state and set I so the next output (same r, y, no
     derivative) equals ``u0`` (clamped to the limits)."""
-    for q in range(PID_NSTATE):
+    for q in range(_NPS):
         s[s0 + q] = 0.0
-    u0 = min(max(u0, p[p0 + PID_UMIN]), p[p0 + PID_UMAX])
-    s[s0 + PIDS_I] = u0 - p[p0 + PID_KP] * (p[p0 + PID_BETA] * r - y)
-    s[s0 + PIDS_YPREV] = y
-    s[s0 + PIDS_EPREV] = r - y
-    s[s0 + PIDS_U] = u0
-    s[s0 + PIDS_V] = u0
-    s[s0 + PIDS_R] = r
-    s[s0 + PIDS_INIT] = 1.0
+    u0 = min(max(u0, p[p0 + PP.u_min]), p[p0 + PP.u_max])
+    s[s0 + PS.integral] = u0 - p[p0 + PP.kp] * (p[p0 + PP.setpoint_weight] * r - y)
+    s[s0 + PS.y_prev] = y
+    s[s0 + PS.e_prev] = r - y
+    s[s0 + PS.output] = u0
+    s[s0 + PS.unclamped] = u0
+    s[s0 + PS.setpoint] = r
+    s[s0 + PS.started] = 1.0
 
 
 @nb.njit(**_JIT)
 def pid_set_gains(s, s0, p, p0, kp, ki, kd):
     """Bumpless gain change: I absorbs the change of P and D at the last (r, y)."""
-    r = s[s0 + PIDS_R]
-    y = s[s0 + PIDS_YPREV]
-    beta = p[p0 + PID_BETA]
-    s[s0 + PIDS_I] += ((p[p0 + PID_KP] - kp) * (beta * r - y)
-                       + (p[p0 + PID_KD] - kd) * s[s0 + PIDS_D])
-    p[p0 + PID_KP] = kp
-    p[p0 + PID_KI] = ki
-    p[p0 + PID_KD] = kd
+    r = s[s0 + PS.setpoint]
+    y = s[s0 + PS.y_prev]
+    beta = p[p0 + PP.setpoint_weight]
+    s[s0 + PS.integral] += ((p[p0 + PP.kp] - kp) * (beta * r - y)
+                       + (p[p0 + PP.kd] - kd) * s[s0 + PS.derivative])
+    p[p0 + PP.kp] = kp
+    p[p0 + PP.ki] = ki
+    p[p0 + PP.kd] = kd
 
 
 def _gain(owner: str, name: str, value: float, *, positive: bool = False) -> float:
@@ -143,7 +154,7 @@ def pid_params(kp: float, ki: float = 0.0, kd: float = 0.0, *, dt: float,
                antiwindup: str = "backcalc", tracking_time: float | None = None,
                setpoint_weight: float = 1.0, derivative_on: str = "measurement",
                owner: str = "PID") -> np.ndarray:
-    """Validated PID parameter slice (PID_* layout), units of the loop.
+    """Validated PID parameter slice (:data:`PID_PARAMS`), units of the loop.
 
     ``tf``: derivative filter time constant [s] (default T_d/10 = k_d/(10 k_p), at least
     one period; 0 allowed: unfiltered); ``tracking_time`` T_t [s] for back-calculation
@@ -180,12 +191,10 @@ def pid_params(kp: float, ki: float = 0.0, kd: float = 0.0, *, dt: float,
     if derivative_on not in ("measurement", "error"):
         raise ParameterError("derivative_on", derivative_on, "'measurement' or 'error'",
                              owner=owner)
-    p = np.zeros(PID_NPARAM)
-    p[PID_KP], p[PID_KI], p[PID_KD], p[PID_TF], p[PID_DT] = kp, ki, kd, tf, dt
-    p[PID_UMIN], p[PID_UMAX] = float(lo), float(hi)
-    p[PID_BETA], p[PID_AW], p[PID_TT] = beta, _AW[antiwindup], tt
-    p[PID_DON] = 1.0 if derivative_on == "error" else 0.0
-    return p
+    return PID_PARAMS.pack({
+        "kp": kp, "ki": ki, "kd": kd, "tf": tf, "dt": dt, "u_min": float(lo),
+        "u_max": float(hi), "setpoint_weight": beta, "antiwindup": _AW[antiwindup],
+        "tracking_time": tt, "derivative_on_error": derivative_on == "error"}, owner=owner)
 
 
 class PID:
@@ -203,33 +212,33 @@ class PID:
         self.params = pid_params(kp, ki, kd, dt=dt, tf=tf, output_limits=output_limits,
                                  antiwindup=antiwindup, tracking_time=tracking_time,
                                  setpoint_weight=setpoint_weight, derivative_on=derivative_on)
-        self.state = np.zeros(PID_NSTATE)
+        self.state = PID_STATE.zeros()
 
     @property
     def kp(self) -> float:
-        return float(self.params[PID_KP])
+        return float(self.params[PP.kp])
 
     @property
     def ki(self) -> float:
-        return float(self.params[PID_KI])
+        return float(self.params[PP.ki])
 
     @property
     def kd(self) -> float:
-        return float(self.params[PID_KD])
+        return float(self.params[PP.kd])
 
     @property
     def dt(self) -> float:
-        return float(self.params[PID_DT])
+        return float(self.params[PP.dt])
 
     @property
     def integral(self) -> float:
         """The integral term I (in output units)."""
-        return float(self.state[PIDS_I])
+        return float(self.state[PS.integral])
 
     @property
     def output(self) -> float:
         """The last (clamped) output."""
-        return float(self.state[PIDS_U])
+        return float(self.state[PS.output])
 
     def update(self, setpoint: float, measurement: float, feedforward: float = 0.0) -> float:
         """One period: the clamped output."""
@@ -255,9 +264,14 @@ class PID:
 # Compiled controllers
 # =====================================================================================
 
-MEAS_T, MEAS_SPRING, MEAS_ANGLE, MEAS_CURRENT, MEAS_TENSION = 0, 1, 2, 3, 4
-NMEAS = 5
-OUT_CURRENT, OUT_ENABLED = 0, 1
+M = MEASUREMENT.index
+CMD = COMMAND.index
+
+
+def output_layout(name: str, diagnostics: Sequence[str]) -> Layout:
+    """A compiled controller's ``out`` vector: the :data:`~nseca.interface.COMMAND`, then
+    the diagnostics (logged as ``ctrl_<name>`` columns)."""
+    return Layout(name, [COMMAND, *diagnostics])
 
 
 @nb.njit(**_JIT)
@@ -272,12 +286,12 @@ def table_row(table, k):
 
 
 def sample_to_meas(sample: SensorSample, out: np.ndarray) -> np.ndarray:
-    """Fill a meas array (t, spring_deflection, motor_angle, motor_current, tension)."""
-    out[0] = sample.t
-    out[1] = sample.spring_deflection
-    out[2] = sample.motor_angle
-    out[3] = sample.motor_current
-    out[4] = sample.tension
+    """Fill a :data:`~nseca.interface.MEASUREMENT` vector from a sample."""
+    out[M.t] = sample.t
+    out[M.spring_deflection] = sample.spring_deflection
+    out[M.motor_angle] = sample.motor_angle
+    out[M.motor_current] = sample.motor_current
+    out[M.tension] = sample.tension
     return out
 
 
@@ -291,22 +305,31 @@ class CompiledController:
     params:
         float64 constants of the kernel.
     state_size:
-        length of the float64 state (zeroed before ``reset_kernel``).
+        the float64 state's :class:`~nseca.layout.Layout` or length (zeroed before
+        ``reset_kernel``).
     dt:
         control period [s]; tick k = round(t/dt) indexes ``table``.
     table:
         float64 (n_ticks, n_columns) per-tick inputs (references), or None.
     output_names:
-        names of the diagnostics ``out[2:]`` (logged as ``ctrl_<name>`` columns).
+        names of the diagnostics after the command in ``out`` (logged as ``ctrl_<name>``
+        columns), or the whole ``out`` layout (:func:`output_layout`).
     """
 
     def __init__(self, kernel: Callable, reset_kernel: Callable, params: np.ndarray,
-                 state_size: int, dt: float, table: np.ndarray | None = None,
-                 output_names: Sequence[str] = ()) -> None:
+                 state_size: int | Layout, dt: float, table: np.ndarray | None = None,
+                 output_names: Sequence[str] | Layout = ()) -> None:
         self.kernel = kernel
         self.reset_kernel = reset_kernel
         self.params = np.ascontiguousarray(params, dtype=np.float64)
-        self.state = np.zeros(int(state_size))
+        self.state = np.zeros(state_size.size if isinstance(state_size, Layout)
+                              else int(state_size))
+        if isinstance(output_names, Layout):
+            if output_names.fields[:COMMAND.size] != COMMAND.fields:
+                raise ParameterError("output_names", output_names,
+                                     f"a layout starting with {list(COMMAND.fields)}",
+                                     owner=type(self).__name__)
+            output_names = output_names.fields[COMMAND.size:]
         self.dt = _gain(type(self).__name__, "dt", dt, positive=True)
         if table is None:
             table = np.zeros((1, 1))
@@ -318,8 +341,8 @@ class CompiledController:
                                  owner=type(self).__name__)
         self.table = table
         self.output_names = tuple(output_names)
-        self.out = np.zeros(2 + len(self.output_names))
-        self._meas = np.zeros(NMEAS)
+        self.out = np.zeros(COMMAND.size + len(self.output_names))
+        self._meas = MEASUREMENT.zeros()
 
     def tick(self, t: float) -> int:
         """Tick index of time ``t`` [s]: round(t/dt)."""
@@ -330,14 +353,16 @@ class CompiledController:
         self.state[:] = 0.0
         self.out[:] = 0.0
         m = sample_to_meas(sample, self._meas)
-        self.reset_kernel(m[0], self.tick(m[0]), m, self.state, self.params, self.table)
+        self.reset_kernel(m[M.t], self.tick(m[M.t]), m, self.state, self.params, self.table)
 
     def step(self, sample: SensorSample) -> MotorCommand:
         """Run the kernel once (the code a hardware loop runs) and return its command."""
         m = sample_to_meas(sample, self._meas)
-        self.kernel(m[0], self.tick(m[0]), m, self.state, self.params, self.table, self.out)
-        return MotorCommand(float(self.out[OUT_CURRENT]), bool(self.out[OUT_ENABLED] > 0.5))
+        self.kernel(m[M.t], self.tick(m[M.t]), m, self.state, self.params, self.table,
+                    self.out)
+        return MotorCommand(float(self.out[CMD.current]), bool(self.out[CMD.enabled] > 0.5))
 
     def last_diagnostics(self) -> tuple[float, ...]:
-        """The diagnostics ``out[2:]`` of the last step, in ``output_names`` order."""
-        return tuple(float(x) for x in self.out[2:])
+        """The diagnostics after the command in ``out`` of the last step, in
+        ``output_names`` order."""
+        return tuple(float(x) for x in self.out[COMMAND.size:])

@@ -22,26 +22,40 @@ import numba as nb
 import numpy as np
 
 from nseca.control.pid import (
-    MEAS_ANGLE,
-    OUT_CURRENT,
-    OUT_ENABLED,
-    PID_NPARAM,
-    PID_NSTATE,
+    CMD,
+    PID_PARAMS,
+    PID_STATE,
     CompiledController,
+    M,
+    output_layout,
     pid_params,
     pid_reset,
     pid_update,
     table_row,
 )
 from nseca.errors import ParameterError
+from nseca.layout import Layout
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+#: :class:`MotorPositionController`'s parameters: its PID, then whether it starts from
+#: the measured current (1) or from the feedforward (0). Its state is one
+#: :data:`~nseca.control.pid.PID_STATE`.
+POSITION_PARAMS = Layout("PositionParams", [("pid", PID_PARAMS), "start_from_measured"])
+#: Its per-tick table: θ_ref [rad], current feedforward i_ff [A].
+POSITION_TABLE = Layout("PositionTable", ["theta_ref", "i_ff"])
+#: Its outputs: the command, then θ_ref.
+POSITION_OUTPUT = output_layout("PositionOutput", ["theta_ref"])
+PM = POSITION_PARAMS.index
+PT = POSITION_TABLE.index
+PO = POSITION_OUTPUT.index
 
 
 @nb.njit(**_JIT)
 def position_loop_step(s, s0, p, p0, theta_ref, theta, i_ff):
     """Current command [A] of the position loop: i = −PID(θ_ref, θ) + i_ff, clamped by
-    the PID's limits (state slice s[s0:s0+PID_NSTATE], params p[p0:p0+PID_NPARAM])."""
+    the PID's limits (a :data:`~nseca.control.pid.PID_STATE` slice at s[s0:], a
+    :data:`~nseca.control.pid.PID_PARAMS` slice at p[p0:])."""
     return -pid_update(s, s0, p, p0, theta_ref, theta, -i_ff)
 
 
@@ -54,19 +68,21 @@ def position_loop_reset(s, s0, p, p0, theta_ref, theta, i0):
 @nb.njit(**_JIT)
 def _kernel(t, k, meas, state, params, table, out):
     row = table_row(table, k)
-    theta_ref = table[row, 0]
-    i_ff = table[row, 1] if table.shape[1] > 1 else 0.0
-    out[OUT_CURRENT] = position_loop_step(state, 0, params, 0, theta_ref, meas[MEAS_ANGLE], i_ff)
-    out[OUT_ENABLED] = 1.0
-    out[2] = theta_ref
+    theta_ref = table[row, PT.theta_ref]
+    i_ff = table[row, PT.i_ff] if table.shape[1] > PT.i_ff else 0.0
+    out[CMD.current] = position_loop_step(state, 0, params, PM.pid, theta_ref,
+                                          meas[M.motor_angle], i_ff)
+    out[CMD.enabled] = 1.0
+    out[PO.theta_ref] = theta_ref
 
 
 @nb.njit(**_JIT)
 def _reset(t, k, meas, state, params, table):
     row = table_row(table, k)
-    i_ff = table[row, 1] if table.shape[1] > 1 else 0.0
-    i0 = meas[3] if params[PID_NPARAM] > 0.5 else i_ff
-    position_loop_reset(state, 0, params, 0, table[row, 0], meas[MEAS_ANGLE], i0)
+    i_ff = table[row, PT.i_ff] if table.shape[1] > PT.i_ff else 0.0
+    i0 = meas[M.motor_current] if params[PM.start_from_measured] > 0.5 else i_ff
+    position_loop_reset(state, 0, params, PM.pid, table[row, PT.theta_ref],
+                        meas[M.motor_angle], i0)
 
 
 def gains_for_bandwidth(inertia: float, torque_constant: float, bandwidth: float, *,
@@ -115,7 +131,9 @@ class MotorPositionController(CompiledController):
                                  owner="MotorPositionController")
         pp = pid_params(kp, ki, kd, dt=dt, output_limits=(-current_limit, current_limit),
                         owner="MotorPositionController", **pid_options)
-        params = np.concatenate([pp, [1.0 if start_from_measured_current else 0.0]])
+        params = POSITION_PARAMS.pack({"pid": pp,
+                                       "start_from_measured": start_from_measured_current},
+                                      owner="MotorPositionController")
         ref = np.atleast_1d(np.asarray(reference, dtype=float))
         ff = np.atleast_1d(np.asarray(feedforward, dtype=float))
         n = max(ref.size, ff.size)
@@ -123,11 +141,11 @@ class MotorPositionController(CompiledController):
             raise ParameterError("feedforward", f"{ff.size} values",
                                  f"a constant or one value per tick like reference "
                                  f"({ref.size} values)", owner="MotorPositionController")
-        table = np.zeros((n, 2))
-        table[:, 0] = ref if ref.size == n else ref[0]
-        table[:, 1] = ff if ff.size == n else ff[0]
+        table = np.zeros((n, POSITION_TABLE.size))
+        table[:, PT.theta_ref] = ref if ref.size == n else ref[0]
+        table[:, PT.i_ff] = ff if ff.size == n else ff[0]
         if not np.all(np.isfinite(table)):
             raise ParameterError("reference", "non-finite values", "finite angles in rad",
                                  owner="MotorPositionController")
-        super().__init__(_kernel, _reset, params, PID_NSTATE, dt, table,
-                         output_names=("theta_ref",))
+        super().__init__(_kernel, _reset, params, PID_STATE, dt, table,
+                         output_names=POSITION_OUTPUT)

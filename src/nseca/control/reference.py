@@ -25,13 +25,22 @@ import math
 
 import numpy as np
 
+from nseca.control.force import FORCE_TABLE
 from nseca.control.kernels import braking_curve_limiter, play_operator
 from nseca.control.model import ControllerModel
 from nseca.control.rates import SampledTable, check_period
 from nseca.errors import ParameterError
+from nseca.motor_kernels import TANH, motor_friction
 
-#: Speed regularization of the nominal motor friction in the current feedforward [rad/s].
+#: Speed regularization ω_ε of the nominal motor friction in the current feedforward
+#: [rad/s] (this module's and the virtual muscle's online feedforward).
 FRICTION_SPEED = 5.0
+#: The smooth sign of the feedforward's motor friction (:mod:`nseca.motor_kernels`). The
+#: feedforward's model of the motor differs from the plant's (and the end observer's):
+#: tanh with ω_ε = :data:`FRICTION_SPEED` instead of z/√(1 + z²) with the profile's
+#: ``motor.friction_speed`` (7 rad/s) — kept as it was, so the numbers do not change.
+FEEDFORWARD_SIGN = TANH
+T = FORCE_TABLE.index
 
 
 def isometric_length_reference(n_ticks: int, position: float = 0.0) -> np.ndarray:
@@ -92,10 +101,11 @@ def shape_reference(model: ControllerModel, force: np.ndarray, dt: float, *,
 
 def build_table(model: ControllerModel, force: np.ndarray, dl_mt_ref: np.ndarray, dt: float,
                 *, feedforward: bool) -> SampledTable:
-    """The force controller's table (n, 4): F_ref, Δl_mt,ref, Δl_ff, i_ff (module
-    docstring). ``force`` and ``dl_mt_ref`` per tick of period ``dt`` [s]; the table
-    declares that period (:class:`~nseca.control.rates.SampledTable`), so a controller or
-    a plant ticking at another period refuses it (:func:`nseca.control.rates.check_rates`).
+    """The force controller's table (n, :data:`~nseca.control.force.FORCE_TABLE`): F_ref,
+    Δl_mt,ref, Δl_ff, i_ff (module docstring). ``force`` and ``dl_mt_ref`` per tick of
+    period ``dt`` [s]; the table declares that period
+    (:class:`~nseca.control.rates.SampledTable`), so a controller or a plant ticking at
+    another period refuses it (:func:`nseca.control.rates.check_rates`).
     """
     dt = check_period("dt", dt, "build_table")
     f = np.asarray(force, dtype=float)
@@ -105,9 +115,9 @@ def build_table(model: ControllerModel, force: np.ndarray, dl_mt_ref: np.ndarray
     if np.any(~np.isfinite(f)) or np.any(f < 0):
         raise ParameterError("force", "negative or non-finite values",
                              "finite tensions ≥ 0 N (a cable cannot push)")
-    table = np.zeros((f.size, 4))
-    table[:, 0] = f
-    table[:, 1] = x
+    table = np.zeros((f.size, FORCE_TABLE.size))
+    table[:, T.force_ref] = f
+    table[:, T.dl_mt_ref] = x
     if not feedforward:
         return SampledTable(table, dt)
     lo = np.clip(model.load_spring_side(f), 0.0, model.max_spring_tension)
@@ -121,10 +131,11 @@ def build_table(model: ControllerModel, force: np.ndarray, dl_mt_ref: np.ndarray
     else:
         om = np.zeros_like(theta)
         al = np.zeros_like(theta)
-    s = np.tanh(om / FRICTION_SPEED)
     tau_load = f * model.wheel_radius / model.gear_ratio
-    tau_fric = model.motor_viscous * om + model.motor_coulomb * s
-    tau_gear = (1.0 / model.gear_efficiency - 1.0) * tau_load * s
-    table[:, 2] = dl_ff
-    table[:, 3] = (tau_load - tau_fric - tau_gear - model.inertia * al) / model.torque_constant
+    # the compiled friction law's own source, run by NumPy on the arrays
+    tau_fric, tau_gear, _s = motor_friction.py_func(
+        om, om / FRICTION_SPEED, tau_load, model.motor_viscous, model.motor_coulomb,
+        1.0 / model.gear_efficiency - 1.0, FEEDFORWARD_SIGN)
+    table[:, T.dl_ff] = dl_ff
+    table[:, T.i_ff] = (tau_load - tau_fric - tau_gear - model.inertia * al) / model.torque_constant
     return SampledTable(table, dt)

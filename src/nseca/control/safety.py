@@ -26,6 +26,7 @@ import numba as nb
 import numpy as np
 
 from nseca.errors import ParameterError
+from nseca.layout import Layout
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
@@ -64,15 +65,25 @@ FAULTS: dict[int, tuple[str, str, str]] = {
     OVER_SPEED: ("over_speed", "hold", "motor speed above the limit"),
 }
 
-# parameter slice layout -------------------------------------------------------------
-SP_ON, SP_FMAX, SP_IMAX, SP_ILIM, SP_THMIN, SP_THMAX, SP_WMAX = 0, 1, 2, 3, 4, 5, 6
-SP_SLACK_F, SP_SLACK_T, SP_STUCK_DTH, SP_SAT_T, SP_SAT_W, SP_S_LO, SP_S_HI = 7, 8, 9, 10, 11, 12, 13
-SP_CUR_RANGE, SP_DT = 14, 15
-SAFETY_NPARAM = 16
-# state slice layout
-SS_FAULT, SS_THHOLD, SS_SLACK, SS_SAT, SS_SLAST, SS_THANCHOR, SS_TFAULT, SS_WF, SS_THPREV = (
-    0, 1, 2, 3, 4, 5, 6, 7, 8)
-SAFETY_NSTATE = 9
+#: The supervisor's parameter slice (:meth:`SafetyLimits.params`): on (1/0), tension limit
+#: [N], current limit [A], the driver's limit [A], motor-angle travel [rad], speed limit
+#: [rad/s], slack tension [N] and time [s], stuck-sensor motor travel [rad], saturation
+#: time [s] and stall speed [rad/s], valid spring readings [m], current-sensor range [A],
+#: control period [s].
+SAFETY_PARAMS = Layout("SafetyParams", [
+    "enabled", "max_tension", "max_current", "current_limit", "theta_min", "theta_max",
+    "max_speed", "slack_tension", "slack_time", "stuck_angle", "saturation_time",
+    "stall_speed", "spring_lo", "spring_hi", "current_range", "dt"])
+#: The supervisor's state slice: the latched fault code, the angle held in the hold state
+#: [rad], the slack and saturation timers [s], the last spring reading [m] and the motor
+#: angle when it last changed [rad], the fault's time [s], the filtered motor speed
+#: [rad/s], the previous motor angle [rad].
+SAFETY_STATE = Layout("SafetyState", [
+    "fault", "theta_hold", "slack_timer", "saturation_timer", "spring_last", "theta_anchor",
+    "t_fault", "speed", "theta_prev"])
+SP = SAFETY_PARAMS.index
+SS = SAFETY_STATE.index
+_NSS = SAFETY_STATE.size
 
 
 @dataclass(frozen=True)
@@ -155,24 +166,18 @@ class SafetyLimits:
 
     def params(self, dt: float, gear_ratio: float, wheel_radius: float,
                current_limit: float) -> np.ndarray:
-        """The supervisor's parameter slice (SP_* layout)."""
-        p = np.zeros(SAFETY_NPARAM)
-        p[SP_ON] = 1.0 if self.enabled else 0.0
-        p[SP_FMAX] = self.max_tension
-        p[SP_IMAX] = self.max_current
-        p[SP_ILIM] = current_limit
-        p[SP_THMIN] = self.cable_travel[0] * gear_ratio / wheel_radius
-        p[SP_THMAX] = self.cable_travel[1] * gear_ratio / wheel_radius
-        p[SP_WMAX] = self.max_speed
-        p[SP_SLACK_F] = self.slack_tension
-        p[SP_SLACK_T] = self.slack_time
-        p[SP_STUCK_DTH] = self.stuck_travel * gear_ratio / wheel_radius
-        p[SP_SAT_T] = self.saturation_time
-        p[SP_SAT_W] = self.stall_speed
-        p[SP_S_LO], p[SP_S_HI] = self.spring_reading
-        p[SP_CUR_RANGE] = self.current_range
-        p[SP_DT] = dt
-        return p
+        """The supervisor's parameter slice (:data:`SAFETY_PARAMS`)."""
+        return SAFETY_PARAMS.pack({
+            "enabled": self.enabled, "max_tension": self.max_tension,
+            "max_current": self.max_current, "current_limit": current_limit,
+            "theta_min": self.cable_travel[0] * gear_ratio / wheel_radius,
+            "theta_max": self.cable_travel[1] * gear_ratio / wheel_radius,
+            "max_speed": self.max_speed, "slack_tension": self.slack_tension,
+            "slack_time": self.slack_time,
+            "stuck_angle": self.stuck_travel * gear_ratio / wheel_radius,
+            "saturation_time": self.saturation_time, "stall_speed": self.stall_speed,
+            "spring_lo": self.spring_reading[0], "spring_hi": self.spring_reading[1],
+            "current_range": self.current_range, "dt": dt}, owner="SafetyLimits")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -200,12 +205,12 @@ def is_release(code):
 @nb.njit(**_JIT)
 def safety_reset(s, s0, spring, theta):
     """Clear the supervisor's state at the first sample."""
-    for q in range(SAFETY_NSTATE):
+    for q in range(_NSS):
         s[s0 + q] = 0.0
-    s[s0 + SS_SLAST] = spring
-    s[s0 + SS_THANCHOR] = theta
-    s[s0 + SS_THPREV] = theta
-    s[s0 + SS_THHOLD] = theta
+    s[s0 + SS.spring_last] = spring
+    s[s0 + SS.theta_anchor] = theta
+    s[s0 + SS.theta_prev] = theta
+    s[s0 + SS.theta_hold] = theta
 
 
 @nb.njit(**_JIT)
@@ -219,53 +224,55 @@ def supervise(s, s0, p, p0, t, spring, theta, current, tension_est, tension_read
     assumption about a taut cable); ``force_ref`` the commanded tension [N];
     ``i_cmd_prev`` the current commanded in the previous tick [A].
     """
-    code = int(s[s0 + SS_FAULT])
+    code = int(s[s0 + SS.fault])
     if code != 0:
         return code
-    dt = p[p0 + SP_DT]
+    dt = p[p0 + SP.dt]
     # sensor validity (always checked: a NaN must never reach the loops)
     if theta != theta:
         code = ENCODER_INVALID
-    elif spring != spring or spring <= p[p0 + SP_S_LO] or spring >= p[p0 + SP_S_HI]:
+    elif spring != spring or spring <= p[p0 + SP.spring_lo] or spring >= p[p0 + SP.spring_hi]:
         code = SPRING_SENSOR_RANGE
-    elif current != current or abs(current) >= p[p0 + SP_CUR_RANGE]:
+    elif current != current or abs(current) >= p[p0 + SP.current_range]:
         code = CURRENT_SENSOR_RANGE
-    elif p[p0 + SP_ON] > 0.5:
+    elif p[p0 + SP.enabled] > 0.5:
         # speed estimate (filtered encoder difference)
-        w = (theta - s[s0 + SS_THPREV]) / dt
-        s[s0 + SS_WF] += 0.2 * (w - s[s0 + SS_WF])
+        w = (theta - s[s0 + SS.theta_prev]) / dt
+        s[s0 + SS.speed] += 0.2 * (w - s[s0 + SS.speed])
         # stuck displacement sensor: bit-identical reading while the cable moved
-        if spring != s[s0 + SS_SLAST]:
-            s[s0 + SS_SLAST] = spring
-            s[s0 + SS_THANCHOR] = theta
-        elif abs(theta - s[s0 + SS_THANCHOR]) > p[p0 + SP_STUCK_DTH]:
+        if spring != s[s0 + SS.spring_last]:
+            s[s0 + SS.spring_last] = spring
+            s[s0 + SS.theta_anchor] = theta
+        elif abs(theta - s[s0 + SS.theta_anchor]) > p[p0 + SP.stuck_angle]:
             code = SPRING_SENSOR_STUCK
         if code == 0:
-            if tension_est > p[p0 + SP_FMAX]:
+            if tension_est > p[p0 + SP.max_tension]:
                 code = OVER_TENSION
-            elif abs(current) > p[p0 + SP_IMAX]:
+            elif abs(current) > p[p0 + SP.max_current]:
                 code = OVER_CURRENT
         if code == 0:
-            if abs(i_cmd_prev) >= 0.999 * p[p0 + SP_ILIM] and abs(s[s0 + SS_WF]) < p[p0 + SP_SAT_W]:
-                s[s0 + SS_SAT] += dt
+            if abs(i_cmd_prev) >= 0.999 * p[p0 + SP.current_limit] \
+                    and abs(s[s0 + SS.speed]) < p[p0 + SP.stall_speed]:
+                s[s0 + SS.saturation_timer] += dt
             else:
-                s[s0 + SS_SAT] = 0.0
-            if s[s0 + SS_SAT] >= p[p0 + SP_SAT_T]:
+                s[s0 + SS.saturation_timer] = 0.0
+            if s[s0 + SS.saturation_timer] >= p[p0 + SP.saturation_time]:
                 code = DRIVER_SATURATION
         if code == 0:
-            if tension_reading < p[p0 + SP_SLACK_F] and force_ref >= 2.0 * p[p0 + SP_SLACK_F]:
-                s[s0 + SS_SLACK] += dt
+            if tension_reading < p[p0 + SP.slack_tension] \
+                    and force_ref >= 2.0 * p[p0 + SP.slack_tension]:
+                s[s0 + SS.slack_timer] += dt
             else:
-                s[s0 + SS_SLACK] = 0.0
-            if s[s0 + SS_SLACK] >= p[p0 + SP_SLACK_T]:
+                s[s0 + SS.slack_timer] = 0.0
+            if s[s0 + SS.slack_timer] >= p[p0 + SP.slack_time]:
                 code = CABLE_SLACK
-            elif theta < p[p0 + SP_THMIN] or theta > p[p0 + SP_THMAX]:
+            elif theta < p[p0 + SP.theta_min] or theta > p[p0 + SP.theta_max]:
                 code = TRAVEL_LIMIT
-            elif abs(s[s0 + SS_WF]) > p[p0 + SP_WMAX]:
+            elif abs(s[s0 + SS.speed]) > p[p0 + SP.max_speed]:
                 code = OVER_SPEED
-    s[s0 + SS_THPREV] = theta
+    s[s0 + SS.theta_prev] = theta
     if code != 0:
-        s[s0 + SS_FAULT] = code
-        s[s0 + SS_TFAULT] = t
-        s[s0 + SS_THHOLD] = theta if theta == theta else 0.0
+        s[s0 + SS.fault] = code
+        s[s0 + SS.t_fault] = t
+        s[s0 + SS.theta_hold] = theta if theta == theta else 0.0
     return code

@@ -54,31 +54,60 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from nseca.control.force import OUTPUT_NAMES as FORCE_OUTPUTS
-from nseca.control.force import S_SLIDE, S_TEST, ForceController, ForceGains
+from nseca.control.force import FORCE_OUTPUT, FORCE_STATE, FORCE_TABLE, ForceController, ForceGains
 from nseca.control.model import ControllerModel
-from nseca.control.reference import FRICTION_SPEED
+from nseca.control.reference import FEEDFORWARD_SIGN, FRICTION_SPEED
 from nseca.control.safety import SafetyLimits
 from nseca.emulation.end_observer import (
-    O_NOUT,
-    O_NSTATE,
+    OBSERVER_OUTPUT,
+    OBSERVER_STATE,
     EndObserverSettings,
     end_observer_update,
 )
-from nseca.emulation.estimator import E_NOUT, E_NSTATE, EstimatorSettings, estimator_update
-from nseca.emulation.hill import VirtualMuscle, hill_total
+from nseca.emulation.estimator import (
+    ESTIMATOR_OUTPUT,
+    ESTIMATOR_STATE,
+    EstimatorSettings,
+    estimator_update,
+)
+from nseca.emulation.hill import HILL_FORCES, VirtualMuscle, hill_total
 from nseca.errors import ParameterError
-from nseca.interface import MotorCommand, SensorSample
+from nseca.interface import COMMAND, MotorCommand, SensorSample
+from nseca.layout import Layout
+from nseca.motor_kernels import motor_friction
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 #: Grid points of the online feedforward tables.
 FF_POINTS = 2049
-# feedforward header layout
-F_ON, F_KC, F_RN, F_KT, F_VISC, F_COUL, F_ETA, F_J, F_FMAX, F_FCMAX, F_WEPS = range(11)
-F_NHEAD = 11
-#: diagnostics added to the force controller's
-EXTRA_OUTPUTS = ("length_est", "velocity_est", "activation", "hill_active", "hill_passive")
+#: The online feedforward's constants: on (1/0), the model's k_c [N/m], r/k_gear [m/rad],
+#: k_t [N·m/A], viscous [N·m·s/rad] and Coulomb [N·m] friction, reducer loss 1/η − 1,
+#: J [kg·m²], the tables' largest end and spring-side tensions [N], the friction's ω_ε
+#: [rad/s] and smooth sign (:data:`nseca.control.reference.FEEDFORWARD_SIGN`).
+FEEDFORWARD = Layout("VirtualMuscleFeedforward", [
+    "on", "cable_stiffness", "rn", "torque_constant", "viscous", "coulomb", "gear_loss",
+    "inertia", "f_max", "fc_max", "friction_speed", "friction_sign"])
+#: The controller's own state: the previous tick's Hill force [N] and the spring-side
+#: tension of the play operator [N].
+VM_STATE = Layout("VirtualMuscleState", ["force_prev", "fc_play"])
+#: Diagnostics added to the force controller's.
+VM_DIAGNOSTICS = Layout("VirtualMuscleDiagnostics", [
+    "length_est", "velocity_est", "activation", "hill_active", "hill_passive"])
+#: The whole output: the force controller's (command and diagnostics), then these.
+VM_OUTPUT = Layout("VirtualMuscleOutput", [FORCE_OUTPUT, VM_DIAGNOSTICS])
+EXTRA_OUTPUTS = VM_DIAGNOSTICS.fields
+FF = FEEDFORWARD.index
+VS = VM_STATE.index
+VD = VM_DIAGNOSTICS.index
+FS = FORCE_STATE.index
+T = FORCE_TABLE.index
+EO = ESTIMATOR_OUTPUT.index
+OO = OBSERVER_OUTPUT.index
+HF = HILL_FORCES.index
+_NEO = ESTIMATOR_OUTPUT.size
+_NHF = HILL_FORCES.size
+#: The force controller's online table has one row, rewritten every tick.
+_ROW = 0
 
 
 @nb.njit(**_JIT)
@@ -98,50 +127,51 @@ def _interp_grid(grid, xmax, x):
 def vm_update(es, ep, hc, fh, lo, hi, dl, vm, meas_defl, meas_theta, f_est, x_known, a,
               init, row, diag, v_known=math.nan):
     """One tick of steps 1–3 (module docstring): writes the force controller's table
-    ``row`` (F_ref, Δl_mt,ref, Δl_ff, i_ff) and ``diag`` (length, velocity, activation,
-    F_CE, F_PE). ``vm`` = (previous F, spring-side play state F_c)."""
-    eo = np.zeros(E_NOUT)
+    ``row`` (:data:`~nseca.control.force.FORCE_TABLE`) and ``diag``
+    (:data:`VM_DIAGNOSTICS`). ``vm``: :data:`VM_STATE`, ``fh``: :data:`FEEDFORWARD`."""
+    eo = np.zeros(_NEO)
     estimator_update(es, ep, meas_defl, meas_theta, f_est, x_known, init, eo)
-    x, v, acc, w = eo[0], eo[1], eo[2], eo[3]
+    x, v, acc, w = eo[EO.length], eo[EO.velocity], eo[EO.acceleration], eo[EO.motor_speed]
     if v_known == v_known:
         v = v_known
-    h = np.zeros(3)
+    h = np.zeros(_NHF)
     hill_total(hc, x, v, a, h)
-    f = h[2]
+    f = h[HF.total]
     if f < 0.0:
         f = 0.0
     known = x_known == x_known
-    row[0] = f
+    row[T.force_ref] = f
     # Eq. 18's total displacement: with a known end its position; from the sensors the
     # length without the cable stretch (the stretch then stays out of Δl_ff too), so the
     # observer's stuck-pulley prediction sees no motion it cannot measure
-    row[1] = eo[5]
-    row[2] = 0.0
-    row[3] = 0.0
-    if fh[F_ON] > 0.5:
-        flo = _interp_grid(lo, fh[F_FMAX], f)
-        fhi = _interp_grid(hi, fh[F_FMAX], f)
-        fc = vm[1] if init == 0 else f
+    row[T.dl_mt_ref] = eo[EO.length_filtered]
+    row[T.dl_ff] = 0.0
+    row[T.i_ff] = 0.0
+    if fh[FF.on] > 0.5:
+        flo = _interp_grid(lo, fh[FF.f_max], f)
+        fhi = _interp_grid(hi, fh[FF.f_max], f)
+        fc = vm[VS.fc_play] if init == 0 else f
         if fc < flo:
             fc = flo
         if fc > fhi:
             fc = fhi
-        vm[1] = fc
-        row[2] = _interp_grid(dl, fh[F_FCMAX], fc)
+        vm[VS.fc_play] = fc
+        row[T.dl_ff] = _interp_grid(dl, fh[FF.fc_max], fc)
         if known:
-            row[2] += f / fh[F_KC]
-        s = math.tanh(w / fh[F_WEPS])
-        tau_load = f * fh[F_RN]
-        tau_fric = fh[F_VISC] * w + fh[F_COUL] * s
-        tau_gear = (1.0 / fh[F_ETA] - 1.0) * tau_load * s
-        alpha = acc / fh[F_RN]
-        row[3] = (tau_load - tau_fric - tau_gear - fh[F_J] * alpha) / fh[F_KT]
-    vm[0] = f
-    diag[0] = x
-    diag[1] = v
-    diag[2] = a
-    diag[3] = h[0]
-    diag[4] = h[1]
+            row[T.dl_ff] += f / fh[FF.cable_stiffness]
+        tau_load = f * fh[FF.rn]
+        tau_fric, tau_gear, _s = motor_friction(w, w / fh[FF.friction_speed], tau_load,
+                                                fh[FF.viscous], fh[FF.coulomb],
+                                                fh[FF.gear_loss], fh[FF.friction_sign])
+        alpha = acc / fh[FF.rn]
+        row[T.i_ff] = (tau_load - tau_fric - tau_gear - fh[FF.inertia] * alpha) \
+            / fh[FF.torque_constant]
+    vm[VS.force_prev] = f
+    diag[VD.length_est] = x
+    diag[VD.velocity_est] = v
+    diag[VD.activation] = a
+    diag[VD.hill_active] = h[HF.active]
+    diag[VD.hill_passive] = h[HF.passive]
 
 
 def _activation_series(activation: Any, owner: str) -> np.ndarray:
@@ -224,38 +254,34 @@ class VirtualMuscleController:
         self.dt = float(dt)
         if end_observer is not None and end_position is None and gains.fusion_time == 0.0:
             gains = gains.replace(fusion_time=end_observer.fusion_time)
-        self.force = ForceController(model, np.zeros((1, 4)), gains, dt=dt, observer=observer,
-                                     safety=safety, name=name)
+        self.force = ForceController(model, np.zeros((1, FORCE_TABLE.size)), gains, dt=dt,
+                                     observer=observer, safety=safety, name=name)
         self.model = model
         self._ep = self.estimator.params(model, self.dt)
         self._hc = np.ascontiguousarray(muscle.kernel_constants(), dtype=float)
         self._setup_feedforward(model)
-        self._es = np.zeros(E_NSTATE)
-        self._vm = np.zeros(2)
-        self._diag = np.zeros(len(EXTRA_OUTPUTS))
-        self.diagnostic_names = tuple(FORCE_OUTPUTS) + EXTRA_OUTPUTS
+        self._es = ESTIMATOR_STATE.zeros()
+        self._vm = VM_STATE.zeros()
+        self._diag = VM_DIAGNOSTICS.zeros()
+        self.diagnostic_names = VM_OUTPUT.fields[COMMAND.size:]
         self._n = self.activation.size
         self.end_observer = end_observer if end_position is None else None
         if self.end_observer is not None:
             self._op = self.end_observer.params(model, self.dt)
-            self._os = np.zeros(O_NSTATE)
-            self._oo = np.zeros(O_NOUT)
+            self._os = OBSERVER_STATE.zeros()
+            self._oo = OBSERVER_OUTPUT.zeros()
 
     def _setup_feedforward(self, model: ControllerModel) -> None:
-        fh = np.zeros(F_NHEAD)
-        fh[F_ON] = 1.0 if self.feedforward else 0.0
-        fh[F_KC] = model.cable_stiffness
-        fh[F_RN] = model.wheel_radius / model.gear_ratio
-        fh[F_KT] = model.torque_constant
-        fh[F_VISC] = model.motor_viscous
-        fh[F_COUL] = model.motor_coulomb
-        fh[F_ETA] = model.gear_efficiency
-        fh[F_J] = model.inertia
-        fh[F_WEPS] = FRICTION_SPEED
         fcmax = model.max_spring_tension
         fmax = 1.5 * fcmax
-        fh[F_FMAX] = fmax
-        fh[F_FCMAX] = fcmax
+        fh = FEEDFORWARD.pack({
+            "on": self.feedforward, "cable_stiffness": model.cable_stiffness,
+            "rn": model.wheel_radius / model.gear_ratio,
+            "torque_constant": model.torque_constant, "viscous": model.motor_viscous,
+            "coulomb": model.motor_coulomb, "gear_loss": 1.0 / model.gear_efficiency - 1.0,
+            "inertia": model.inertia, "f_max": fmax, "fc_max": fcmax,
+            "friction_speed": FRICTION_SPEED, "friction_sign": FEEDFORWARD_SIGN},
+            owner="VirtualMuscleController")
         fg = np.linspace(0.0, fmax, FF_POINTS)
         self._lo = np.ascontiguousarray(
             np.clip(model.load_spring_side(fg), 0.0, fcmax), dtype=float)
@@ -281,14 +307,14 @@ class VirtualMuscleController:
             i = sample.motor_current
             i = 0.0 if i != i else float(i)
             fs = self.force.state
-            t_obs = math.nan if init else float(fs[S_TEST])
+            t_obs = math.nan if init else float(fs[FS.tension_est])
             end_observer_update(self._os, self._op, float(d), float(th), i,
-                                self._t0, init, self._oo, t_obs, float(fs[S_SLIDE]))
-            x_known, v_known = float(self._oo[0]), float(self._oo[1])
+                                self._t0, init, self._oo, t_obs, float(fs[FS.sliding]))
+            x_known, v_known = float(self._oo[OO.position]), float(self._oo[OO.velocity])
         vm_update(self._es, self._ep, self._hc, self._fh, self._lo, self._hi, self._dl,
                   self._vm, float(d), float(th), self._f_est(init), x_known,
                   self._activation_at(sample.t), init,
-                  self.force.table[0], self._diag, v_known)
+                  self.force.table[_ROW], self._diag, v_known)
 
     def _known(self, t: float) -> float:
         if self.end_position is None:
@@ -299,7 +325,7 @@ class VirtualMuscleController:
     def _f_est(self, init: int) -> float:
         """The tension the cable stretch of Eq. 18 uses: the force controller's estimate
         of the previous tick (its reference at the first tick)."""
-        return float(self._vm[0])
+        return float(self._vm[VS.force_prev])
 
     def _initial_tension(self, sample: SensorSample) -> float:
         """The end observer's starting tension: Eq. 21 (loading branch) at the first

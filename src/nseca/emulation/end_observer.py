@@ -74,33 +74,43 @@ import numpy as np
 
 from nseca.control.model import ControllerModel
 from nseca.errors import ParameterError
+from nseca.layout import Layout
 from nseca.mechanism import kernels as kn
+from nseca.motor_kernels import ALGEBRAIC, motor_load_torque
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
-# parameter layout
-(O_DT, O_RN, O_KT, O_J, O_TC, O_BV, O_G, O_WEPS, O_KC, O_ALPHA, O_TAU, O_A, O_B, O_C,
- O_QJ, O_R, O_GB, O_NRUN, O_JGATE) = range(19)
-O_NPARAM = 19
-# state layout
-(Q_TH, Q_W, Q_Y1, Q_Y2, Q_M1, Q_M2, Q_X, Q_V, Q_A) = range(9)
-Q_P = 9            # 3×3 covariance, row-major (9 values)
-Q_TD = 18          # current-path tension T_d [N]
-Q_IPREV = 19       # previous current sample [A]
-Q_MPREV = 20       # previous sensor length m [m]
-Q_O1, Q_O2 = 21, 22  # the force observer's estimate through Q [N]
-Q_BP, Q_BN = 23, 24  # current-path bias while the motor pays out / winds in [N]
-Q_RUN = 25           # ticks the pulley has been sliding
-Q_J1, Q_J2 = 26, 27  # the inertia term J·θ̈_m/(1 − (1/η − 1)σ) through Q [N·m]
-O_NSTATE = 28
-#: outputs of :func:`end_observer_update`: x̂_e, v̂_e, â_e, T_d, raw length m
-O_NOUT = 5
-
-
-@nb.njit(**_JIT)
-def _sigma(w, weps):
-    z = w / weps
-    return z / math.sqrt(1.0 + z * z)
+#: The observer's parameters (:meth:`EndObserverSettings.params`): control period [s],
+#: r/k_gear [m/rad], the model's k_t [N·m/A], J [kg·m²], Coulomb τ_c [N·m] and viscous b
+#: [N·m·s/rad] friction, reducer loss 1/η − 1, friction speed ω_ε [rad/s], cable stiffness
+#: k_c [N/m]; the low-pass gain and time constant τ_q [s], the mechanism a, b, c [m], the
+#: jerk density q_j, the measurement variance σ_z² [m²], the bias gain, the sliding ticks
+#: before calibrating, the inertia gate [N].
+OBSERVER_PARAMS = Layout("EndObserverParams", [
+    "dt", "rn", "torque_constant", "inertia", "coulomb", "viscous", "gear_loss",
+    "friction_speed", "cable_stiffness", "alpha", "tau", "a", "b", "c", "jerk_density",
+    "noise_var", "bias_gain", "bias_run", "bias_gate"])
+#: The Kalman filter's 3×3 covariance, row-major.
+COVARIANCE = Layout("Covariance3", ["p00", "p01", "p02", "p10", "p11", "p12", "p20", "p21",
+                                    "p22"])
+#: The observer's state: the previous motor angle [rad] and mean speed [rad/s], the two
+#: low-pass stages of the load torque τ_L [N·m] and of the sensor length m [m], the end's
+#: (x̂_e, v̂_e, â_e), the covariance, the current-path tension T_d [N], the previous current
+#: sample [A] and sensor length [m], the force observer's estimate through Q [N], the
+#: current-path bias while the motor pays out / winds in [N], the ticks the pulley has been
+#: sliding, the inertia term J·θ̈_m/(1 − (1/η − 1)σ) through Q [N·m].
+OBSERVER_STATE = Layout("EndObserverState", [
+    "theta", "speed", "tau1", "tau2", "m1", "m2", "x", "v", "a", ("cov", COVARIANCE),
+    "t_d", "i_prev", "m_prev", "obs1", "obs2", "bias_out", "bias_in", "run", "j1", "j2"])
+#: Outputs of :func:`end_observer_update` (the keys of :func:`observe_series`).
+OBSERVER_OUTPUT = Layout("EndObserverOutput", [
+    "position", "velocity", "acceleration", "current_tension", "raw_length"])
+OP = OBSERVER_PARAMS.index
+Q = OBSERVER_STATE.index
+CV = COVARIANCE.index
+OO = OBSERVER_OUTPUT.index
+_NQ = OBSERVER_STATE.size
+_NOO = OBSERVER_OUTPUT.size
 
 
 @nb.njit(**_JIT)
@@ -109,79 +119,79 @@ def end_observer_update(s, p, defl, theta, current, t_init, init, out, t_obs=mat
     """One tick (module docstring). ``t_init``: the tension to start from at ``init`` = 1
     (the controller's first estimate) [N]; ``t_obs``, ``sliding``: the force controller's
     stick-band estimate [N] and sliding state (±1, 0: stuck) of the previous tick (bias
-    calibration; NaN: none). ``out`` = (x̂_e, v̂_e, â_e, T_d, m)."""
-    m = kn.sensed_mt_length(defl, theta, p[O_RN], p[O_A], p[O_B], p[O_C])
-    dt = p[O_DT]
+    calibration; NaN: none). ``out``: :data:`OBSERVER_OUTPUT` (x̂_e, v̂_e, â_e, T_d, m)."""
+    m = kn.sensed_mt_length(defl, theta, p[OP.rn], p[OP.a], p[OP.b], p[OP.c])
+    dt = p[OP.dt]
     if init == 1:
-        for q in range(O_NSTATE):
+        for q in range(_NQ):
             s[q] = 0.0
-        s[Q_TH] = theta
-        s[Q_Y1] = t_init * p[O_RN]  # filtered load torque τ_L [N·m]
-        s[Q_Y2] = s[Q_Y1]
-        s[Q_M1] = m
-        s[Q_M2] = m
-        s[Q_MPREV] = m
-        s[Q_IPREV] = current
-        s[Q_X] = m + t_init / p[O_KC]
-        s[Q_P + 0] = (1.0 / p[O_KC]) ** 2          # (1 N of tension)²
-        s[Q_P + 4] = 1e-6                          # (1 mm/s)²
-        s[Q_P + 8] = 1e-4                          # (10 mm/s²)²
-        s[Q_TD] = t_init
-        s[Q_O1] = t_init
-        s[Q_O2] = t_init
-        out[0] = s[Q_X]
-        out[1] = 0.0
-        out[2] = 0.0
-        out[3] = t_init
-        out[4] = m
+        s[Q.theta] = theta
+        s[Q.tau1] = t_init * p[OP.rn]  # filtered load torque τ_L [N·m]
+        s[Q.tau2] = s[Q.tau1]
+        s[Q.m1] = m
+        s[Q.m2] = m
+        s[Q.m_prev] = m
+        s[Q.i_prev] = current
+        s[Q.x] = m + t_init / p[OP.cable_stiffness]
+        s[Q.cov + CV.p00] = (1.0 / p[OP.cable_stiffness]) ** 2  # (1 N of tension)²
+        s[Q.cov + CV.p11] = 1e-6                                # (1 mm/s)²
+        s[Q.cov + CV.p22] = 1e-4                                # (10 mm/s²)²
+        s[Q.t_d] = t_init
+        s[Q.obs1] = t_init
+        s[Q.obs2] = t_init
+        out[OO.position] = s[Q.x]
+        out[OO.velocity] = 0.0
+        out[OO.acceleration] = 0.0
+        out[OO.current_tension] = t_init
+        out[OO.raw_length] = m
         return
     # 1. disturbance observer at tick k−1 (the acceleration (w_k − w_{k−1})/dt is
     #    centred there, with the mean speed (w_k + w_{k−1})/2, that tick's current and m)
-    w = (theta - s[Q_TH]) / dt
-    acc = (w - s[Q_W]) / dt
-    wc = 0.5 * (w + s[Q_W])
-    s[Q_TH] = theta
-    s[Q_W] = w
-    sg = _sigma(wc, p[O_WEPS])
-    den = 1.0 - p[O_G] * sg
-    tja = p[O_J] * acc / den
-    tau_l = (p[O_KT] * s[Q_IPREV] + p[O_BV] * wc + p[O_TC] * sg) / den + tja
+    w = (theta - s[Q.theta]) / dt
+    acc = (w - s[Q.speed]) / dt
+    wc = 0.5 * (w + s[Q.speed])
+    s[Q.theta] = theta
+    s[Q.speed] = w
+    tau_l, tja, sg = motor_load_torque(wc, wc / p[OP.friction_speed],
+                                       p[OP.torque_constant] * s[Q.i_prev],
+                                       p[OP.inertia] * acc, p[OP.viscous], p[OP.coulomb],
+                                       p[OP.gear_loss], ALGEBRAIC)
     # the calibrated bias of the motor model, per direction of motion (step 3)
     wp = 0.5 * (1.0 + sg)
-    tau_l -= (wp * s[Q_BP] + (1.0 - wp) * s[Q_BN]) * p[O_RN]
-    s[Q_IPREV] = current
-    al = p[O_ALPHA]
-    s[Q_Y1] += al * (tau_l - s[Q_Y1])
-    s[Q_Y2] += al * (s[Q_Y1] - s[Q_Y2])
-    s[Q_M1] += al * (s[Q_MPREV] - s[Q_M1])
-    s[Q_M2] += al * (s[Q_M1] - s[Q_M2])
-    s[Q_J1] += al * (tja - s[Q_J1])
-    s[Q_J2] += al * (s[Q_J1] - s[Q_J2])
-    s[Q_MPREV] = m
-    t_d = s[Q_Y2] / p[O_RN]
+    tau_l -= (wp * s[Q.bias_out] + (1.0 - wp) * s[Q.bias_in]) * p[OP.rn]
+    s[Q.i_prev] = current
+    al = p[OP.alpha]
+    s[Q.tau1] += al * (tau_l - s[Q.tau1])
+    s[Q.tau2] += al * (s[Q.tau1] - s[Q.tau2])
+    s[Q.m1] += al * (s[Q.m_prev] - s[Q.m1])
+    s[Q.m2] += al * (s[Q.m1] - s[Q.m2])
+    s[Q.j1] += al * (tja - s[Q.j1])
+    s[Q.j2] += al * (s[Q.j1] - s[Q.j2])
+    s[Q.m_prev] = m
+    t_d = s[Q.tau2] / p[OP.rn]
     # 3. bias calibration: while the pulley slides the force observer's tension is the
     #    identified band edge, independent of the current; after 3τ_q of sliding (Q's
     #    window inside the slide) the residual T_d − Q[T̂_obs] is integrated into the
     #    bias of the current direction of motion
     if t_obs == t_obs:
-        s[Q_O1] += al * (t_obs - s[Q_O1])
-        s[Q_O2] += al * (s[Q_O1] - s[Q_O2])
+        s[Q.obs1] += al * (t_obs - s[Q.obs1])
+        s[Q.obs2] += al * (s[Q.obs1] - s[Q.obs2])
         if sliding != 0.0:
-            s[Q_RUN] += 1.0
+            s[Q.run] += 1.0
         else:
-            s[Q_RUN] = 0.0
-        if p[O_GB] > 0.0 and s[Q_RUN] >= p[O_NRUN] and \
-                abs(s[Q_J2]) / p[O_RN] <= p[O_JGATE]:
-            r = t_d - s[Q_O2]
-            s[Q_BP] += p[O_GB] * wp * r
-            s[Q_BN] += p[O_GB] * (1.0 - wp) * r
-    z = t_d / p[O_KC] + s[Q_M2]
+            s[Q.run] = 0.0
+        if p[OP.bias_gain] > 0.0 and s[Q.run] >= p[OP.bias_run] and \
+                abs(s[Q.j2]) / p[OP.rn] <= p[OP.bias_gate]:
+            r = t_d - s[Q.obs2]
+            s[Q.bias_out] += p[OP.bias_gain] * wp * r
+            s[Q.bias_in] += p[OP.bias_gain] * (1.0 - wp) * r
+    z = t_d / p[OP.cable_stiffness] + s[Q.m2]
     # 2. Kalman filter: predict (constant acceleration, white jerk of density q_j) ...
-    x = s[Q_X] + dt * s[Q_V] + 0.5 * dt * dt * s[Q_A]
-    v = s[Q_V] + dt * s[Q_A]
-    a = s[Q_A]
-    p00, p01, p02 = s[Q_P + 0], s[Q_P + 1], s[Q_P + 2]
-    p11, p12, p22 = s[Q_P + 4], s[Q_P + 5], s[Q_P + 8]
+    x = s[Q.x] + dt * s[Q.v] + 0.5 * dt * dt * s[Q.a]
+    v = s[Q.v] + dt * s[Q.a]
+    a = s[Q.a]
+    p00, p01, p02 = s[Q.cov + CV.p00], s[Q.cov + CV.p01], s[Q.cov + CV.p02]
+    p11, p12, p22 = s[Q.cov + CV.p11], s[Q.cov + CV.p12], s[Q.cov + CV.p22]
     h2 = 0.5 * dt * dt
     # P ← F P Fᵀ + Q, F = [[1, dt, dt²/2], [0, 1, dt], [0, 0, 1]] (symmetric parts)
     n00 = (p00 + 2 * dt * p01 + 2 * h2 * p02 + dt * dt * p11 + 2 * dt * h2 * p12
@@ -191,7 +201,7 @@ def end_observer_update(s, p, defl, theta, current, t_init, init, out, t_obs=mat
     n11 = p11 + 2 * dt * p12 + dt * dt * p22
     n12 = p12 + dt * p22
     n22 = p22
-    qj = p[O_QJ]
+    qj = p[OP.jerk_density]
     n00 += qj * dt**5 / 20.0
     n01 += qj * dt**4 / 8.0
     n02 += qj * dt**3 / 6.0
@@ -200,32 +210,32 @@ def end_observer_update(s, p, defl, theta, current, t_init, init, out, t_obs=mat
     n22 += qj * dt
     # ... update with the lag-aware row: Q[x](t − dt) ≈ x − (2τ + dt)·ẋ
     #     + (3τ² + 3τ·dt + dt²/2)·ẍ (module docstring)
-    tau = p[O_TAU]
+    tau = p[OP.tau]
     h0 = 1.0
     h1 = -(2.0 * tau + dt)
     hh = 3.0 * tau * tau + 3.0 * tau * dt + 0.5 * dt * dt
     ph0 = n00 * h0 + n01 * h1 + n02 * hh
     ph1 = n01 * h0 + n11 * h1 + n12 * hh
     ph2 = n02 * h0 + n12 * h1 + n22 * hh
-    sv = h0 * ph0 + h1 * ph1 + hh * ph2 + p[O_R]
+    sv = h0 * ph0 + h1 * ph1 + hh * ph2 + p[OP.noise_var]
     innov = z - (h0 * x + h1 * v + hh * a)
     k0, k1, k2 = ph0 / sv, ph1 / sv, ph2 / sv
     x += k0 * innov
     v += k1 * innov
     a += k2 * innov
-    s[Q_P + 0] = n00 - k0 * ph0
-    s[Q_P + 1] = s[Q_P + 3] = n01 - k0 * ph1
-    s[Q_P + 2] = s[Q_P + 6] = n02 - k0 * ph2
-    s[Q_P + 4] = n11 - k1 * ph1
-    s[Q_P + 5] = s[Q_P + 7] = n12 - k1 * ph2
-    s[Q_P + 8] = n22 - k2 * ph2
-    s[Q_X], s[Q_V], s[Q_A] = x, v, a
-    s[Q_TD] = t_d
-    out[0] = x
-    out[1] = v
-    out[2] = a
-    out[3] = t_d
-    out[4] = m
+    s[Q.cov + CV.p00] = n00 - k0 * ph0
+    s[Q.cov + CV.p01] = s[Q.cov + CV.p10] = n01 - k0 * ph1
+    s[Q.cov + CV.p02] = s[Q.cov + CV.p20] = n02 - k0 * ph2
+    s[Q.cov + CV.p11] = n11 - k1 * ph1
+    s[Q.cov + CV.p12] = s[Q.cov + CV.p21] = n12 - k1 * ph2
+    s[Q.cov + CV.p22] = n22 - k2 * ph2
+    s[Q.x], s[Q.v], s[Q.a] = x, v, a
+    s[Q.t_d] = t_d
+    out[OO.position] = x
+    out[OO.velocity] = v
+    out[OO.acceleration] = a
+    out[OO.current_tension] = t_d
+    out[OO.raw_length] = m
 
 
 @dataclass(frozen=True)
@@ -259,25 +269,18 @@ class EndObserverSettings:
     def params(self, model: ControllerModel, dt: float) -> np.ndarray:
         """The kernel's parameter array for ``model`` at control period ``dt`` [s]."""
         m = model.mechanism
-        p = np.zeros(O_NPARAM)
-        p[O_DT] = dt
-        p[O_RN] = model.wheel_radius / model.gear_ratio
-        p[O_KT] = model.torque_constant
-        p[O_J] = model.inertia
-        p[O_TC] = model.motor_coulomb
-        p[O_BV] = model.motor_viscous
-        p[O_G] = 1.0 / model.gear_efficiency - 1.0
-        p[O_WEPS] = model.motor_friction_speed
-        p[O_KC] = model.cable_stiffness
-        p[O_ALPHA] = dt / (self.dob_time + dt)
-        p[O_TAU] = self.dob_time
-        p[O_A], p[O_B], p[O_C] = m.a, m.b, m.c
-        p[O_QJ] = self.jerk_density
-        p[O_R] = self.measurement_noise ** 2
-        p[O_GB] = dt / (self.bias_time + dt) if self.bias_time > 0 else 0.0
-        p[O_NRUN] = math.ceil(3.0 * self.dob_time / dt)
-        p[O_JGATE] = self.bias_gate
-        return p
+        return OBSERVER_PARAMS.pack({
+            "dt": dt, "rn": model.wheel_radius / model.gear_ratio,
+            "torque_constant": model.torque_constant, "inertia": model.inertia,
+            "coulomb": model.motor_coulomb, "viscous": model.motor_viscous,
+            "gear_loss": 1.0 / model.gear_efficiency - 1.0,
+            "friction_speed": model.motor_friction_speed,
+            "cable_stiffness": model.cable_stiffness, "alpha": dt / (self.dob_time + dt),
+            "tau": self.dob_time, "a": m.a, "b": m.b, "c": m.c,
+            "jerk_density": self.jerk_density, "noise_var": self.measurement_noise ** 2,
+            "bias_gain": dt / (self.bias_time + dt) if self.bias_time > 0 else 0.0,
+            "bias_run": math.ceil(3.0 * self.dob_time / dt), "bias_gate": self.bias_gate},
+            owner="EndObserverSettings")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -285,11 +288,11 @@ class EndObserverSettings:
 
 @nb.njit(**_JIT)
 def _series(p, defl, theta, current, t0, out):
-    s = np.zeros(O_NSTATE)
-    o = np.zeros(O_NOUT)
+    s = np.zeros(_NQ)
+    o = np.zeros(_NOO)
     for k in range(defl.shape[0]):
         end_observer_update(s, p, defl[k], theta[k], current[k], t0, 1 if k == 0 else 0, o)
-        for q in range(O_NOUT):
+        for q in range(o.shape[0]):
             out[k, q] = o[q]
 
 
@@ -306,7 +309,6 @@ def observe_series(model: ControllerModel, settings: EndObserverSettings, dt: fl
         raise ParameterError("spring_deflection/motor_angle/motor_current",
                              (d.shape, th.shape, cur.shape), "1-D arrays of equal length",
                              owner="observe_series")
-    out = np.zeros((d.size, O_NOUT))
+    out = np.zeros((d.size, OBSERVER_OUTPUT.size))
     _series(settings.params(model, dt), d, th, cur, float(initial_tension), out)
-    return {"position": out[:, 0], "velocity": out[:, 1], "acceleration": out[:, 2],
-            "current_tension": out[:, 3], "raw_length": out[:, 4]}
+    return {name: out[:, OBSERVER_OUTPUT.offset(name)] for name in OBSERVER_OUTPUT.fields}

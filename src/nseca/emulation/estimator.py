@@ -48,27 +48,39 @@ import numpy as np
 
 from nseca.control.model import ControllerModel
 from nseca.errors import ParameterError
+from nseca.layout import Layout
 from nseca.mechanism import kernels as kn
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
-# parameter layout
-E_DT, E_RN, E_A, E_B, E_C, E_KC, E_ALPHA_X, E_W0, E_ALPHA_W, E_STRETCH = range(10)
-E_NPARAM = 10
-# state layout
-S_X, S_XH, S_VH, S_AH, S_THPREV, S_W = range(6)
-E_NSTATE = 6
+#: The estimator's parameters (:meth:`EstimatorSettings.params`): control period [s],
+#: r/k_gear [m/rad], the controller's mechanism a, b, c [m], cable stiffness k_c [N/m],
+#: the length filter's gain, the velocity filter's ω0 [rad/s], the motor-speed filter's
+#: gain, the cable stretch on (1/0).
+ESTIMATOR_PARAMS = Layout("EstimatorParams", [
+    "dt", "rn", "a", "b", "c", "cable_stiffness", "alpha_length", "w0", "alpha_speed",
+    "stretch"])
+#: Its state: the filtered length [m], the tracking filter's (x̂, v̂, â), the previous
+#: motor angle [rad], the filtered motor speed [rad/s].
+ESTIMATOR_STATE = Layout("EstimatorState", [
+    "length", "x_hat", "v_hat", "a_hat", "theta_prev", "motor_speed"])
 #: Outputs of :func:`estimator_update` (see there).
-E_NOUT = 6
+ESTIMATOR_OUTPUT = Layout("EstimatorOutput", [
+    "length", "velocity", "acceleration", "motor_speed", "raw_length", "length_filtered"])
+EP = ESTIMATOR_PARAMS.index
+ES = ESTIMATOR_STATE.index
+EO = ESTIMATOR_OUTPUT.index
+_NES = ESTIMATOR_STATE.size
+_NEO = ESTIMATOR_OUTPUT.size
 
 
 @nb.njit(**_JIT)
 def raw_length(p, defl, theta, force):
     """Eq. 18 solved for Δl_mt [m] from the KSF50 reading ``defl`` [m], the encoder angle
     ``theta`` [rad] and the rendered force [N] (cable stretch F/k_c if enabled)."""
-    x = kn.sensed_mt_length(defl, theta, p[E_RN], p[E_A], p[E_B], p[E_C])
+    x = kn.sensed_mt_length(defl, theta, p[EP.rn], p[EP.a], p[EP.b], p[EP.c])
     if force > 0.0:
-        x += force / p[E_KC]
+        x += force / p[EP.cable_stiffness]
     return x
 
 
@@ -83,45 +95,45 @@ def estimator_update(s, p, defl, theta, force, x_known, init, out):
     known = x_known == x_known
     x0 = x_known if known else raw_length(p, defl, theta, 0.0)
     if init == 1:
-        s[S_X] = x0
-        s[S_XH] = x0
-        s[S_VH] = 0.0
-        s[S_AH] = 0.0
-        s[S_THPREV] = theta
-        s[S_W] = 0.0
+        s[ES.length] = x0
+        s[ES.x_hat] = x0
+        s[ES.v_hat] = 0.0
+        s[ES.a_hat] = 0.0
+        s[ES.theta_prev] = theta
+        s[ES.motor_speed] = 0.0
     else:
-        dt = p[E_DT]
+        dt = p[EP.dt]
         if known:
-            s[S_X] = x0
+            s[ES.length] = x0
         else:
-            s[S_X] += p[E_ALPHA_X] * (x0 - s[S_X])
-        w0 = p[E_W0]
-        e = x0 - s[S_XH]
-        xh = s[S_XH] + dt * (s[S_VH] + 3.0 * w0 * e)
-        vh = s[S_VH] + dt * (s[S_AH] + 3.0 * w0 * w0 * e)
-        ah = s[S_AH] + dt * (w0 * w0 * w0 * e)
-        s[S_XH], s[S_VH], s[S_AH] = xh, vh, ah
-        w = (theta - s[S_THPREV]) / dt
-        s[S_W] += p[E_ALPHA_W] * (w - s[S_W])
-        s[S_THPREV] = theta
+            s[ES.length] += p[EP.alpha_length] * (x0 - s[ES.length])
+        w0 = p[EP.w0]
+        e = x0 - s[ES.x_hat]
+        xh = s[ES.x_hat] + dt * (s[ES.v_hat] + 3.0 * w0 * e)
+        vh = s[ES.v_hat] + dt * (s[ES.a_hat] + 3.0 * w0 * w0 * e)
+        ah = s[ES.a_hat] + dt * (w0 * w0 * w0 * e)
+        s[ES.x_hat], s[ES.v_hat], s[ES.a_hat] = xh, vh, ah
+        w = (theta - s[ES.theta_prev]) / dt
+        s[ES.motor_speed] += p[EP.alpha_speed] * (w - s[ES.motor_speed])
+        s[ES.theta_prev] = theta
     stretch = 0.0
-    if (not known) and p[E_STRETCH] > 0.5 and force > 0.0:
-        stretch = force / p[E_KC]
-    out[0] = s[S_X] + stretch
-    out[1] = s[S_VH]
-    out[2] = s[S_AH]
-    out[3] = s[S_W]
-    out[4] = x0
-    out[5] = s[S_X]
+    if (not known) and p[EP.stretch] > 0.5 and force > 0.0:
+        stretch = force / p[EP.cable_stiffness]
+    out[EO.length] = s[ES.length] + stretch
+    out[EO.velocity] = s[ES.v_hat]
+    out[EO.acceleration] = s[ES.a_hat]
+    out[EO.motor_speed] = s[ES.motor_speed]
+    out[EO.raw_length] = x0
+    out[EO.length_filtered] = s[ES.length]
 
 
 @nb.njit(**_JIT)
 def _series(p, defl, theta, force, out):
-    s = np.zeros(E_NSTATE)
-    o = np.zeros(E_NOUT)
+    s = np.zeros(_NES)
+    o = np.zeros(_NEO)
     for k in range(defl.shape[0]):
         estimator_update(s, p, defl[k], theta[k], force[k], math.nan, 1 if k == 0 else 0, o)
-        for q in range(E_NOUT):
+        for q in range(o.shape[0]):
             out[k, q] = o[q]
 
 
@@ -158,16 +170,12 @@ class EstimatorSettings:
                                  f"≤ {0.3 / (2 * math.pi * dt):.4g} Hz at dt = {dt} s "
                                  "(forward-Euler tracking filter)", owner="EstimatorSettings")
         m = model.mechanism
-        p = np.zeros(E_NPARAM)
-        p[E_DT] = dt
-        p[E_RN] = model.wheel_radius / model.gear_ratio
-        p[E_A], p[E_B], p[E_C] = m.a, m.b, m.c
-        p[E_KC] = model.cable_stiffness
-        p[E_ALPHA_X] = dt / (self.length_time + dt)
-        p[E_W0] = w0
-        p[E_ALPHA_W] = dt / (self.motor_speed_time + dt)
-        p[E_STRETCH] = 1.0 if self.cable_stretch else 0.0
-        return p
+        return ESTIMATOR_PARAMS.pack({
+            "dt": dt, "rn": model.wheel_radius / model.gear_ratio, "a": m.a, "b": m.b,
+            "c": m.c, "cable_stiffness": model.cable_stiffness,
+            "alpha_length": dt / (self.length_time + dt), "w0": w0,
+            "alpha_speed": dt / (self.motor_speed_time + dt), "stretch": self.cable_stretch},
+            owner="EstimatorSettings")
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -193,7 +201,7 @@ def estimate_series(model: ControllerModel, settings: EstimatorSettings, dt: flo
         raise ParameterError("spring_deflection/motor_angle/force", (d.shape, th.shape, f.shape),
                              "1-D arrays of equal length", owner="estimate_series")
     fp = np.concatenate([f[:1], f[:-1]])
-    out = np.zeros((d.size, E_NOUT))
+    out = np.zeros((d.size, ESTIMATOR_OUTPUT.size))
     _series(settings.params(model, dt), d, th, fp, out)
-    return {"length": out[:, 0], "velocity": out[:, 1], "acceleration": out[:, 2],
-            "motor_speed": out[:, 3], "raw_length": out[:, 4]}
+    return {name: out[:, ESTIMATOR_OUTPUT.offset(name)]
+            for name in ("length", "velocity", "acceleration", "motor_speed", "raw_length")}

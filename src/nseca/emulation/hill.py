@@ -42,14 +42,22 @@ import numba as nb
 import numpy as np
 
 from nseca.errors import ParameterError
+from nseca.layout import Layout
 from nseca.muscle import Muscle, activation_from_emg, get_muscle
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
-# constants layout of the compiled kernel
-H_F0, H_LOPT, H_LREST, H_VMAX, H_GAMMA, H_KPE, H_E0, H_AF, H_FLEN, H_FV0, H_W0, H_SLOPE, \
-    H_D, H_AMIN = range(14)
-H_N = 14
+#: Constants of :func:`hill_total` (:meth:`VirtualMuscle.kernel_constants`): the rendered
+#: F0 [N], l_opt and the rest length [m], v_max [m/s], the active curve's γ, the passive
+#: curve's k_PE and ε0, the force–velocity constants (Thelen/OpenSim: A_f, f_len, the
+#: extrapolation's start f_v0, w0, slope, d), the minimum activation.
+HILL_CONSTANTS = Layout("HillConstants", [
+    "f0", "l_opt", "l_rest", "v_max", "gamma", "kpe", "e0", "af", "flen", "fv0", "w0",
+    "slope", "d", "a_min"])
+#: Outputs of :func:`hill_total` (the fields of :class:`HillForces`).
+HILL_FORCES = Layout("HillForceVector", ["active", "passive", "total"])
+H = HILL_CONSTANTS.index
+HF = HILL_FORCES.index
 
 
 @nb.njit(**_JIT)
@@ -57,28 +65,28 @@ def hill_total(c, x, v, a, out):
     """Rendered forces at actuator extension ``x`` [m], velocity ``v`` [m/s] (lengthening
     positive) and activation ``a``: out = (F_CE, F_PE, F_CE + F_PE) [N], scaled (module
     docstring). ``c``: :meth:`VirtualMuscle.kernel_constants`."""
-    if a < c[H_AMIN]:
-        a = c[H_AMIN]
+    if a < c[H.a_min]:
+        a = c[H.a_min]
     if a > 1.0:
         a = 1.0
-    ln = (c[H_LREST] + x) / c[H_LOPT]
+    ln = (c[H.l_rest] + x) / c[H.l_opt]
     d = ln - 1.0
-    fal = math.exp(-(d * d) / c[H_GAMMA])
+    fal = math.exp(-(d * d) / c[H.gamma])
     fpe = 0.0
     if d > 0.0:
-        fpe = math.expm1(c[H_KPE] * d / c[H_E0]) / math.expm1(c[H_KPE])
-    w = v / c[H_VMAX] / (0.25 + 0.75 * a)
-    af = c[H_AF]
+        fpe = math.expm1(c[H.kpe] * d / c[H.e0]) / math.expm1(c[H.kpe])
+    w = v / c[H.v_max] / (0.25 + 0.75 * a)
+    af = c[H.af]
     if w <= 0.0:
         wc = w if w > -1.0 else -1.0
         fv = (1.0 + wc) / (1.0 - wc / af)
-    elif w < c[H_W0]:
-        fv = (c[H_FLEN] * w + c[H_D]) / (w + c[H_D])
+    elif w < c[H.w0]:
+        fv = (c[H.flen] * w + c[H.d]) / (w + c[H.d])
     else:
-        fv = c[H_FV0] + (w - c[H_W0]) / c[H_SLOPE]
-    out[0] = a * fal * fv * c[H_F0]
-    out[1] = fpe * c[H_F0]
-    out[2] = out[0] + out[1]
+        fv = c[H.fv0] + (w - c[H.w0]) / c[H.slope]
+    out[HF.active] = a * fal * fv * c[H.f0]
+    out[HF.passive] = fpe * c[H.f0]
+    out[HF.total] = out[HF.active] + out[HF.passive]
 
 
 @dataclass(frozen=True)
@@ -149,17 +157,14 @@ class VirtualMuscle:
             raise ParameterError("emg_shape", self.emg_shape, "finite and ≤ 0 (Eq. 4's A)",
                                  owner=own)
         fvk = m._c.fvk
-        c = np.zeros(H_N)
-        c[H_F0] = p.max_isometric_force * self.force_scale
-        c[H_LOPT] = p.optimal_fiber_length
-        c[H_LREST] = float(lr)
-        c[H_VMAX] = p.max_contraction_velocity * p.optimal_fiber_length / self.time_scale
-        c[H_GAMMA] = p.kshape_active
-        c[H_KPE] = p.kshape_passive
-        c[H_E0] = p.fmax_muscle_strain
-        c[H_AF], c[H_FLEN], c[H_FV0], c[H_W0], c[H_SLOPE], c[H_D] = (
-            fvk.af, fvk.flen, fvk.fv0, fvk.w0, fvk.slope, fvk.d)
-        c[H_AMIN] = p.minimum_activation
+        c = HILL_CONSTANTS.pack({
+            "f0": p.max_isometric_force * self.force_scale, "l_opt": p.optimal_fiber_length,
+            "l_rest": float(lr),
+            "v_max": p.max_contraction_velocity * p.optimal_fiber_length / self.time_scale,
+            "gamma": p.kshape_active, "kpe": p.kshape_passive, "e0": p.fmax_muscle_strain,
+            "af": fvk.af, "flen": fvk.flen, "fv0": fvk.fv0, "w0": fvk.w0,
+            "slope": fvk.slope, "d": fvk.d, "a_min": p.minimum_activation},
+            owner="VirtualMuscle")
         c.setflags(write=False)
         object.__setattr__(self, "_c", c)
 
@@ -217,7 +222,7 @@ class VirtualMuscle:
                 "rest_length_m": self.rest_length, "force_scale": self.force_scale,
                 "time_scale": self.time_scale,
                 "rendered_max_isometric_force_n": self.max_isometric_force,
-                "rendered_max_velocity_m_s": float(self._c[H_VMAX]),
+                "rendered_max_velocity_m_s": float(self._c[H.v_max]),
                 "mapping": "actuator extension x = fiber length − rest length (fiber only, "
                            "rigid tendon)",
                 "force": "s_F·(a·f_l·f_v·F0 + f_PE·F0) (Eq. 3, 5, 6, Thelen passive)"}
