@@ -2,8 +2,9 @@
 
 The NumPy expressions in :mod:`nseca.muscle.model` are the reference; this kernel computes
 the same numbers in one pass per element (no temporaries), which is what makes 10⁶ fiber
-states fast. It is compiled on first use (cached on disk) and only used for large arrays;
-a test checks it against the NumPy path.
+states fast. The curves themselves are :mod:`nseca.muscle.kernels` (one compiled
+definition, shared with the virtual muscle). It is compiled on first use (cached on disk)
+and only used for large arrays; a test checks it against the NumPy path.
 """
 
 from __future__ import annotations
@@ -12,46 +13,49 @@ import math
 
 import numpy as np
 
+from nseca.layout import Layout
+
 _KERNEL = None
+
+#: Constants of the fused fiber-force kernel (one muscle).
+FIBER_CONSTANTS = Layout("FiberConstants", [
+    "f0", "inv_lopt", "inv_vmax_lopt", "gamma", "kpe", "e0", "a_min", "af", "flen", "d",
+    "fv0", "w0", "slope", "h", "sin_max"])
+#: Constants of the compiled equilibrium solver (one muscle).
+EQUILIBRIUM_CONSTANTS = Layout("EquilibriumConstants", [
+    "inv_lopt", "inv_lts", "h", "sin_max", "gamma", "kpe", "e0", "e_toe", "k_lin", "f_toe",
+    "k_toe_e", "f_toe_c"])
+
+
+def fiber_constants(c) -> np.ndarray:
+    """:data:`FIBER_CONSTANTS` of :class:`~nseca.muscle.constants.MuscleConstants` ``c``."""
+    k = c.fvk
+    return FIBER_CONSTANTS.pack({
+        "f0": c.f0, "inv_lopt": c.inv_lopt, "inv_vmax_lopt": c.inv_vmax_lopt,
+        "gamma": c.gamma, "kpe": c.kpe, "e0": c.e0m, "a_min": c.a_min, "af": k.af,
+        "flen": k.flen, "d": k.d, "fv0": k.fv0, "w0": k.w0, "slope": k.slope, "h": c.h,
+        "sin_max": c.sin_max})
 
 
 def _build():
     import numba
 
+    from nseca.muscle import kernels as mk
+
+    F = FIBER_CONSTANTS.index
+
     @numba.njit(cache=True, nogil=True)
     def fiber_force_kernel(lm, vm, a, k, out):  # pragma: no cover - compiled
-        # k: f0, inv_lopt, inv_vmax_lopt, inv_gamma, kpe_e0, inv_em1_kpe, a_min,
-        #    inv_af, flen, d, fv0, w0, inv_slope, h, sin_max
-        f0 = k[0]
-        inv_lopt = k[1]
-        inv_vl = k[2]
-        inv_gamma = k[3]
-        kpe_e0 = k[4]
-        inv_em1 = k[5]
-        a_min = k[6]
-        inv_af = k[7]
-        flen = k[8]
-        d = k[9]
-        fv0 = k[10]
-        w0 = k[11]
-        inv_slope = k[12]
-        h = k[13]
-        sin_max = k[14]
         pennated = out.shape[0] > 7
         for i in range(lm.shape[0]):
-            ai = min(max(a[i], a_min), 1.0)
-            x = lm[i] * inv_lopt - 1.0
-            fal = math.exp(-(x * x) * inv_gamma)
-            fpe = math.expm1(kpe_e0 * x) * inv_em1 if x > 0.0 else 0.0
-            w = vm[i] * inv_vl / (0.25 + 0.75 * ai)
-            if w <= 0.0:
-                fv = (1.0 + w) / (1.0 - w * inv_af) if w > -1.0 else 0.0
-            elif w < w0:
-                fv = (flen * w + d) / (w + d)
-            else:
-                fv = fv0 + (w - w0) * inv_slope
-            act = ai * fal * fv * f0
-            pas = fpe * f0
+            ai = min(max(a[i], k[F.a_min]), 1.0)
+            ln = lm[i] * k[F.inv_lopt]
+            fal = mk.active_force_length(ln, k[F.gamma])
+            fpe = mk.passive_force_length(ln, k[F.kpe], k[F.e0])
+            fv = mk.force_velocity(vm[i] * k[F.inv_vmax_lopt], ai, k[F.af], k[F.flen],
+                                  k[F.d], k[F.fv0], k[F.w0], k[F.slope])
+            act = ai * fal * fv * k[F.f0]
+            pas = fpe * k[F.f0]
             out[0, i] = ai
             out[1, i] = fal
             out[2, i] = fv
@@ -60,7 +64,7 @@ def _build():
             out[5, i] = pas
             out[6, i] = act + pas
             if pennated:
-                s = min(h / lm[i], sin_max)
+                s = min(k[F.h] / lm[i], k[F.sin_max])
                 out[7, i] = math.asin(s)
                 out[8, i] = (act + pas) * math.sqrt(1.0 - s * s)
 
@@ -72,10 +76,7 @@ def fiber_force(c, lm: np.ndarray, vm: np.ndarray, a: np.ndarray) -> tuple[np.nd
     global _KERNEL
     if _KERNEL is None:
         _KERNEL = _build()
-    k = c.fvk
-    consts = np.array([c.f0, c.inv_lopt, c.inv_vmax_lopt, c.inv_gamma, c.kpe_e0,
-                       c.inv_em1_kpe, c.a_min, 1.0 / k.af, k.flen, k.d, k.fv0, k.w0,
-                       1.0 / k.slope, c.h, c.sin_max])
+    consts = fiber_constants(c)
     pennated = c.h > 0.0
     out = np.empty((9 if pennated else 7, lm.shape[0]))
     _KERNEL(lm, vm, a, consts, out)
@@ -90,50 +91,37 @@ _EQ_KERNEL = None
 def _build_equilibrium():
     import numba
 
+    from nseca.muscle import kernels as mk
+
+    E = EQUILIBRIUM_CONSTANTS.index
+
     @numba.njit(cache=True, nogil=True)
     def residual(lce, lmt, a, fv, k):  # pragma: no cover - compiled
-        # k: inv_lopt, inv_lts, h, sin_max, inv_gamma, kpe_e0, inv_em1_kpe, e_toe, k_lin,
-        #    f_toe, k_toe_e, f_toe_c
-        inv_lopt = k[0]
-        inv_lts = k[1]
-        h = k[2]
+        h = k[E.h]
         if h > 0.0:
-            s = min(h / lce, k[3])
+            s = min(h / lce, k[E.sin_max])
             cos = math.sqrt(1.0 - s * s)
-            dcos = h * h / (lce * lce * lce * cos) if h / lce < k[3] else 0.0
+            dcos = h * h / (lce * lce * lce * cos) if h / lce < k[E.sin_max] else 0.0
         else:
             cos = 1.0
             dcos = 0.0
-        x = lce * inv_lopt - 1.0
-        fal = math.exp(-(x * x) * k[4])
-        dfal = -2.0 * x * k[4] * fal
-        if x > 0.0:
-            ez = math.exp(k[5] * x)
-            fpe = (ez - 1.0) * k[6]
-            dfpe = k[5] * ez * k[6]
-        else:
-            fpe = 0.0
-            dfpe = 0.0
-        eps = (lmt - lce * cos) * inv_lts - 1.0
-        if eps > k[7]:
-            fse = k[8] * (eps - k[7]) + k[9]
-            dfse = k[8]
-        elif eps > 0.0:
-            et = math.exp(k[10] * eps)
-            fse = k[11] * (et - 1.0)
-            dfse = k[11] * k[10] * et
-        else:
-            fse = 0.0
-            dfse = 0.0
+        ln = lce * k[E.inv_lopt]
+        fal = mk.active_force_length(ln, k[E.gamma])
+        dfal = mk.active_force_length_slope(ln, k[E.gamma])
+        fpe = mk.passive_force_length(ln, k[E.kpe], k[E.e0])
+        dfpe = mk.passive_force_length_slope(ln, k[E.kpe], k[E.e0])
+        eps = (lmt - lce * cos) * k[E.inv_lts] - 1.0
+        fse = mk.tendon_force_length(eps, k[E.e_toe], k[E.k_lin])
+        dfse = mk.tendon_force_length_slope(eps, k[E.e_toe], k[E.k_lin])
         fm = a * fal * fv + fpe
         r = fm * cos - fse
-        dr = (a * fv * dfal + dfpe) * inv_lopt * cos + fm * dcos + dfse * inv_lts / cos
+        dr = (a * fv * dfal + dfpe) * k[E.inv_lopt] * cos + fm * dcos + dfse * k[E.inv_lts] / cos
         return r, dr
 
     @numba.njit(cache=True, nogil=True)
     def solve(lmt, a, fv, k, lo0, ftol, xtol, maxit, x_out):  # pragma: no cover
-        h = k[2]
-        lts = 1.0 / k[1]
+        h = k[E.h]
+        lts = 1.0 / k[E.inv_lts]
         worst = 0
         for i in range(lmt.shape[0]):
             lat = lmt[i] - lts
@@ -145,7 +133,8 @@ def _build_equilibrium():
                 continue
             # guess: the tendon carries the fiber force at hi (one fixed-point step)
             f = max(r_hi, 0.0)
-            eg = k[7] + (f - k[9]) / k[8] if f > k[9] else math.log1p(f / k[11]) / k[10]
+            eg = (k[E.e_toe] + (f - k[E.f_toe]) / k[E.k_lin] if f > k[E.f_toe]
+                  else math.log1p(f / k[E.f_toe_c]) / k[E.k_toe_e])
             lg = lmt[i] - lts * (1.0 + eg)
             x = math.sqrt(max(lg, 0.0) ** 2 + h * h)
             if not (lo < x < hi):
@@ -177,8 +166,10 @@ def equilibrium_fiber_length(c, lmt: np.ndarray, a: np.ndarray, fv: np.ndarray, 
     global _EQ_KERNEL
     if _EQ_KERNEL is None:
         _EQ_KERNEL = _build_equilibrium()
-    consts = np.array([c.inv_lopt, c.inv_lts, c.h, c.sin_max, c.inv_gamma, c.kpe_e0,
-                       c.inv_em1_kpe, c.e_toe, c.k_lin, c.f_toe, c.k_toe_e, c.f_toe_c])
+    consts = EQUILIBRIUM_CONSTANTS.pack({
+        "inv_lopt": c.inv_lopt, "inv_lts": c.inv_lts, "h": c.h, "sin_max": c.sin_max,
+        "gamma": c.gamma, "kpe": c.kpe, "e0": c.e0m, "e_toe": c.e_toe, "k_lin": c.k_lin,
+        "f_toe": c.f_toe, "k_toe_e": c.k_toe_e, "f_toe_c": c.f_toe_c})
     x = np.empty_like(lmt)
     it = _EQ_KERNEL(lmt, a, np.ascontiguousarray(fv, dtype=float), consts, lo, ftol, xtol,
                     maxit, x)

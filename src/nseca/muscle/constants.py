@@ -52,6 +52,30 @@ class MuscleConstants:
         self.a_min = p.minimum_activation
 
     # ---- the raw curves with this muscle's constants (no input checks) -----------------
+    def active_force_length(self, l_norm):
+        """Eq. 5's f_l at ``l_norm`` = l_m/l_opt (``curves.active_force_length``)."""
+        return curves._fal_raw(l_norm, self.gamma)
+
+    def active_force_length_slope(self, l_norm):
+        """d f_l/d(l_m/l_opt) at ``l_norm``."""
+        return curves._dfal_raw(l_norm, self.gamma)
+
+    def passive_force_length(self, l_norm):
+        """Thelen's f_PE at ``l_norm`` (``curves.passive_force_length``)."""
+        return curves._fpe_raw(l_norm, self.kpe, self.e0m)
+
+    def passive_force_length_slope(self, l_norm):
+        """d f_PE/d(l_m/l_opt) at ``l_norm``."""
+        return curves._dfpe_raw(l_norm, self.kpe, self.e0m)
+
+    def tendon_force_length(self, strain):
+        """Thelen's tendon force/F0 at tendon ``strain`` (``curves.tendon_force_length``)."""
+        return curves._fse_raw(strain, self.e_toe, self.k_lin)
+
+    def tendon_force_length_slope(self, strain):
+        """d f_SE/dε at tendon ``strain``."""
+        return curves._dfse_raw(strain, self.e_toe, self.k_lin)
+
     def force_velocity(self, v_norm, activation):
         """f_v at normalized fiber velocity ``v_norm`` and ``activation`` (arrays)."""
         return curves._fv_raw(v_norm, activation, self.fvk)

@@ -121,19 +121,15 @@ class _Kernel:
         else:
             cos = 1.0
             dcos = 0.0
-        x = lce * c.inv_lopt - 1.0
-        fal = np.exp(-(x * x) * c.inv_gamma)
-        dfal = -2.0 * x * c.inv_gamma * fal
-        ez = np.exp(c.kpe_e0 * np.maximum(x, 0.0))
-        fpe = (ez - 1.0) * c.inv_em1_kpe
-        dfpe = np.where(x > 0.0, c.kpe_e0 * ez * c.inv_em1_kpe, 0.0)
+        ln = lce * c.inv_lopt
+        fal = c.active_force_length(ln)
+        dfal = c.active_force_length_slope(ln)
+        fpe = c.passive_force_length(ln)
+        dfpe = c.passive_force_length_slope(ln)
         tl = lmt - lce * cos
         eps = tl * c.inv_lts - 1.0
-        et = np.exp(c.k_toe_e * np.clip(eps, 0.0, c.e_toe))
-        fse = np.where(eps > c.e_toe, c.k_lin * (eps - c.e_toe) + c.f_toe,
-                       np.where(eps > 0.0, c.f_toe_c * (et - 1.0), 0.0))
-        dfse = np.where(eps > c.e_toe, c.k_lin,
-                        np.where(eps > 0.0, c.f_toe_c * c.k_toe_e * et, 0.0))
+        fse = c.tendon_force_length(eps)
+        dfse = c.tendon_force_length_slope(eps)
         fm = a * fal * fv + fpe
         r = fm * cos - fse
         dr = (a * fv * dfal + dfpe) * c.inv_lopt * cos + fm * dcos + dfse * c.inv_lts / cos

@@ -190,9 +190,8 @@ class Muscle:
             a = np.clip(a, c.a_min, 1.0)
             ln = lm * c.inv_lopt
             vn = vm * c.inv_vmax_lopt
-            x = ln - 1.0
-            fal = np.exp(-(x * x) * c.inv_gamma)
-            fpe = np.expm1(c.kpe_e0 * np.maximum(x, 0.0)) * c.inv_em1_kpe
+            fal = c.active_force_length(ln)
+            fpe = c.passive_force_length(ln)
             fv = c.force_velocity(vn, a)
             active = a * fal * fv * c.f0
             passive = fpe * c.f0
