@@ -44,6 +44,7 @@ import numpy as np
 from nseca.errors import ParameterError
 from nseca.layout import Layout
 from nseca.muscle import Muscle, activation_from_emg, get_muscle
+from nseca.muscle import kernels as mk
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
@@ -70,20 +71,10 @@ def hill_total(c, x, v, a, out):
     if a > 1.0:
         a = 1.0
     ln = (c[H.l_rest] + x) / c[H.l_opt]
-    d = ln - 1.0
-    fal = math.exp(-(d * d) / c[H.gamma])
-    fpe = 0.0
-    if d > 0.0:
-        fpe = math.expm1(c[H.kpe] * d / c[H.e0]) / math.expm1(c[H.kpe])
-    w = v / c[H.v_max] / (0.25 + 0.75 * a)
-    af = c[H.af]
-    if w <= 0.0:
-        wc = w if w > -1.0 else -1.0
-        fv = (1.0 + wc) / (1.0 - wc / af)
-    elif w < c[H.w0]:
-        fv = (c[H.flen] * w + c[H.d]) / (w + c[H.d])
-    else:
-        fv = c[H.fv0] + (w - c[H.w0]) / c[H.slope]
+    fal = mk.active_force_length(ln, c[H.gamma])
+    fpe = mk.passive_force_length(ln, c[H.kpe], c[H.e0])
+    fv = mk.force_velocity(v / c[H.v_max], a, c[H.af], c[H.flen], c[H.d], c[H.fv0],
+                           c[H.w0], c[H.slope])
     out[HF.active] = a * fal * fv * c[H.f0]
     out[HF.passive] = fpe * c[H.f0]
     out[HF.total] = out[HF.active] + out[HF.passive]

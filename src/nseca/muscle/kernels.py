@@ -19,7 +19,7 @@ import numba as nb
 
 from nseca.muscle.curves import TENDON_F_TOE, TENDON_K_TOE
 
-_JIT = {"cache": True, "nogil": True}
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 #: F_toe/(e^{k_toe} − 1) of the tendon's toe region (Thelen 2003, OpenSim).
 _TOE_SCALE = TENDON_F_TOE / math.expm1(TENDON_K_TOE)
