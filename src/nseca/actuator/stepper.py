@@ -15,9 +15,11 @@ twin):
    Eq. 14, 17–23) advance by ``n_sub`` fixed RK4 steps to tick k + 1 under the held
    command.
 
-The tick functions take the plant's arrays in the order of :data:`TICK_ARGS`
-(``*stepper.tick_args()``); :class:`PlantStepper` holds them (the true state, the sampled
-load, the noise and the sensor history). SI units.
+The tick functions take the plant's arrays they need, named and ordered as in
+:data:`TICK_ARGS`; :class:`PlantStepper` holds them (the true state, the sampled load,
+the noise and the sensor history) and gives them all as ``tick_args()``. Each takes only
+what it uses, because a call from Python pays for every argument (the
+:class:`SimulatedActuator` path calls them from Python every period). SI units.
 """
 
 from __future__ import annotations
@@ -38,10 +40,11 @@ _JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 # reference counting inside the engine's compiled loop)
 _JIT_TICK = dict(_JIT, inline="always")
 
-#: The arguments every tick function takes after its own, in this order: the state, the
-#: plant and sensor parameters, the load on the half-step grid, the noise per tick, the
-#: sensor history, the sensor delays [ticks], the RK4 scratch rows, the RK4 steps per
-#: period, the RK4 step [s] and the control period [s].
+#: The plant's arrays and timing, in the order of :meth:`PlantStepper.tick_args` (and of
+#: the tick functions' arguments): the state, the plant and sensor parameters, the load on
+#: the half-step grid, the noise per tick, the sensor history, the sensor delays [ticks],
+#: the RK4 scratch rows, the RK4 steps per period, the RK4 step [s] and the control
+#: period [s].
 TICK_ARGS = ("y", "p", "sp", "traj", "noise", "hist", "delays", "work", "n_sub", "h", "dt")
 
 M = MEASUREMENT.index
@@ -51,34 +54,34 @@ LS = kn.LS
 
 
 @nb.njit(**_JIT_TICK)
-def plant_sense(k, meas, y, p, sp, traj, noise, hist, delays, work, n_sub, h, dt):
-    """1. The sensor sample of tick ``k`` into ``meas`` (:data:`MEASUREMENT`)."""
-    kn.measure_tick(y, p, sp, traj, noise, hist, delays, k, 2 * n_sub * k, dt, meas)
+def plant_end_position(k, y, p, traj, n_sub):
+    """The true cable-end position at tick ``k`` [m] (the state's for a dynamic load)."""
+    if p[P.load_kind] == kn.LOAD_DYNAMIC:
+        return y[Y.x_end]
+    return traj[2 * n_sub * k, LS.x_end]
 
 
 @nb.njit(**_JIT_TICK)
-def plant_actuate(current, enabled, y, p, sp, traj, noise, hist, delays, work, n_sub, h,
-                  dt):
+def plant_sense(k, meas, y, p, sp, traj, noise, hist, delays, n_sub, dt):
+    """1. The sensor sample of tick ``k`` into ``meas`` (:data:`MEASUREMENT`). Returns
+    the true cable-end position at tick k [m] (for the log; no sensor reads it)."""
+    kn.measure_tick(y, p, sp, traj, noise, hist, delays, k, 2 * n_sub * k, dt, meas)
+    return plant_end_position(k, y, p, traj, n_sub)
+
+
+@nb.njit(**_JIT_TICK)
+def plant_actuate(p, current, enabled):
     """3. The driver's current reference [A] for a command (``enabled`` ≥ 0.5: driving):
     clamped to ±limit, 0 when released or not a number."""
     return kn.applied_current(p, current, enabled)
 
 
 @nb.njit(**_JIT_TICK)
-def plant_integrate(k, iref, enabled, y, p, sp, traj, noise, hist, delays, work, n_sub, h,
-                    dt):
+def plant_integrate(k, iref, enabled, y, p, traj, work, n_sub, h):
     """4. Advance ``y`` from tick ``k`` to k + 1 with the driver at ``iref`` (released if
     ``enabled`` < 0.5): ``n_sub`` RK4 steps of ``h``."""
     kn.rk4_steps(y, p, iref, traj, 2 * n_sub * k, h, n_sub, work,
                  1.0 if enabled >= 0.5 else 0.0)
-
-
-@nb.njit(**_JIT_TICK)
-def plant_end_position(k, y, p, sp, traj, noise, hist, delays, work, n_sub, h, dt):
-    """The cable-end position at tick ``k`` [m] (the state's for a dynamic load)."""
-    if p[P.load_kind] == kn.LOAD_DYNAMIC:
-        return y[Y.x_end]
-    return traj[2 * n_sub * k, LS.x_end]
 
 
 def plant_timing(plant: Plant, dt: float | None, substeps: int | str | None
@@ -132,6 +135,7 @@ class PlantStepper:
         self.work = np.zeros((kn.RK4_WORK.size, ny))
         self._meas = MEASUREMENT.zeros()
         self._measured_k = -1
+        self._x_end = math.nan
 
     def _ensure(self, n_ticks: int) -> None:
         """Make the arrays cover ticks 0..n_ticks (load grid of h/2 up to t = n_ticks·dt)."""
@@ -157,22 +161,25 @@ class PlantStepper:
         return self.k * self.dt
 
     def x_end(self) -> float:
-        """Cable-end position now [m]."""
-        return float(plant_end_position(self.k, *self.tick_args()))
+        """Cable-end position now [m] (the true one, for logs and tests)."""
+        if self._measured_k == self.k:
+            return self._x_end
+        return float(plant_end_position(self.k, self.y, self.p, self.traj, self.n_sub))
 
     def measure(self) -> np.ndarray:
         """1. The sensor sample at the current tick (:data:`MEASUREMENT`; computed once
         per tick)."""
         if self._measured_k != self.k:
             self._ensure(self.k + 1)
-            plant_sense(self.k, self._meas, *self.tick_args())
+            self._x_end = float(plant_sense(self.k, self._meas, self.y, self.p, self.sp,
+                                            self.traj, self.noise, self.hist, self.delays,
+                                            self.n_sub, self.dt))
             self._measured_k = self.k
         return self._meas
 
     def actuate(self, current: float, enabled: bool = True) -> float:
         """3. The driver's current reference [A] for a command."""
-        return float(plant_actuate(float(current), 1.0 if enabled else 0.0,
-                                   *self.tick_args()))
+        return float(plant_actuate(self.p, float(current), 1.0 if enabled else 0.0))
 
     def advance(self, current: float, enabled: bool = True) -> float:
         """3–4. Take the command and integrate one control period; returns the applied
@@ -183,7 +190,8 @@ class PlantStepper:
         self.measure()  # the sample of this tick must exist before time moves on
         self._ensure(self.k + 2)
         iref = self.actuate(current, enabled)
-        plant_integrate(self.k, iref, 1.0 if enabled else 0.0, *self.tick_args())
+        plant_integrate(self.k, iref, 1.0 if enabled else 0.0, self.y, self.p, self.traj,
+                        self.work, self.n_sub, self.h)
         self.k += 1
         return iref
 

@@ -49,7 +49,6 @@ from nseca.actuator.stepper import (
     PlantStepper,
     SimulatedActuator,
     plant_actuate,
-    plant_end_position,
     plant_integrate,
     plant_sense,
     plant_timing,
@@ -81,12 +80,11 @@ def _run_compiled(kernel, reset_kernel, plant, control, logs, n_ticks):
     y, p, sp, traj, noise, hist, delays, work, n_sub, h, dt = plant  # TICK_ARGS
     meas = np.zeros(log_meas.shape[1])
     for k in range(n_ticks + 1):
-        plant_sense(k, meas, y, p, sp, traj, noise, hist, delays, work, n_sub, h, dt)  # 1.
+        x_end = plant_sense(k, meas, y, p, sp, traj, noise, hist, delays, n_sub, dt)  # 1.
         if k == 0:
             reset_kernel(meas[M.t], k, meas, cstate, cparams, ctable)
         kernel(meas[M.t], k, meas, cstate, cparams, ctable, out)              # 2. control
-        iref = plant_actuate(out[CMD.current], out[CMD.enabled], y, p, sp, traj, noise,
-                             hist, delays, work, n_sub, h, dt)                # 3. actuate
+        iref = plant_actuate(p, out[CMD.current], out[CMD.enabled])           # 3. actuate
         for q in range(y.shape[0]):
             log_y[k, q] = y[q]
         for q in range(meas.shape[0]):
@@ -94,13 +92,11 @@ def _run_compiled(kernel, reset_kernel, plant, control, logs, n_ticks):
         for q in range(out.shape[0]):
             log_out[k, q] = out[q]
         log_iref[k] = iref
-        log_x[k] = plant_end_position(k, y, p, sp, traj, noise, hist, delays, work, n_sub,
-                                      h, dt)
+        log_x[k] = x_end
         if not abs(out[CMD.current]) < math.inf:  # NaN or ±inf: stop, as the Python path does
             return k
         if k < n_ticks:
-            plant_integrate(k, iref, out[CMD.enabled], y, p, sp, traj, noise, hist, delays,
-                            work, n_sub, h, dt)                               # 4. integrate
+            plant_integrate(k, iref, out[CMD.enabled], y, p, traj, work, n_sub, h)  # 4.
     return -1
 
 
