@@ -14,9 +14,11 @@ from nseca.actuator import kernels as kn
 from nseca.control.pid import CompiledController
 from nseca.control.position import MotorPositionController, gains_for_bandwidth
 from nseca.errors import DomainError, FileFormatError, ParameterError
-from nseca.interface import MEASUREMENT, SENSOR_CHANNELS, MotorCommand, SensorSample
+from nseca.interface import COMMAND, MEASUREMENT, SENSOR_CHANNELS, MotorCommand, SensorSample
 from nseca.sim.engine import simulate
 from nseca.sim.runlog import RunLog
+
+CMD = COMMAND.index
 
 
 def _position_ctl(plant, ref, bandwidth=30.0):
@@ -223,8 +225,8 @@ def test_bad_run_inputs():
 
 @nb.njit
 def _inf_kernel(t, k, meas, state, params, table, out):
-    out[0] = np.inf if k == 5 else 0.1
-    out[1] = 1.0
+    out[CMD.current] = np.inf if k == 5 else 0.1
+    out[CMD.enabled] = 1.0
 
 
 @nb.njit
