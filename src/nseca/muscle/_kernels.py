@@ -21,6 +21,14 @@ _KERNEL = None
 FIBER_CONSTANTS = Layout("FiberConstants", [
     "f0", "inv_lopt", "inv_vmax_lopt", "gamma", "kpe", "e0", "a_min", "af", "flen", "d",
     "fv0", "w0", "slope", "h", "sin_max"])
+#: Rows of the fused kernel's output (per state): the clamped activation, f_l, f_v, f_PE,
+#: F_CE, F_PE, their sum [N], and for a pennated muscle φ [rad] and the force along the
+#: tendon [N].
+FIBER_ROWS = Layout("FiberForceRows", [
+    "activation", "fal", "fv", "fpe", "active", "passive", "total", "phi", "along"])
+#: Rows of a muscle without pennation (φ = 0, the force along the tendon is the total).
+PLAIN_ROWS = FIBER_ROWS.offset("phi")
+
 #: Constants of the compiled equilibrium solver (one muscle).
 EQUILIBRIUM_CONSTANTS = Layout("EquilibriumConstants", [
     "inv_lopt", "inv_lts", "h", "sin_max", "gamma", "kpe", "e0", "e_toe", "k_lin", "f_toe",
@@ -43,10 +51,11 @@ def _build():
     from nseca.muscle import kernels as mk
 
     F = FIBER_CONSTANTS.index
+    R = FIBER_ROWS.index
 
     @numba.njit(cache=True, nogil=True)
     def fiber_force_kernel(lm, vm, a, k, out):  # pragma: no cover - compiled
-        pennated = out.shape[0] > 7
+        pennated = out.shape[0] > R.phi
         for i in range(lm.shape[0]):
             ai = min(max(a[i], k[F.a_min]), 1.0)
             ln = lm[i] * k[F.inv_lopt]
@@ -56,17 +65,17 @@ def _build():
                                   k[F.d], k[F.fv0], k[F.w0], k[F.slope])
             act = ai * fal * fv * k[F.f0]
             pas = fpe * k[F.f0]
-            out[0, i] = ai
-            out[1, i] = fal
-            out[2, i] = fv
-            out[3, i] = fpe
-            out[4, i] = act
-            out[5, i] = pas
-            out[6, i] = act + pas
+            out[R.activation, i] = ai
+            out[R.fal, i] = fal
+            out[R.fv, i] = fv
+            out[R.fpe, i] = fpe
+            out[R.active, i] = act
+            out[R.passive, i] = pas
+            out[R.total, i] = act + pas
             if pennated:
                 s = min(k[F.h] / lm[i], k[F.sin_max])
-                out[7, i] = math.asin(s)
-                out[8, i] = (act + pas) * math.sqrt(1.0 - s * s)
+                out[R.phi, i] = math.asin(s)
+                out[R.along, i] = (act + pas) * math.sqrt(1.0 - s * s)
 
     return fiber_force_kernel
 
@@ -78,11 +87,11 @@ def fiber_force(c, lm: np.ndarray, vm: np.ndarray, a: np.ndarray) -> tuple[np.nd
         _KERNEL = _build()
     consts = fiber_constants(c)
     pennated = c.h > 0.0
-    out = np.empty((9 if pennated else 7, lm.shape[0]))
+    out = np.empty((FIBER_ROWS.size if pennated else PLAIN_ROWS, lm.shape[0]))
     _KERNEL(lm, vm, a, consts, out)
     if pennated:
         return tuple(out)
-    return (*out, np.zeros(lm.shape[0]), out[6])
+    return (*out, np.zeros(lm.shape[0]), out[FIBER_ROWS.index.total])
 
 
 _EQ_KERNEL = None
