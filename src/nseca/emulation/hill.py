@@ -147,7 +147,7 @@ class VirtualMuscle:
         if not (math.isfinite(self.emg_shape) and self.emg_shape <= 0):
             raise ParameterError("emg_shape", self.emg_shape, "finite and ≤ 0 (Eq. 4's A)",
                                  owner=own)
-        fvk = m._c.fvk
+        fvk = m.constants.fvk
         c = HILL_CONSTANTS.pack({
             "f0": p.max_isometric_force * self.force_scale, "l_opt": p.optimal_fiber_length,
             "l_rest": float(lr),
