@@ -27,7 +27,7 @@ STARTS = (1, 64)
 
 #: Library field → the flag the user wrote.
 FLAGS = {"n_starts": "--starts", "seed": "--seed", "sizes": "--sizes",
-         "get_muscle.name": "NAME", "range": "--range", "envelope": "--envelope",
+         "get_muscle.name": "NAME", "muscle": "NAME", "range": "--range", "envelope": "--envelope",
          "DesignBounds.*": "--envelope"}
 
 METHODS = ("optimize", "l9", "tradeoff")
@@ -145,22 +145,15 @@ class DesignInputs:
 def _muscles(args: DesignOptions) -> dict:
     from nseca import muscle as mus
 
-    if args.osim:
-        model = mus.load_osim(args.osim)
-    else:
-        model = {n: mus.get_muscle(n) for n in mus.ARM26_MUSCLES}
     if args.all:
         if args.name:
             raise ParameterError("NAME", args.name, "omitted with --all")
-        return dict(model)
+        if args.osim:
+            return dict(mus.load_osim(args.osim))
+        return {n: mus.get_muscle(n) for n in mus.ARM26_MUSCLES}
     if not args.name:
         raise ParameterError("NAME", None, "a muscle name (or --all)")
-    if args.osim:
-        if args.name not in model:
-            raise ParameterError("NAME", args.name,
-                                 f"one of the muscles in {args.osim}: {', '.join(model)}")
-        return {args.name: model[args.name]}
-    return {args.name: mus.get_muscle(args.name)}
+    return {args.name: mus.find_muscle(args.name, args.osim)}
 
 
 def _bounds(args: DesignOptions):

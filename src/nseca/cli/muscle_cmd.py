@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
-import warnings
 from pathlib import Path
 
 from nseca.cli.args import add_force, int_in
@@ -35,27 +33,13 @@ def register(subparsers) -> None:
     p.add_argument("--plot", metavar="FILE.png", help="write the Fig. 2 plot to this PNG file "
                    "(new, or one nseca wrote)")
     add_force(p)
-    p.set_defaults(func=run, flags={"get_muscle.name": "NAME"})
+    p.set_defaults(func=run, flags={"muscle": "NAME"})
 
 
 def _muscle(args: argparse.Namespace):
-    from nseca.muscle import ARM26_MUSCLES, get_muscle, load_osim
+    from nseca.muscle import find_muscle
 
-    if args.osim is None:
-        if args.name not in ARM26_MUSCLES:
-            raise ParameterError("NAME", args.name, f"one of the built-in muscles "
-                                 f"{', '.join(ARM26_MUSCLES)} (or a muscle of --osim FILE)")
-        return get_muscle(args.name)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        muscles = load_osim(args.osim)
-    if not args.json:
-        for w in caught:
-            print(f"nseca muscle: note: {' '.join(str(w.message).split())}", file=sys.stderr)
-    if args.name not in muscles:
-        raise ParameterError("NAME", args.name, f"one of the muscles in {args.osim}: "
-                             f"{', '.join(muscles)}")
-    return muscles[args.name]
+    return find_muscle(args.name, args.osim)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -35,7 +35,7 @@ from nseca.muscle.curves import (
 from nseca.muscle.equilibrium import EquilibriumResult
 from nseca.muscle.library import ARM26_MUSCLES, get_muscle
 from nseca.muscle.model import FiberForceResult, Muscle
-from nseca.muscle.osim import OsimCompatibilityWarning, load_osim
+from nseca.muscle.osim import OsimCompatibilityWarning, find_muscle, load_osim
 from nseca.muscle.parameters import MuscleParameters
 
 __all__ = [
@@ -52,6 +52,7 @@ __all__ = [
     "active_force_length",
     "active_force_length_derivative",
     "emg_from_activation",
+    "find_muscle",
     "force_velocity",
     "force_velocity_derivative",
     "force_velocity_hill",

@@ -302,3 +302,25 @@ def _opensim_name(field: str) -> str:
         if v == field:
             return k
     return field
+
+
+def find_muscle(name: str, osim: str | os.PathLike[str] | None = None) -> Muscle:
+    """Muscle ``name`` of the model ``osim`` (a path or a built-in model name), or of the
+    built-in arm26 library when ``osim`` is None.
+
+    An unknown name raises :class:`~nseca.errors.ParameterError` (field ``muscle``) listing
+    the names there are; the model file's own errors are those of :func:`load_osim`.
+    """
+    from nseca.muscle.library import ARM26_MUSCLES, get_muscle
+
+    if osim is None:
+        if name not in ARM26_MUSCLES:
+            raise ParameterError("muscle", name, f"one of the built-in muscles "
+                                 f"{', '.join(ARM26_MUSCLES)} (or a muscle of a model given "
+                                 "with --osim)")
+        return get_muscle(name)
+    muscles = load_osim(osim)
+    if name not in muscles:
+        raise ParameterError("muscle", name, f"one of the muscles in {osim}: "
+                             f"{', '.join(muscles)}")
+    return muscles[name]

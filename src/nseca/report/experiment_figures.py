@@ -21,17 +21,6 @@ from nseca.io.atomic import atomic_write
 from nseca.io.jsonout import to_jsonable
 from nseca.report import fig_control, fig_emulation
 from nseca.report.figures import FigureFiles
-from nseca.sim.experiments import (
-    bode,
-    contraction,
-    friction,
-    isometric,
-    limits,
-    passive,
-    quick_release,
-    sine,
-    step,
-)
 from nseca.sim.experiments.registry import REGISTRY
 from nseca.sim.experiments.spec import Experiment
 
@@ -39,17 +28,19 @@ from nseca.sim.experiments.spec import Experiment
 PlotFunction = Callable[..., FigureFiles]
 
 #: The plotting function of each experiment.
-FIGURES: Mapping[Experiment, PlotFunction] = MappingProxyType({
-    limits.EXPERIMENT: fig_control.plot_limits,
-    friction.EXPERIMENT: fig_control.plot_friction,
-    step.EXPERIMENT: fig_control.plot_step,
-    sine.EXPERIMENT: fig_control.plot_sine,
-    bode.EXPERIMENT: fig_control.plot_bode,
-    passive.EXPERIMENT: fig_control.plot_passive,
-    contraction.EXPERIMENT: fig_emulation.plot_contraction,
-    isometric.EXPERIMENT: fig_emulation.plot_isometric,
-    quick_release.EXPERIMENT: fig_emulation.plot_quick_release,
-})
+_BY_NAME: dict[str, PlotFunction] = {
+    "limits": fig_control.plot_limits,
+    "friction": fig_control.plot_friction,
+    "step": fig_control.plot_step,
+    "sine": fig_control.plot_sine,
+    "bode": fig_control.plot_bode,
+    "passive": fig_control.plot_passive,
+    "contraction": fig_emulation.plot_contraction,
+    "isometric": fig_emulation.plot_isometric,
+    "quick-release": fig_emulation.plot_quick_release,
+}
+FIGURES: Mapping[Experiment, PlotFunction] = MappingProxyType(
+    {REGISTRY[name]: plot for name, plot in _BY_NAME.items()})
 
 
 def figure_function(experiment: Experiment) -> PlotFunction:

@@ -168,7 +168,9 @@ def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | 
 
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
         raise ParameterError("seed", seed, f"an integer in [0, {SEED_MAX}]")
-    m = _resolve_muscle(muscle, osim)
+    from nseca.muscle import find_muscle
+
+    m = find_muscle(muscle, osim)
     load_setup(profile=str(profile) if profile else None, seed=seed).check()
     try:
         VirtualMuscle(m)
@@ -176,21 +178,6 @@ def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | 
         raise ParameterError("muscle", muscle, f"{exc.allowed} for the virtual-muscle "
                              "stages (contraction, isometric, quick-release)") from None
     return m
-
-
-def _resolve_muscle(muscle: str, osim: str | Path | None):
-    from nseca.muscle import ARM26_MUSCLES, get_muscle, load_osim
-
-    if osim is None:
-        if muscle not in ARM26_MUSCLES:
-            raise ParameterError("muscle", muscle, f"one of the built-in muscles "
-                                 f"{', '.join(ARM26_MUSCLES)} (or a muscle of --osim)")
-        return get_muscle(muscle)
-    muscles = load_osim(osim)
-    if muscle not in muscles:
-        raise ParameterError("muscle", muscle, f"one of the muscles in {osim}: "
-                             f"{', '.join(muscles)}")
-    return muscles[muscle]
 
 
 def reproduce(

@@ -25,17 +25,9 @@ from nseca.sim.experiments.spec import Experiment
 def _muscle(ctx: Context):
     """The muscle of the run: from ``--osim`` when given, else the built-in library."""
     if "muscle" not in ctx.shared:
-        from nseca.muscle import get_muscle, load_osim
+        from nseca.muscle import find_muscle
 
-        if ctx.osim is not None:
-            muscles = load_osim(ctx.osim)
-            if ctx.muscle not in muscles:
-                from nseca.errors import ParameterError
-
-                raise ParameterError("muscle", ctx.muscle, f"one of {sorted(muscles)}")
-            ctx.shared["muscle"] = muscles[ctx.muscle]
-        else:
-            ctx.shared["muscle"] = get_muscle(ctx.muscle)
+        ctx.shared["muscle"] = find_muscle(ctx.muscle, ctx.osim)
     return ctx.shared["muscle"]
 
 

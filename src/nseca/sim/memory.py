@@ -8,6 +8,8 @@ from nseca.errors import ParameterError
 
 #: Share of the available memory one run may take (the rest: Python, plots, other work).
 MEMORY_SHARE = 0.5
+#: Runs whose buffers are smaller than this are not checked (no /proc read per run).
+UNCHECKED_BYTES = 64 * 2**20
 
 
 def available_memory() -> int:
@@ -34,6 +36,8 @@ def check_run_memory(n_rows: int, row_bytes: int, *, field: str, value: object,
     ``per_unit`` rows per ``unit`` of it give the largest value that would fit.
     """
     need = n_rows * row_bytes
+    if need <= UNCHECKED_BYTES:
+        return
     budget = int(available_memory() * MEMORY_SHARE)
     if need > budget:
         largest = budget / row_bytes / per_unit
