@@ -87,13 +87,18 @@ def plant_integrate(k, iref, enabled, y, p, traj, work, n_sub, h):
 def plant_timing(plant: Plant, dt: float | None, substeps: int | str | None
                  ) -> tuple[float, int, float]:
     """(control period, plant steps per period, plant step) — validated, and the plant step
-    checked against the integrator's stability region (:meth:`Plant.check_step`)."""
+    checked against the integrator's stability region (:meth:`Plant.check_step`).
+
+    ``substeps`` None (the default) lets the plant choose its own stable step: the
+    profile's ``mcu.plant_substeps`` is the minimum, raised to what RK4 needs for this
+    mechanism (:meth:`Plant.stable_substeps`; a stiff design needs more). An explicit
+    integer is used as given (and refused if unstable); ``"auto"`` is the same as None."""
     dt = plant.profile.control_period if dt is None else dt
     if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (math.isfinite(dt)
                                                                        and dt > 0):
         raise ParameterError("dt", dt, "a control period > 0 s")
-    n = plant.profile.mcu.plant_substeps if substeps is None else substeps
-    if isinstance(n, str) and n == "auto":
+    n = substeps
+    if n is None or (isinstance(n, str) and n == "auto"):
         n = plant.stable_substeps(float(dt))
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ParameterError("substeps", n, "an integer ≥ 1 (plant steps per control period) "

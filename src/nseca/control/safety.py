@@ -26,6 +26,7 @@ import numba as nb
 import numpy as np
 
 from nseca.errors import ParameterError
+from nseca.hardware.limits import SAFETY_FRACTION
 from nseca.layout import Layout
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
@@ -155,7 +156,7 @@ class SafetyLimits:
         lsb = ks.stroke / (2**ks.adc_bits - 1)
         travel = max(abs(profile.rig.end_travel_min), profile.rig.end_travel_max) \
             + mechanism.stroke + 0.01
-        d = dict(max_tension=min(mechanism.peak_tension / 3.0,
+        d = dict(max_tension=min(mechanism.peak_tension * SAFETY_FRACTION,
                                  0.9 * profile.tension_sensor.range),
                  max_current=1.1 * profile.driver.current_limit,
                  cable_travel=(-travel, travel), max_speed=1.2 * profile.no_load_speed,

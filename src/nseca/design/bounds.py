@@ -22,6 +22,16 @@ every length (a, b, c, height_max, max_deflection) in [1 mm, 0.5 m], capacity in
 (0, 1e5] N; height_max, max_deflection and capacity may be inf (no constraint). A value
 outside raises :class:`~nseca.errors.ParameterError` stating the range.
 
+- the **hardware** the design must run on (:meth:`DesignBounds.for_hardware` sets them from
+  a hardware profile): ``sensor_travel`` [m], the spring travel the spring-displacement
+  sensor reads (its stroke minus its mounting offset): b ≤ sensor_travel, since the
+  controller reads the spring through it; ``min_peak_tension`` [N], the tension at full
+  spring compression F_c(0) = k·b·√(a²+c²)/c must reach it so the actuator renders its
+  rated output force (50 N) within the safety limit (one third of F_c(0),
+  :meth:`nseca.control.safety.SafetyLimits.for_profile`) with a 20 % margin: 180 N; and
+  the capacity lowered to the
+  tension the motor holds at the driver's current limit when that is smaller.
+
 Also required of every design, not a bound: its stroke Δl(0) covers the fit range.
 
 Presets: :meth:`DesignBounds.realistic` (the default: k ≤ 20 000 N/m, a, b ≤ 0.05 m,
@@ -34,6 +44,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -68,16 +79,22 @@ CAPACITY_RANGE = _R(
     "no larger than the largest muscle force accepted (F0 ≤ 1e5 N); the default is the "
     "BSLS-1 sensor's 196.1 N; inf: no capacity constraint", lo_open=True)
 
+#: Plausible minimum peak tension [N] (0: no constraint).
+PEAK_TENSION_RANGE = _R(
+    0.0, 1e5, "N", "0 (no constraint) up to the largest muscle force accepted; the default "
+    "hardware asks 180 N: 1.2 × 3 × the actuator's rated 50 N")
+
 #: The plausibility range of every :class:`DesignBounds` field.
 RANGES: dict[str, PlausibleRange] = {
     "k_min": SPRING_RATE_RANGE, "k_max": SPRING_RATE_RANGE,
     "a_min": LENGTH_RANGE, "a_max": LENGTH_RANGE, "b_min": LENGTH_RANGE,
     "b_max": LENGTH_RANGE, "c_min": LENGTH_RANGE, "c_max": LENGTH_RANGE,
     "height_max": LENGTH_RANGE, "max_deflection": DEFLECTION_RANGE,
-    "capacity": CAPACITY_RANGE,
+    "capacity": CAPACITY_RANGE, "sensor_travel": LENGTH_RANGE,
+    "min_peak_tension": PEAK_TENSION_RANGE,
 }
 #: Fields whose value may be inf ("no constraint").
-INF_ALLOWED = ("height_max", "max_deflection", "capacity")
+INF_ALLOWED = ("height_max", "max_deflection", "capacity", "sensor_travel")
 
 
 @dataclass(frozen=True)
@@ -100,6 +117,8 @@ class DesignBounds:
     height_max: float = math.inf
     max_deflection: float = math.inf
     capacity: float = DEFAULT_CAPACITY
+    sensor_travel: float = math.inf
+    min_peak_tension: float = 0.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -117,6 +136,10 @@ class DesignBounds:
             lo, hi = getattr(self, f"{p}_min"), getattr(self, f"{p}_max")
             if hi < lo:
                 raise ParameterError(f"{p}_max", hi, f">= {p}_min = {lo!r} {_UNITS[p]}", _OWNER)
+        if self.b_min > self.sensor_travel:
+            raise ParameterError("sensor_travel", self.sensor_travel,
+                                 f">= b_min = {self.b_min!r} m (the spring sensor must read "
+                                 "the spring's travel b)", _OWNER)
         if self.b_min + self.c_min > self.height_max:
             raise ParameterError("height_max", self.height_max,
                                  f">= b_min + c_min = {self.b_min + self.c_min!r} m "
@@ -138,6 +161,25 @@ class DesignBounds:
                    b_max=0.03, c_min=0.01, c_max=0.01)
         return dataclasses.replace(base, **changes)
 
+    def for_hardware(self, profile: Any, rated_force: float | None = None) -> DesignBounds:
+        """These bounds with a hardware profile's limits (module docstring): b ≤ the spring
+        sensor's stroke − offset, F_c(0) ≥ 1.2·3·``rated_force`` (default
+        :data:`nseca.hardware.limits.RATED_FORCE`, 50 N) and the capacity at most the
+        tension the motor holds (:func:`nseca.hardware.limits.max_motor_tension`)."""
+        from nseca.hardware.limits import (
+            RATED_FORCE,
+            SAFETY_FRACTION,
+            SAFETY_MARGIN,
+            max_motor_tension,
+        )
+
+        f = RATED_FORCE if rated_force is None else float(rated_force)
+        ks = profile.spring_sensor
+        return self.replace(
+            sensor_travel=min(self.sensor_travel, ks.stroke - ks.offset),
+            min_peak_tension=max(self.min_peak_tension, SAFETY_MARGIN * f / SAFETY_FRACTION),
+            capacity=min(self.capacity, max_motor_tension(profile)))
+
     def replace(self, **changes: float) -> DesignBounds:
         """A copy with ``changes`` applied (validated)."""
         return dataclasses.replace(self, **changes)
@@ -154,7 +196,11 @@ class DesignBounds:
         return ("k", "a", "b") if self.c_fixed else ("k", "a", "b", "c")
 
     def box(self, name: str) -> tuple[float, float]:
-        return getattr(self, f"{name}_min"), getattr(self, f"{name}_max")
+        """The interval the optimizer searches for ``name`` (b: also ≤ sensor_travel)."""
+        lo, hi = getattr(self, f"{name}_min"), getattr(self, f"{name}_max")
+        if name == "b":
+            hi = min(hi, self.sensor_travel)
+        return lo, hi
 
     def max_stroke(self) -> tuple[float, TriangularSpringMechanism]:
         """The largest stroke any mechanism within the bounds reaches, and that mechanism.
@@ -165,12 +211,13 @@ class DesignBounds:
         b = min(b_max, height_max − c); c is scanned over its interval (all of it when c
         is fixed) to cover the height trade-off exactly at its ends.
         """
+        b_max = self.box("b")[1]
         cs = np.unique(np.concatenate([np.linspace(self.c_min, self.c_max, 65),
                                        [min(self.c_max, max(self.c_min,
-                                                            self.height_max - self.b_max))]]))
+                                                            self.height_max - b_max))]]))
         best: tuple[float, TriangularSpringMechanism] | None = None
         for c in cs:
-            b = min(self.b_max, self.height_max - c)
+            b = min(b_max, self.height_max - c)
             if b < self.b_min * (1.0 - 1e-12):  # (tolerance: height_max − c rounds)
                 continue
             b = max(b, self.b_min)

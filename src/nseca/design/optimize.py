@@ -8,7 +8,9 @@ bounds of :class:`~nseca.design.bounds.DesignBounds`:
 - size envelope: a ≤ a_max, b + c ≤ height_max;
 - stroke Δl(0) ≥ hi (the mechanism must reach the end of the fit range);
 - spring deflection over the fit range b − ξ(hi) ≤ max_deflection;
-- peak tension over the fit range F_c(hi) ≤ capacity.
+- peak tension over the fit range F_c(hi) ≤ capacity;
+- the hardware (:meth:`DesignBounds.for_hardware`): b ≤ sensor_travel (a box bound) and the
+  tension at full compression F_c(0) ≥ min_peak_tension.
 
 Method: seeded multi-start SLSQP (scipy) on the parameters scaled to [0, 1]. The starts are
 the centre of the box plus ``n_starts − 1`` (default 3; ``n_starts`` in [1, 64]) points drawn by
@@ -120,6 +122,8 @@ class _Problem:
             out.append((b.max_deflection - (mech.b - xi_hi)) / b.max_deflection)
         if math.isfinite(b.capacity):
             out.append((b.capacity - float(np.interp(self.hi_dl, e, f))) / b.capacity)
+        if b.min_peak_tension > 0.0:
+            out.append((mech.peak_tension - b.min_peak_tension) / b.min_peak_tension)
         return np.array(out)
 
     def constraint_names(self) -> list[str]:
@@ -128,6 +132,7 @@ class _Problem:
         names += ["height_max"] if math.isfinite(b.height_max) else []
         names += ["max_deflection"] if math.isfinite(b.max_deflection) else []
         names += ["capacity"] if math.isfinite(b.capacity) else []
+        names += ["min_peak_tension"] if b.min_peak_tension > 0.0 else []
         return names
 
     def active(self, x: np.ndarray, mech: TriangularSpringMechanism) -> tuple[str, ...]:
@@ -137,13 +142,17 @@ class _Problem:
             if self.span[i] > 0 and x[i] <= ACTIVE_TOL:
                 active.append(f"{n}_min")  # a_min: the minimum pulley spacing
             elif self.span[i] > 0 and x[i] >= 1.0 - ACTIVE_TOL:
-                active.append(f"{n}_max")
+                # b at the spring sensor's travel rather than at b_max
+                sensor = n == "b" and self.bounds.sensor_travel < self.bounds.b_max
+                active.append("sensor_travel" if sensor else f"{n}_max")
         b = self.bounds
         xi_hi = float(mech.xi_from_extension(min(self.hi_dl, mech.stroke)))
         slacks = {"stroke": (mech.stroke - self.hi_dl) / self.hi_dl,
                   "height_max": (b.height_max - mech.b - mech.c) / b.height_max,
                   "max_deflection": (b.max_deflection - (mech.b - xi_hi)) / b.max_deflection,
-                  "capacity": (b.capacity - float(mech.tension(xi_hi))) / b.capacity}
+                  "capacity": (b.capacity - float(mech.tension(xi_hi))) / b.capacity,
+                  "min_peak_tension": (mech.peak_tension - b.min_peak_tension)
+                  / max(b.min_peak_tension, 1e-300)}
         active += [n for n in self.constraint_names() if slacks[n] <= ACTIVE_TOL]
         return tuple(active)
 
@@ -154,6 +163,15 @@ class _Problem:
         return np.array(pts)
 
 
+def default_bounds() -> DesignBounds:
+    """The bounds a design gets by default: :meth:`DesignBounds.realistic` on the default
+    hardware profile (:meth:`DesignBounds.for_hardware`), so that a design runs in every
+    experiment on that profile."""
+    from nseca.hardware import HardwareProfile
+
+    return DesignBounds.realistic().for_hardware(HardwareProfile.default())
+
+
 def check_reachable(fit_range: FitRange, bounds: DesignBounds) -> None:
     """DomainError if the fit range extends beyond every stroke the bounds allow."""
     stroke, mech = bounds.max_stroke()
@@ -161,7 +179,11 @@ def check_reachable(fit_range: FitRange, bounds: DesignBounds) -> None:
         raise DomainError(
             f"fit range hi = {fit_range.hi!r} m is beyond every stroke the bounds allow: "
             f"the largest is {stroke!r} m (a = {mech.a!r}, b = {mech.b!r}, c = {mech.c!r} m); "
-            "raise b_max/height_max/c_max, lower a_min, or shorten the range")
+            + ("raise b_max/height_max/c_max, lower a_min, or shorten the range"
+               if bounds.sensor_travel >= bounds.b_max else
+               f"b is held to the spring sensor's travel {bounds.sensor_travel!r} m "
+               "(spring_sensor.stroke − offset): size a longer sensor (nseca design ... "
+               "--profile-out FILE), lower a_min, or shorten the range"))
 
 
 def fit_mechanism(extension: np.ndarray, target_force: np.ndarray,
@@ -174,7 +196,7 @@ def fit_mechanism(extension: np.ndarray, target_force: np.ndarray,
     feasible design.
     """
     check_starts(n_starts, seed)
-    b = DesignBounds.realistic() if bounds is None else bounds
+    b = default_bounds() if bounds is None else bounds
     dl = np.asarray(extension, dtype=float)
     tf = np.asarray(target_force, dtype=float)
     if dl.ndim != 1 or dl.size < 3 or dl.shape != tf.shape or not np.all(np.diff(dl) > 0):
@@ -210,12 +232,14 @@ def optimize_design(muscle: Muscle, fit_range: FitRange | None = None, target: s
                     n_points: int = DEFAULT_POINTS) -> DesignResult:
     """Design the mechanism whose passive curve best matches ``muscle``'s (see module doc).
 
+    ``bounds`` default to :func:`default_bounds` (the realistic box on the default hardware).
+
     ``n_starts`` must be an integer in [1, 64] (:data:`STARTS_RANGE`), ``seed`` ≥ 0; both
     are checked before any work (ParameterError)."""
     check_starts(n_starts, seed)
     check_points(n_points)
     validate_target(target)
-    b = DesignBounds.realistic() if bounds is None else bounds
+    b = default_bounds() if bounds is None else bounds
     fr = default_fit_range(muscle, target) if fit_range is None else fit_range
     check_reachable(fr, b)
     dl = fr.grid(n_points)

@@ -287,7 +287,9 @@ class ControlRateParams(_Group):
                              lo_open=True)
     plant_substeps: int = _f(
         3, "1", 1, 100000,
-        "RK4 plant steps per control period (h = 0.333 ms at 1 kHz): the fastest plant "
+        "the fewest RK4 plant steps per control period (h = 0.333 ms at 1 kHz); the plant "
+        "raises it to what RK4 needs for a stiffer mechanism (Plant.stable_substeps). With "
+        "the paper's mechanism the fastest plant "
         "modes (Plant.fastest_modes) are ≤ 5.9e3 /s: the step is 77 % of the stability "
         "limit with margin (|λ|·h ≤ 2.5; RK4's real-axis limit is 2.785); energy closes "
         "to ≈ 1e-4 of the input and a 10 s run takes ≈ 16 ms (≈ 600× real time)",
