@@ -11,12 +11,14 @@ The paper gets the biceps long head's activation from OpenSim for the elbow movi
 2. :func:`run_static_optimization` runs an AnalyzeTool setup file with its
    StaticOptimization analysis in a temporary directory on the fixed model and reads the
    result files back with :mod:`nseca.io.sto`.
-3. :func:`generate_profile` builds a smooth motion of one coordinate
+3. :func:`generate_profiles` builds a smooth motion of one coordinate
    (:class:`~nseca.activation.motion.JointMotion`; other coordinates at their defaults),
-   writes it as a ``.mot``, writes an AnalyzeTool setup for it and runs step 2; then, per
-   frame, it sets OpenSim's state (coordinates, speeds, the Static Optimization
-   activations), calls ``equilibrateMuscles`` and reads the muscle's fiber and
-   musculotendon lengths and velocities, so those numbers are OpenSim's own.
+   writes it as a ``.mot``, writes an AnalyzeTool setup for it and runs step 2 once, which
+   gives every muscle's activation; then, per frame, it sets OpenSim's state
+   (coordinates, speeds, every muscle's Static Optimization activation), calls
+   ``equilibrateMuscles`` once and reads each requested muscle's fiber and musculotendon
+   lengths and velocities, so those numbers are OpenSim's own. :func:`generate_profile`
+   is the same for one muscle.
 """
 
 from __future__ import annotations
@@ -27,10 +29,10 @@ import os
 import shutil
 import tempfile
 import time as _time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from types import ModuleType
+from types import MappingProxyType, ModuleType
 
 import numpy as np
 
@@ -43,11 +45,13 @@ from nseca.muscle.osim import missing_model_hint, resolve_model
 __all__ = [
     "OPENSIM_ACTIVATION_FLOOR",
     "GeneratedProfile",
+    "GeneratedProfiles",
     "ModelFix",
     "OpenSimUnavailableError",
     "StaticOptimizationResult",
     "fix_activation_floor",
     "generate_profile",
+    "generate_profiles",
     "import_opensim",
     "load_model",
     "run_static_optimization",
@@ -342,7 +346,7 @@ def run_static_optimization(setup_file: str | os.PathLike[str], *,
 
 @dataclass(frozen=True)
 class GeneratedProfile:
-    """The result of :func:`generate_profile`.
+    """The result of :func:`generate_profile`: one muscle.
 
     Attributes:
         profile: the muscle's activation, lengths and velocities along the motion.
@@ -369,66 +373,112 @@ class GeneratedProfile:
                 "elapsed_s": self.elapsed_s}
 
 
-def generate_profile(model: str | os.PathLike[str], muscle: str, coordinate: str,
-                     start_deg: float, end_deg: float, duration_s: float, *,
-                     round_trip: bool = False, shape: str = "minimum_jerk",
-                     rate_hz: float = 50.0,
-                     activation_floor: float = OPENSIM_ACTIVATION_FLOOR,
-                     work_dir: str | os.PathLike[str] | None = None,
-                     quiet: bool = True, progress=None) -> GeneratedProfile:
-    """A muscle's activation and lengths from OpenSim Static Optimization on a motion.
+@dataclass(frozen=True)
+class GeneratedProfiles:
+    """The result of :func:`generate_profiles`: several muscles from one Static Optimization.
 
-    ``model`` is an ``.osim`` file or a built-in model's name (``"arm26"``;
-    :func:`nseca.muscle.osim.resolve_model`); ``coordinate`` (rotational) moves from ``start_deg``
-    to ``end_deg`` (and back with ``round_trip``) over ``duration_s`` with a smooth
-    ``shape`` sampled at ``rate_hz``; every other coordinate stays at its default value.
-    Static Optimization (activation exponent 2, muscle physiology on, the model's force
-    set) gives the activations; then, per frame, OpenSim's own ``equilibrateMuscles``
-    at that activation gives the fiber and musculotendon lengths and velocities.
-    ``progress`` optionally wraps the frame loop (e.g. :func:`nseca.cli.common.progress`).
+    Attributes:
+        profiles: muscle name → its profile, in the order requested (read-only mapping).
+        motion, static_optimization, fixes, so_elapsed_s, equilibrium_elapsed_s,
+        elapsed_s: as in :class:`GeneratedProfile`, shared by every profile (one Static
+        Optimization run, one muscle equilibrium per frame).
     """
-    motion = JointMotion(coordinate=coordinate, start_deg=float(start_deg),
-                         end_deg=float(end_deg), duration_s=float(duration_s),
-                         round_trip=bool(round_trip), shape=shape, rate_hz=float(rate_hz))
-    osim = import_opensim()
-    t_start = _time.perf_counter()
-    model_path = resolve_model(model).resolve()
-    osim_model, fixes = load_model(model_path, activation_floor=activation_floor, quiet=quiet)
-    own = "generate_profile"
-    forces = osim_model.getForceSet()
-    muscles = [forces.get(i).getName() for i in range(forces.getSize())
-               if osim.Muscle.safeDownCast(forces.get(i)) is not None]
-    if muscle not in muscles:
-        raise ParameterError("muscle", muscle, f"a muscle of {model_path.name}: {muscles}",
+
+    profiles: Mapping[str, ActivationProfile]
+    motion: JointMotion
+    static_optimization: StaticOptimizationResult
+    fixes: tuple[ModelFix, ...]
+    so_elapsed_s: float
+    equilibrium_elapsed_s: float
+    elapsed_s: float
+
+    @property
+    def muscles(self) -> tuple[str, ...]:
+        """The muscles of :attr:`profiles`, in order."""
+        return tuple(self.profiles)
+
+    def one(self, muscle: str) -> GeneratedProfile:
+        """One muscle's result as a :class:`GeneratedProfile` (same run, same timings)."""
+        if muscle not in self.profiles:
+            raise ParameterError("muscle", muscle, f"one of {list(self.profiles)}",
+                                 owner="GeneratedProfiles")
+        return GeneratedProfile(profile=self.profiles[muscle], motion=self.motion,
+                                static_optimization=self.static_optimization,
+                                fixes=self.fixes, so_elapsed_s=self.so_elapsed_s,
+                                equilibrium_elapsed_s=self.equilibrium_elapsed_s,
+                                elapsed_s=self.elapsed_s)
+
+    def to_dict(self) -> dict:
+        return {"summaries": {m: p.summary() for m, p in self.profiles.items()},
+                "motion": self.motion, "fixes": list(self.fixes),
+                "so_elapsed_s": self.so_elapsed_s,
+                "equilibrium_elapsed_s": self.equilibrium_elapsed_s,
+                "elapsed_s": self.elapsed_s}
+
+
+#: Per-frame quantities read from OpenSim's muscle state after ``equilibrateMuscles``:
+#: ActivationProfile field → the ``opensim.Muscle`` getter.
+_STATE_GETTERS = {"fiber_length": "getFiberLength", "mt_length": "getLength",
+                  "fiber_velocity": "getFiberVelocity", "mt_velocity": "getLengtheningSpeed"}
+
+
+def _requested_muscles(muscles: Sequence[str] | str | None, available: list[str],
+                       model_name: str, own: str) -> tuple[str, ...]:
+    """The requested muscle names (``None``: all of ``available``), checked, in order."""
+    if muscles is None:
+        wanted: tuple[str, ...] = tuple(available)
+    else:
+        names = [muscles] if isinstance(muscles, str) else list(muscles)
+        if not names:
+            raise ParameterError("muscles", muscles, "None (every muscle) or at least one "
+                                 "muscle name", owner=own)
+        wanted = tuple(dict.fromkeys(names))  # duplicates once, order kept
+    for m in wanted:
+        if m not in available:
+            raise ParameterError("muscle", m, f"a muscle of {model_name}: {available}",
+                                 owner=own)
+    if not wanted:
+        raise ParameterError("model", model_name, "a model with at least one muscle",
                              owner=own)
-    cs = osim_model.getCoordinateSet()
-    coords = [cs.get(i) for i in range(cs.getSize())]
+    return wanted
+
+
+def _check_driven_coordinate(osim: ModuleType, coords: list, motion: JointMotion,
+                             model_name: str, own: str) -> None:
+    """Check the coordinate ``motion`` moves: it exists, rotates, the angles fit its range."""
+    coordinate = motion.coordinate
     names = [c.getName() for c in coords]
     if coordinate not in names:
         raise ParameterError("coordinate", coordinate,
-                             f"a coordinate of {model_path.name}: {names}", owner=own)
+                             f"a coordinate of {model_name}: {names}", owner=own)
     driven = coords[names.index(coordinate)]
     if driven.getMotionType() != osim.Coordinate.Rotational:
         raise ParameterError("coordinate", coordinate, "a rotational coordinate (angles in "
                              "degrees)", owner=own)
     lo, hi = math.degrees(driven.getRangeMin()), math.degrees(driven.getRangeMax())
-    for fname, v in (("start_deg", start_deg), ("end_deg", end_deg)):
+    for fname, v in (("start_deg", motion.start_deg), ("end_deg", motion.end_deg)):
         if not lo - 1e-9 <= v <= hi + 1e-9:
             raise ParameterError(fname, v, f"within {coordinate}'s range [{lo:.6g}, {hi:.6g}] "
                                  "deg", owner=own)
 
-    t, q_deg, qd_deg = motion.sample()
+
+def _static_optimization_on_motion(osim: ModuleType, model_path: Path, coords: list,
+                                   motion: JointMotion, t: np.ndarray, q_deg: np.ndarray, *,
+                                   activation_floor: float,
+                                   work_dir: str | os.PathLike[str] | None,
+                                   quiet: bool) -> StaticOptimizationResult:
+    """Write ``motion`` as a ``.mot`` (every other coordinate at its default) and an
+    AnalyzeTool setup for it, and run :func:`run_static_optimization` on them."""
     # Motion file: every coordinate, rotational ones in degrees (inDegrees=yes).
     cols, labels = [t], ["time"]
-    defaults = []
     for c in coords:
-        rot = c.getMotionType() == osim.Coordinate.Rotational
-        d = c.getDefaultValue()
-        defaults.append(d)
         labels.append(c.getName())
-        cols.append(q_deg if c is driven or c.getName() == coordinate
-                    else np.full_like(t, math.degrees(d) if rot else d))
-
+        if c.getName() == motion.coordinate:
+            cols.append(q_deg)
+            continue
+        d = c.getDefaultValue()
+        rot = c.getMotionType() == osim.Coordinate.Rotational
+        cols.append(np.full_like(t, math.degrees(d) if rot else d))
     with _work_dir(work_dir) as tmp, _quiet_opensim(osim, quiet):
         mot = write_sto(tmp / "motion.mot", labels, np.column_stack(cols),
                         name="nseca joint motion", in_degrees=True)
@@ -452,9 +502,97 @@ def generate_profile(model: str | os.PathLike[str], muscle: str, coordinate: str
         tool.getAnalysisSet().cloneAndAppend(so)
         setup = tmp / "setup_static_optimization.xml"
         tool.printToXML(str(setup))
-        so_res = run_static_optimization(setup, activation_floor=activation_floor,
-                                         work_dir=tmp / "so", quiet=quiet)
+        return run_static_optimization(setup, activation_floor=activation_floor,
+                                       work_dir=tmp / "so", quiet=quiet)
 
+
+def _equilibrium_states(osim: ModuleType, osim_model, coords: list, motion: JointMotion,
+                        t: np.ndarray, q_deg: np.ndarray, qd_deg: np.ndarray,
+                        acts: Mapping[str, np.ndarray], muscles: tuple[str, ...], *,
+                        model_name: str, quiet: bool,
+                        progress) -> dict[str, dict[str, np.ndarray]]:
+    """Per frame: OpenSim's state at the motion's coordinates and speeds and every muscle
+    at its activation in ``acts``, ``equilibrateMuscles``, then each of ``muscles``'
+    fiber and musculotendon lengths and velocities (:data:`_STATE_GETTERS`)."""
+    n = t.shape[0]
+    out = {m: {k: np.empty(n) for k in _STATE_GETTERS} for m in muscles}
+    q_rad = np.radians(q_deg)
+    qd_rad = np.radians(qd_deg)
+    with _quiet_opensim(osim, quiet):
+        state = osim_model.initSystem()
+        forces = osim_model.getForceSet()
+        driven = {m: osim.Muscle.safeDownCast(forces.get(m)) for m in acts}
+        readers = [(out[m], [(k, getattr(driven[m], g)) for k, g in _STATE_GETTERS.items()])
+                   for m in muscles]
+        defaults = [c.getDefaultValue() for c in coords]
+        frames = range(n) if progress is None else progress(range(n), total=n,
+                                                             desc="muscle equilibrium")
+        k = 0
+        try:
+            for k in frames:
+                for c, d in zip(coords, defaults, strict=True):
+                    if c.getName() == motion.coordinate:
+                        c.setValue(state, float(q_rad[k]), False)
+                        c.setSpeedValue(state, float(qd_rad[k]))
+                    else:
+                        c.setValue(state, float(d), False)
+                        c.setSpeedValue(state, 0.0)
+                for m, obj in driven.items():
+                    obj.setActivation(state, float(acts[m][k]))
+                osim_model.equilibrateMuscles(state)
+                osim_model.realizeVelocity(state)
+                for arrays, getters in readers:
+                    for key, get in getters:
+                        arrays[key][k] = get(state)
+        except Exception as exc:
+            raise ConvergenceError(f"OpenSim muscle equilibrium failed on {model_name} at "
+                                   f"t = {t[k]:.6g} s ({motion.coordinate} = {q_deg[k]:.6g} "
+                                   f"deg): {exc}") from None
+    return out
+
+
+def generate_profiles(model: str | os.PathLike[str], muscles: Sequence[str] | str | None,
+                      coordinate: str, start_deg: float, end_deg: float, duration_s: float, *,
+                      round_trip: bool = False, shape: str = "minimum_jerk",
+                      rate_hz: float = 50.0,
+                      activation_floor: float = OPENSIM_ACTIVATION_FLOOR,
+                      work_dir: str | os.PathLike[str] | None = None,
+                      quiet: bool = True, progress=None) -> GeneratedProfiles:
+    """Several muscles' activations and lengths from ONE Static Optimization on a motion.
+
+    ``model`` is an ``.osim`` file or a built-in model's name (``"arm26"``;
+    :func:`nseca.muscle.osim.resolve_model`); ``muscles`` names the muscles wanted
+    (``None``: every muscle of the model, in the model's order; a single name is one
+    muscle); ``coordinate`` (rotational) moves from ``start_deg`` to ``end_deg`` (and back
+    with ``round_trip``) over ``duration_s`` with a smooth ``shape`` sampled at
+    ``rate_hz``; every other coordinate stays at its default value. Static Optimization
+    (activation exponent 2, muscle physiology on, the model's force set) gives every
+    muscle's activation at once; then, per frame, one OpenSim ``equilibrateMuscles`` with
+    every muscle at its SO activation gives each requested muscle's fiber and
+    musculotendon lengths and velocities. Inputs are checked (muscle and coordinate
+    names, the angles against the coordinate's range) before anything runs.
+    ``progress`` optionally wraps the frame loop (e.g. :func:`nseca.cli.common.progress`).
+    """
+    own = "generate_profiles"
+    motion = JointMotion(coordinate=coordinate, start_deg=float(start_deg),
+                         end_deg=float(end_deg), duration_s=float(duration_s),
+                         round_trip=bool(round_trip), shape=shape, rate_hz=float(rate_hz))
+    osim = import_opensim()
+    t_start = _time.perf_counter()
+    model_path = resolve_model(model).resolve()
+    osim_model, fixes = load_model(model_path, activation_floor=activation_floor, quiet=quiet)
+    forces = osim_model.getForceSet()
+    available = [forces.get(i).getName() for i in range(forces.getSize())
+                 if osim.Muscle.safeDownCast(forces.get(i)) is not None]
+    wanted = _requested_muscles(muscles, available, model_path.name, own)
+    cs = osim_model.getCoordinateSet()
+    coords = [cs.get(i) for i in range(cs.getSize())]
+    _check_driven_coordinate(osim, coords, motion, model_path.name, own)
+
+    t, q_deg, qd_deg = motion.sample()
+    so_res = _static_optimization_on_motion(osim, model_path, coords, motion, t, q_deg,
+                                            activation_floor=activation_floor,
+                                            work_dir=work_dir, quiet=quiet)
     # Static Optimization's frames sit at the motion's times (OpenSim shifts them by
     # ~1e-7 s); interpolate onto the motion's grid.
     st = so_res.time
@@ -463,61 +601,56 @@ def generate_profile(model: str | os.PathLike[str], muscle: str, coordinate: str
         raise ConvergenceError(f"Static Optimization covered {st[0]:.6g}–{st[-1]:.6g} s, "
                                f"not the whole motion 0–{t[-1]:.6g} s")
     acts = {m: np.clip(np.interp(t, st, so_res.activation_of(m)), 0.0, 1.0)
-            for m in so_res.muscles if m in muscles}
-    if muscle not in acts:
-        raise ConvergenceError(f"Static Optimization result has no column for {muscle}")
+            for m in so_res.muscles if m in available}
+    missing = [m for m in wanted if m not in acts]
+    if missing:
+        raise ConvergenceError(f"Static Optimization result has no column for "
+                               f"{', '.join(missing)}")
 
     t_eq = _time.perf_counter()
-    n = t.shape[0]
-    out = {k: np.empty(n) for k in ("fiber_length", "mt_length", "fiber_velocity",
-                                    "mt_velocity")}
-    q_rad = np.radians(q_deg)
-    qd_rad = np.radians(qd_deg)
-    with _quiet_opensim(osim, quiet):
-        state = osim_model.initSystem()
-        m_obj = osim.Muscle.safeDownCast(osim_model.getForceSet().get(muscle))
-        others = {m: osim.Muscle.safeDownCast(osim_model.getForceSet().get(m)) for m in acts}
-        frames = range(n) if progress is None else progress(range(n), total=n,
-                                                             desc="muscle equilibrium")
-        try:
-            for k in frames:
-                for c, d in zip(coords, defaults, strict=True):
-                    if c.getName() == coordinate:
-                        c.setValue(state, float(q_rad[k]), False)
-                        c.setSpeedValue(state, float(qd_rad[k]))
-                    else:
-                        c.setValue(state, float(d), False)
-                        c.setSpeedValue(state, 0.0)
-                for m, obj in others.items():
-                    obj.setActivation(state, float(acts[m][k]))
-                osim_model.equilibrateMuscles(state)
-                osim_model.realizeVelocity(state)
-                out["fiber_length"][k] = m_obj.getFiberLength(state)
-                out["mt_length"][k] = m_obj.getLength(state)
-                out["fiber_velocity"][k] = m_obj.getFiberVelocity(state)
-                out["mt_velocity"][k] = m_obj.getLengtheningSpeed(state)
-        except Exception as exc:
-            raise ConvergenceError(f"OpenSim muscle equilibrium failed for {muscle} at "
-                                   f"t = {t[k]:.6g} s ({coordinate} = {q_deg[k]:.6g} deg): "
-                                   f"{exc}") from None
+    states = _equilibrium_states(osim, osim_model, coords, motion, t, q_deg, qd_deg, acts,
+                                 wanted, model_name=model_path.name, quiet=quiet,
+                                 progress=progress)
     t_done = _time.perf_counter()
 
     version = getattr(osim, "__version__", "?")
     direction = f"{start_deg:g} -> {end_deg:g}" + (f" -> {start_deg:g}" if round_trip else "")
-    profile = ActivationProfile(
-        time=t, activation=acts[muscle], muscle=muscle, coordinate=q_deg,
-        coordinate_name=coordinate, source=(
-            f"OpenSim {version} Static Optimization on {model_path.name}, {coordinate} "
-            f"{direction} deg in {duration_s:g} s ({shape.replace('_', ' ')}, "
-            f"{rate_hz:g} Hz), other coordinates at their defaults"),
-        notes=(
-            *(str(f) for f in fixes),
-            "activation: Static Optimization (activation exponent 2, muscle physiology on, "
-            "model force set only)",
-            "lengths and velocities: OpenSim equilibrateMuscles at the SO activation per frame",
-        ),
-        **out)
-    return GeneratedProfile(profile=profile, motion=motion, static_optimization=so_res,
-                            fixes=fixes, so_elapsed_s=so_res.elapsed_s,
-                            equilibrium_elapsed_s=t_done - t_eq,
-                            elapsed_s=t_done - t_start)
+    source = (f"OpenSim {version} Static Optimization on {model_path.name}, {coordinate} "
+              f"{direction} deg in {duration_s:g} s ({shape.replace('_', ' ')}, "
+              f"{rate_hz:g} Hz), other coordinates at their defaults")
+    notes = (
+        *(str(f) for f in fixes),
+        "activation: Static Optimization (activation exponent 2, muscle physiology on, "
+        "model force set only)",
+        "lengths and velocities: OpenSim equilibrateMuscles at the SO activation per frame",
+    )
+    profiles = {m: ActivationProfile(time=t, activation=acts[m], muscle=m, coordinate=q_deg,
+                                     coordinate_name=coordinate, source=source, notes=notes,
+                                     **states[m])
+                for m in wanted}
+    return GeneratedProfiles(profiles=MappingProxyType(profiles), motion=motion,
+                             static_optimization=so_res, fixes=fixes,
+                             so_elapsed_s=so_res.elapsed_s,
+                             equilibrium_elapsed_s=t_done - t_eq,
+                             elapsed_s=t_done - t_start)
+
+
+def generate_profile(model: str | os.PathLike[str], muscle: str, coordinate: str,
+                     start_deg: float, end_deg: float, duration_s: float, *,
+                     round_trip: bool = False, shape: str = "minimum_jerk",
+                     rate_hz: float = 50.0,
+                     activation_floor: float = OPENSIM_ACTIVATION_FLOOR,
+                     work_dir: str | os.PathLike[str] | None = None,
+                     quiet: bool = True, progress=None) -> GeneratedProfile:
+    """One muscle's activation and lengths from OpenSim Static Optimization on a motion.
+
+    :func:`generate_profiles` for the single muscle ``muscle`` (same arguments, same
+    checks, same numbers); see there.
+    """
+    if not isinstance(muscle, str):
+        raise ParameterError("muscle", muscle, "a muscle name", owner="generate_profile")
+    gen = generate_profiles(model, [muscle], coordinate, start_deg, end_deg, duration_s,
+                            round_trip=round_trip, shape=shape, rate_hz=rate_hz,
+                            activation_floor=activation_floor, work_dir=work_dir,
+                            quiet=quiet, progress=progress)
+    return gen.one(muscle)
