@@ -1,16 +1,19 @@
-"""Activation profiles without OpenSim: the built-in default, files, validation, stroke.
+"""Activation profiles without OpenSim: the built-in profiles, files, validation, stroke.
 
 References: the paper's numbers for BIClong in arm26 (docs/conventions.md, "BIClong":
-fiber ≈ 0.149 m at elbow 0°), closed-form motion profiles, and the files' own contents on
-round trips.
+fiber ≈ 0.149 m at elbow 0°), the built-in motion (elbow 0° → 90° → 0° in 4 s, paper §5.4),
+closed-form motion profiles, and the files' own contents on round trips.
 """
 
 from __future__ import annotations
 
+import importlib.resources
 import json
 import math
+import stat
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,19 +21,26 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nseca.activation import (
+    BUILTIN_PROFILE_FILES,
+    BUILTIN_PROFILE_MOTION,
+    BUILTIN_PROFILE_MUSCLES,
     ActivationProfile,
     JointMotion,
     default_profile,
     load_profile,
+    profile_for,
     shape_profile,
     validate_stroke,
 )
 from nseca.cli import main
 from nseca.errors import DomainError, FileFormatError, ParameterError
-from shared_data import OPENSIM_DATA
+from shared_data import ARM26, OPENSIM_DATA
 
 DATA = OPENSIM_DATA
 REF_ACT = DATA / "std_Thelen2003Muscle_arm26_StaticOptimization_activation.sto"
+ROOT = Path(__file__).resolve().parents[1]
+#: arm26's muscles, in the model's order (tests/data/opensim/arm26.osim).
+ARM26_ORDER = ("TRIlong", "TRIlat", "TRImed", "BIClong", "BICshort", "BRA")
 
 
 def _profile(**kw) -> ActivationProfile:
@@ -41,18 +51,125 @@ def _profile(**kw) -> ActivationProfile:
     return ActivationProfile(**base)
 
 
-# ------------------------------------------------------------------ default profile
+# ---------------------------------------------------------------- built-in profiles
 def test_default_profile_loads_without_opensim():
-    # A fresh interpreter in which `import opensim` fails: the default must still load.
+    # A fresh interpreter in which `import opensim` fails: every built-in must still load.
     code = (
         "import sys; sys.modules['opensim'] = None\n"
-        "from nseca.activation import default_profile\n"
+        "from nseca.activation import BUILTIN_PROFILE_MUSCLES, default_profile\n"
         "p = default_profile(); print(p.n_samples, p.muscle, float(p.activation.max()))\n"
+        "print(*[default_profile(m).muscle for m in BUILTIN_PROFILE_MUSCLES])\n"
         "assert 'opensim' not in [m for m in sys.modules if sys.modules[m] is not None]\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, timeout=60).stdout.split()
+    lines = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True, timeout=60).stdout.splitlines()
+    out = lines[0].split()
     assert out[0] == "201" and out[1] == "BIClong"
     assert 0.0 < float(out[2]) <= 1.0
+    assert tuple(lines[1].split()) == ARM26_ORDER
+
+
+def test_builtin_profile_names():
+    assert BUILTIN_PROFILE_MUSCLES == ARM26_ORDER  # every arm26 muscle, the model's order
+    assert set(BUILTIN_PROFILE_FILES) == set(ARM26_ORDER)
+    paper = JointMotion("r_elbow_flex", 0.0, 90.0, 4.0, round_trip=True,
+                        shape="minimum_jerk", rate_hz=50.0)
+    assert paper == BUILTIN_PROFILE_MOTION
+
+
+@pytest.mark.parametrize("muscle", ARM26_ORDER)
+def test_every_builtin_profile_loads_and_is_the_paper_motion(muscle):
+    p = default_profile(muscle)
+    assert p is default_profile(muscle)  # cached
+    assert p.muscle == muscle and p.coordinate_name == "r_elbow_flex"
+    assert p.fiber_length is not None and p.mt_length is not None
+    assert p.fiber_velocity is not None and p.mt_velocity is not None
+    assert p.n_samples == 201  # 4 s at 50 Hz, both ends
+    assert p.time[0] == 0.0 and p.time[-1] == pytest.approx(4.0, abs=1e-12)
+    assert p.coordinate.max() == pytest.approx(90.0, abs=1e-9)
+    assert p.coordinate[0] == pytest.approx(0.0, abs=1e-9)
+    # OpenSim 4.6's activation floor 0.01 (Static Optimization's lower bound) up to 1.
+    assert p.activation.min() >= 0.01 - 1e-9 and p.activation.max() <= 1.0
+    assert (p.fiber_length > 0).all() and (p.fiber_length < p.mt_length).all()
+    assert p.source.startswith("OpenSim 4.6 Static Optimization on arm26.osim, r_elbow_flex "
+                               "0 -> 90 -> 0 deg in 4 s")
+    # One Static Optimization for all six: the same time grid, motion, source and notes.
+    ref = default_profile()
+    np.testing.assert_array_equal(p.time, ref.time)
+    np.testing.assert_array_equal(p.coordinate, ref.coordinate)
+    assert p.source == ref.source and p.notes == ref.notes
+
+
+def test_builtin_profiles_follow_the_anatomy():
+    """Flexing the elbow shortens the flexors (BIClong, BICshort, BRA) and stretches the
+    extensors (triceps) — the musculotendon lengths are geometry; each muscle has its own."""
+    mid = int(np.argmax(default_profile().coordinate))  # 90 deg
+    for m in ARM26_ORDER:
+        lmt = default_profile(m).mt_length
+        if m.startswith("TRI"):
+            assert lmt[mid] > lmt[0] + 0.02, m
+        else:
+            assert lmt[mid] < lmt[0] - 0.02, m
+    spans = {m: float(np.ptp(default_profile(m).fiber_length)) for m in ARM26_ORDER}
+    assert len(set(spans.values())) == len(ARM26_ORDER)  # no muscle got another's trajectory
+
+
+def test_builtin_profile_files_are_package_data():
+    pkg = importlib.resources.files("nseca")
+    for m, rel in BUILTIN_PROFILE_FILES.items():
+        path = Path(str(pkg.joinpath(*rel.split("/"))))
+        assert path.is_file(), rel
+        assert path.name == f"arm26_{m}_elbow.csv"
+        assert stat.S_IMODE(path.stat().st_mode) == 0o644, rel
+    # the old single BIClong file is gone
+    assert not (ROOT / "src" / "nseca" / "data" / ("biclong" + "_elbow_activation.csv")).exists()
+
+
+@pytest.mark.parametrize("bad", ["biceps", "biclong", "", None, "arm26_BIClong_elbow"])
+def test_unknown_builtin_profile_names_the_choices(bad):
+    with pytest.raises(ParameterError) as exc:
+        default_profile(bad)
+    e = exc.value
+    assert e.field == "muscle" and e.value == bad
+    for m in ARM26_ORDER:
+        assert m in str(e)
+
+
+def test_profile_for_builtin_needs_no_opensim(monkeypatch):
+    monkeypatch.setitem(sys.modules, "opensim", None)  # `import opensim` → ImportError
+    for m in ARM26_ORDER:
+        assert profile_for(m) is default_profile(m)
+        assert profile_for(m, "arm26") is default_profile(m)
+        # the test data's copy of arm26 is byte for byte the packaged one
+        assert profile_for(m, ARM26, start_deg=0, end_deg=90, duration_s=4) \
+            is default_profile(m)
+    # a name that is not an arm26 muscle: refused without running anything
+    with pytest.raises(ParameterError) as exc:
+        profile_for("FLEXOR_X")
+    assert exc.value.field == "muscle" and "BRA" in str(exc.value)
+
+
+def test_profile_for_beyond_the_builtins_needs_opensim(monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "opensim", None)  # `import opensim` → ImportError
+    user = tmp_path / "my_arm.osim"
+    user.write_text(ARM26.read_text(encoding="utf-8").replace(
+        '<Thelen2003Muscle name="BRA">', '<Thelen2003Muscle name="FLEXOR_X">'),
+        encoding="utf-8")
+    for args, kw in ((("FLEXOR_X", user), {}),  # a user's model
+                     (("BIClong",), {"end_deg": 60.0}),  # another motion
+                     (("BIClong", "arm26"), {"round_trip": False}),
+                     (("BRA",), {"duration_s": 2.0})):
+        with pytest.raises(DomainError) as exc:
+            profile_for(*args, **kw)
+        msg = str(exc.value)
+        assert args[0] in msg and "OpenSim" in msg, msg
+        assert "pip install 'nseca[opensim]'" in msg and "activation file" in msg, msg
+    # a missing model file is named as such, OpenSim or not
+    with pytest.raises(FileFormatError, match=r"arm26\.osim: file: does not exist.*'arm26'"):
+        profile_for("BIClong", tmp_path / "arm26.osim")
+    # the motion's own checks come first
+    with pytest.raises(ParameterError) as exc:
+        profile_for("BIClong", end_deg=0.0)
+    assert exc.value.field == "end_deg"
 
 
 def test_default_profile_matches_the_paper_motion():
@@ -298,6 +415,17 @@ def test_cli_default_json_and_out(tmp_path, capsys):
     assert res["summary"]["activation_peak"] == pytest.approx(float(p.activation.max()))
     assert res["out"] == str(out) and res["fixes"] == []
     np.testing.assert_allclose(load_profile(out).activation, p.activation, rtol=1e-10)
+
+
+def test_cli_builtin_profile_of_any_arm26_muscle(capsys):
+    assert main(["activation", "--muscle", "TRIlat", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["summary"]["muscle"] == "TRIlat"
+    assert res["summary"]["activation_peak"] == pytest.approx(
+        float(default_profile("TRIlat").activation.max()))
+    assert main(["activation", "--muscle", "Nope"]) == 2
+    err = capsys.readouterr().err
+    assert "--muscle = 'Nope'" in err and "BICshort" in err and "--osim or --input" in err
 
 
 def test_cli_reads_sto_and_refuses_motion_options_without_osim(capsys):

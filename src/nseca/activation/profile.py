@@ -4,8 +4,8 @@ An :class:`ActivationProfile` is what drives the virtual muscle (paper §5.4, Fi
 activation φ(t) ∈ [0, 1] of one muscle (Eq. 3's φ) and, when known, its fiber and
 musculotendon lengths and velocities along the motion that produced it. Profiles come
 from OpenSim Static Optimization (:mod:`nseca.activation.opensim_so`), from a user's own
-OpenSim ``.sto`` file, from a CSV file, or from the built-in default
-(:func:`default_profile`: BIClong, elbow 0° → 90° → 0° in 4 s on OpenSim's arm26).
+OpenSim ``.sto`` file, from a CSV file, or built in (:mod:`nseca.activation.builtin`:
+every arm26 muscle, elbow 0° → 90° → 0° in 4 s).
 
 CSV layout (``save``/``load_profile``): ``# key: value`` metadata lines (``muscle``,
 ``coordinate``, ``source``, ``note``), then a header line with the columns of
@@ -16,14 +16,12 @@ one row per sample. SI units; the coordinate in degrees.
 from __future__ import annotations
 
 import csv
-import functools
 import io
 import math
 import numbers
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -34,10 +32,8 @@ from nseca.io.sto import read_sto, write_sto
 
 __all__ = [
     "CSV_COLUMNS",
-    "DEFAULT_PROFILE_FILE",
     "ActivationProfile",
     "StrokeCheck",
-    "default_profile",
     "load_profile",
     "validate_stroke",
 ]
@@ -55,8 +51,6 @@ CSV_COLUMNS: Mapping[str, str] = {
 _REQUIRED = ("time_s", "activation")
 _ARRAY_FIELDS = tuple(CSV_COLUMNS.values())
 _OPTIONAL_FIELDS = _ARRAY_FIELDS[2:]
-#: The built-in default profile (package data), made by scripts/make_default_activation.py.
-DEFAULT_PROFILE_FILE = "biclong_elbow_activation.csv"
 
 # (field, allowed text, predicate on a float array → bool mask of good values)
 _RANGES: dict[str, tuple[str, Callable[[np.ndarray], np.ndarray]]] = {
@@ -424,18 +418,6 @@ def load_profile(path: str | os.PathLike[str], muscle: str | None = None) -> Act
     if suffix in (".sto", ".mot"):
         return _read_sto(p, muscle)
     raise FileFormatError(str(p), "file name", "must end in .csv, .sto or .mot")
-
-
-@functools.lru_cache(maxsize=1)
-def default_profile() -> ActivationProfile:
-    """The built-in profile: BIClong, elbow 0° → 90° → 0° in 4 s (paper §5.4, Fig. 14).
-
-    Made by OpenSim 4.6 Static Optimization on arm26 (minimum-jerk elbow motion, shoulder
-    at 0) with ``scripts/make_default_activation.py``; needs no OpenSim at run time.
-    """
-    ref = resources.files("nseca") / "data" / DEFAULT_PROFILE_FILE
-    with resources.as_file(ref) as f:
-        return load_profile(f)
 
 
 # -------------------------------------------------------------------------- stroke

@@ -1,9 +1,9 @@
 """``nseca activation``: a muscle's activation profile (paper §5.4, Fig. 14).
 
 Three sources: OpenSim Static Optimization on a joint motion (``--osim``), an existing
-``.sto``/``.csv`` file (``--input``), or the built-in default (BIClong, elbow 0° → 90° → 0°
-in 4 s) when neither is given. Prints a summary (or ``--json``) and writes the profile
-with ``--out``.
+``.sto``/``.csv`` file (``--input``), or, when neither is given, a built-in profile (any
+arm26 muscle, elbow 0° → 90° → 0° in 4 s; BIClong unless ``--muscle`` names another).
+Prints a summary (or ``--json``) and writes the profile with ``--out``.
 """
 
 from __future__ import annotations
@@ -38,14 +38,16 @@ def register(subparsers) -> None:
         "4 s with --return), run OpenSim's Static Optimization on it, and read the lengths "
         "from OpenSim's muscle equilibrium (needs: pip install 'nseca[opensim]'). With "
         "--input: read an existing OpenSim .sto activation file or an nseca CSV. With "
-        "neither: the built-in BIClong default (no OpenSim needed).")
+        "neither: the built-in profile of an arm26 muscle (default BIClong; no OpenSim "
+        "needed).")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--osim", metavar="MODEL", help="OpenSim model to analyse: an .osim "
                      "file, or arm26 (the built-in copy of OpenSim's arm26 model)")
     src.add_argument("--input", metavar="FILE", help="existing activation file (.sto/.mot/.csv)")
     p.add_argument("--muscle", metavar="NAME",
-                   help="muscle name (default BIClong with --osim; needed for a .sto with "
-                   "several muscles)")
+                   help="muscle name (default BIClong; without --osim and --input one of "
+                   "the built-in profiles' arm26 muscles; needed for a .sto with several "
+                   "muscles)")
     p.add_argument("--coordinate", metavar="NAME", help="coordinate to move "
                    "(default r_elbow_flex)")
     p.add_argument("--from", dest="start", type=float, metavar="DEG",
@@ -108,12 +110,18 @@ def run(args: argparse.Namespace) -> int:
 
         profile = load_profile(args.input, muscle=args.muscle)
     else:
-        from nseca.activation import default_profile
+        from nseca.activation import (
+            BUILTIN_PROFILE_MUSCLES,
+            DEFAULT_PROFILE_MUSCLE,
+            default_profile,
+        )
 
-        profile = default_profile()
-        if args.muscle is not None and args.muscle != profile.muscle:
-            raise ParameterError("--muscle", args.muscle, f"{profile.muscle!r} for the built-in "
-                                 "profile (use --osim or --input for another muscle)")
+        muscle = DEFAULT_PROFILE_MUSCLE if args.muscle is None else args.muscle
+        if muscle not in BUILTIN_PROFILE_MUSCLES:
+            raise ParameterError("--muscle", muscle, "one of the built-in profiles' muscles "
+                                 f"({', '.join(BUILTIN_PROFILE_MUSCLES)}); use --osim or "
+                                 "--input for another muscle")
+        profile = default_profile(muscle)
     if out is not None:
         profile.save(out)
     result = {"summary": profile.summary(), "fixes": fixes,
