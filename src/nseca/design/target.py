@@ -4,8 +4,13 @@ Two targets, both in N against the extension Δl [m] beyond the actuator's rest 
 
 - ``"fiber"`` (the paper's §3.3 and Fig. 13, the default): the actuator's rest length is the
   muscle's optimal fiber length l_opt (the paper's "resting length 0.116 m" for BIClong) and
-  ``F(Δl) = F0·f_PE((l_opt + Δl)/l_opt)`` with Thelen's passive curve (docs/conventions.md,
-  "Erratum: Eq. 8"). The fiber's pennation is ignored, as in the paper.
+  ``F(Δl) = F0·f_PE(l_m(Δl)/l_opt)·cos φ(l_m(Δl))`` with Thelen's passive curve
+  (docs/conventions.md, "Erratum: Eq. 8"): the passive fiber force along the tendon at the
+  virtual muscle's map (:mod:`nseca.muscle.actuator_map`: the extension is the fiber
+  projected on a rigid tendon, constant-thickness pennation, Eq. 1–2), so a pennated
+  muscle's designed mechanism and its :class:`~nseca.emulation.VirtualMuscle` agree.
+  Without pennation l_m = l_opt + Δl and cos φ = 1: ``F0·f_PE((l_opt + Δl)/l_opt)``, the
+  paper's target.
 - ``"musculotendon"``: the passive musculotendon unit (activation 0, compliant tendon, fiber
   and tendon in series, :meth:`Muscle.equilibrium`); the rest length is the slack state
   ``l_s = l_opt·cos φ0 + l_ts`` (fiber at l_opt, tendon at its slack length, zero force) and
@@ -25,6 +30,7 @@ from numpy.typing import ArrayLike
 
 from nseca.errors import ParameterError
 from nseca.muscle import Muscle
+from nseca.muscle import actuator_map as amap
 
 #: The targets a design can fit.
 TARGETS: tuple[str, ...] = ("fiber", "musculotendon")
@@ -50,7 +56,8 @@ def rest_length(muscle: Muscle, target: str = "fiber") -> float:
 def passive_force(muscle: Muscle, extension: ArrayLike, target: str = "fiber") -> np.ndarray:
     """Passive force [N] of ``muscle`` at actuator extension(s) ``extension`` [m], ≥ 0.
 
-    Fiber: ``F0·f_PE((l_opt + Δl)/l_opt)`` (Thelen's passive curve, the corrected Eq. 8).
+    Fiber: ``F0·f_PE(l_m(Δl)/l_opt)·cos φ`` (Thelen's passive curve, the corrected Eq. 8,
+    along the tendon at the actuator map; ``F0·f_PE((l_opt + Δl)/l_opt)`` without pennation).
     Musculotendon: tendon force of the passive (activation 0) compliant-tendon
     equilibrium at ``l_opt·cos φ0 + l_ts + Δl``. Vectorized over ``extension``.
     """
@@ -59,8 +66,9 @@ def passive_force(muscle: Muscle, extension: ArrayLike, target: str = "fiber") -
     p = muscle.params
     if target == "fiber":
         l_opt = float(p.optimal_fiber_length)
+        lm = amap.fiber_from_extension(p, dl, l_opt)  # l_opt + Δl without pennation
         return p.max_isometric_force * np.asarray(
-            muscle.passive_force_length((l_opt + dl) / l_opt), dtype=float)
+            muscle.passive_force_length(lm / l_opt), dtype=float) * amap.cos_pennation(p, lm)
     if p.minimum_activation > 0.0:  # truly passive: no activation floor (module docstring)
         muscle = dataclasses.replace(
             muscle, params=dataclasses.replace(p, minimum_activation=0.0))

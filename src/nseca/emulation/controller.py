@@ -8,8 +8,9 @@ Each control tick, from the :class:`~nseca.interface.SensorSample` only:
    (:mod:`nseca.emulation.end_observer`: motor-current disturbance observer + Kalman
    filter on the end motion), which then also provides the velocity;
 2. **Hill force** at that state and this tick's activation
-   (:func:`nseca.emulation.hill.hill_total`: F = s_F·(F_CE + F_PE), force–length and
-   force–velocity);
+   (:func:`nseca.emulation.hill.hill_total`: F = s_F·(F_CE + F_PE)·cos φ along the
+   tendon, force–length and force–velocity, at the fiber length and velocity of the
+   actuator map; cos φ = 1 without pennation);
 3. the **online reference** of the wrapped :class:`~nseca.control.force.ForceController`:
    its table has one row, written here before its ``step()`` (``table_row`` clamps the
    tick to that row): F_ref = the Hill force; Δl_mt,ref = the length from the sensors

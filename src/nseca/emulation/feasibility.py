@@ -1,7 +1,9 @@
 """Can the actuator follow a muscle's length trajectory? Checked before anything runs.
 
-For a length trajectory x(t) = l_m(t) − l_rest (actuator extension, m) and the force F(t)
-the virtual muscle will render along it [N]:
+For a length trajectory x(t) (actuator extension, m: the one that stands for the fiber
+length l_m(t), :meth:`VirtualMuscle.extension <nseca.emulation.VirtualMuscle.extension>`,
+l_m(t) − l_rest without pennation) and the force F(t) the virtual muscle will render along
+it [N]:
 
 * **rig travel**: x within the rig's end travel [end_travel_min, end_travel_max];
 * **stroke**: x ≤ the mechanism's stroke Δl(0) — beyond it the spring alone could not hold
