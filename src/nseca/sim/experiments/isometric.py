@@ -1,12 +1,16 @@
 """Experiment ``isometric`` (paper §6, future work): force at fixed lengths across
 activations, against the Hill model's force–length curve.
 
-For each fiber length l_j (default 0.8–1.3·l_opt) the cable end is fixed at
-x_j = l_j − l_opt (:class:`~nseca.actuator.FixedEnd`) and the virtual muscle is driven
-through an activation staircase (each level reached by a ``ramp`` s cosine ramp and held
-``hold`` s). Per level the tension sensor is averaged over the last ``window`` s of the
-hold and compared with the force–length curve s_F·F0·(a·f_l(l_j/l_opt) + f_PE(l_j/l_opt))
-(v = 0). ``force_scale`` defaults to 50 N (the design maximum, paper §3.3) over the largest
+For each fiber length l_j (default 0.8–1.3·l_opt) the cable end is fixed at the actuator
+extension that stands for it, x_j = :meth:`VirtualMuscle.extension
+<nseca.emulation.VirtualMuscle.extension>` (l_j) (:class:`~nseca.actuator.FixedEnd`; the
+fiber projected on a rigid tendon, x_j = l_j − l_opt without pennation,
+:mod:`nseca.muscle.actuator_map`) and the virtual muscle is driven through an activation
+staircase (each level reached by a ``ramp`` s cosine ramp and held ``hold`` s). Per level
+the tension sensor is averaged over the last ``window`` s of the hold and compared with
+the force–length curve along the tendon,
+s_F·F0·(a·f_l(l_j/l_opt) + f_PE(l_j/l_opt))·cos φ(l_j) (v = 0; cos φ = 1 without
+pennation). ``force_scale`` defaults to 50 N (the design maximum, paper §3.3) over the largest
 isometric force of the grid. The controller is told the end position (fixed, as in the
 paper's fixed-end tests); the length the Hill model sees is that position.
 JSON: ``rmse_n`` over all (length, activation) points, ``max_error_n``.
@@ -78,7 +82,8 @@ class IsometricResult:
                 "activations": self.activations, "measured_n": self.measured_n,
                 "reference_n": self.reference_n, "faults": list(self.faults),
                 "wall_time_s": self.wall_time_s,
-                "reference": "s_F·F0·(a·f_l + f_PE) at the fixed length (v = 0)",
+                "reference": "s_F·F0·(a·f_l + f_PE)·cos φ along the tendon at the fixed "
+                             "length (v = 0)",
                 "metric_source": "tension sensor (BSLS-1), mean of the last "
                                  f"{WINDOW} s of each hold"}
 
@@ -88,7 +93,8 @@ def run_isometric(setup: ExperimentSetup | None = None, controller: str = "paper
                   force_scale: float | None = None, ramp: float = RAMP, hold: float = HOLD,
                   model: ControllerModel | None = None, seed: int | None = None
                   ) -> IsometricResult:
-    """The ``isometric`` experiment (module docstring). ``lengths`` in units of l_opt."""
+    """The ``isometric`` experiment (module docstring). ``lengths``: fiber lengths in units
+    of l_opt (mapped to actuator extensions by :meth:`VirtualMuscle.extension`)."""
     setup = ExperimentSetup() if setup is None else setup
     check_controller(controller)
     ln = np.asarray(lengths, dtype=float)
@@ -101,6 +107,10 @@ def run_isometric(setup: ExperimentSetup | None = None, controller: str = "paper
     if not (math.isfinite(ramp) and ramp > 0 and math.isfinite(hold) and hold > WINDOW):
         raise ParameterError("ramp/hold", (ramp, hold), f"ramp > 0 s, hold > {WINDOW} s")
     base = VirtualMuscle(setup.muscle)
+    l_min = base.muscle.constants.lmin  # a pennated fiber's shortest length (0 without)
+    if np.any(ln * base.optimal_fiber_length < l_min):
+        raise ParameterError("lengths", lengths, f"fiber lengths ≥ {base.name}'s shortest, "
+                             f"{l_min / base.optimal_fiber_length:.4g}·l_opt")
     x = base.extension(ln * base.optimal_fiber_length)
     grid = np.asarray(base.isometric_force(x[:, None], av[None, :]))
     s_f = min(1.0, RATED_FORCE / float(grid.max())) if force_scale is None else force_scale
@@ -148,8 +158,8 @@ EXPERIMENT = Experiment(
     runner=run_isometric, result=IsometricResult, virtual_muscle=True,
     paper=PaperRef("§6 (future work)", answers="§6, future work"),
     metrics=(
-        Metric("rmse_n", "N", "RMS of the held tension against s_F·F0·(a·f_l + f_PE) over all "
-               "(length, activation) points"),
+        Metric("rmse_n", "N", "RMS of the held tension against s_F·F0·(a·f_l + f_PE)·cos φ "
+               "over all (length, activation) points"),
         Metric("max_error_n", "N", "the largest of those errors"),
         Metric("force_scale", "", "the muscle's force scale s_F"),
         Metric("peak_reference_n", "N", "the largest isometric force of the grid"),

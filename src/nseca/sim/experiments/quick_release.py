@@ -10,13 +10,16 @@ uses the measured tension and velocity, so it does not enter the reference.
 
 The muscle (at l_opt, x = 0) is activated to full activation while the load follows its
 isometric force, so the end stays put; at ``t_release`` the load drops to a fraction f of
-it (a 5 ms step) and the actuator, rendering s_F·(a·f_l·f_v + f_PE)·F0 from its
-**measured** length and velocity (sensors only: the controller is not told the motion),
-shortens until the muscle's force equals the load — the isotonic velocity plateau.
+it (a 5 ms step) and the actuator, rendering s_F·(a·f_l·f_v + f_PE)·F0·cos φ (the force
+along the tendon; cos φ = 1 without pennation) from its **measured** length and velocity
+(sensors only: the controller is not told the motion), shortens until the muscle's force
+equals the load — the isotonic velocity plateau.
 
 Per release f, over the plateau window: mean tension sensor F, mean shortening velocity v
-and length l of the end (the rig's), and the Hill reference at that (l, v):
-F_H = s_F·F0·(f_l(l)·f_v(v) + f_PE(l)) (a = 1). JSON: ``rmse_n`` of F − F_H over the
+and extension x of the end (the rig's), and the Hill reference at that (x, v):
+F_H = s_F·F0·(f_l(l_m)·f_v(v_m) + f_PE(l_m))·cos φ (a = 1), with the fiber length
+l_m(x) and velocity v_m = σ·v·cos φ of the actuator map (:mod:`nseca.muscle.actuator_map`;
+l_m = l_opt + x, v_m = σ·v without pennation). JSON: ``rmse_n`` of F − F_H over the
 releases, ``velocity_rmse_m_s`` of v against the Hill model's velocity for the measured
 force, the isometric force before each release, and the ringing in the window
 (``plateau_velocity_std_m_s``, ``plateau_tension_std_n``): with the stick band and the
@@ -24,10 +27,10 @@ steep rendered f_v the loop hunts around the plateau (≈ 15 Hz), so the plateau
 window means.
 
 Scales (reported): ``force_scale`` so the isometric force at l_opt is ``iso_force`` (20 N);
-``time_scale`` σ so the smallest fraction's Hill velocity needs ≤ 80 % of the motor's
-no-load cable speed (BIClong's real v_max = 10·l_opt/s = 1.16 m/s is 35× what the motor
-reels; the emulated muscle is σ times slower, its force–velocity curve the same in
-normalized velocity).
+``time_scale`` σ so the smallest fraction's Hill velocity (as a cable velocity, the fiber's
+over cos φ at rest) needs ≤ 80 % of the motor's no-load cable speed (BIClong's real
+v_max = 10·l_opt/s = 1.16 m/s is 35× what the motor reels; the emulated muscle is σ
+times slower, its force–velocity curve the same in normalized velocity).
 """
 
 from __future__ import annotations
@@ -88,8 +91,8 @@ class QuickReleaseResult:
                 "length_m": self.length_m, "reference_n": self.reference_n,
                 "hill_velocity_m_s": self.hill_velocity_m_s, "faults": list(self.faults),
                 "wall_time_s": self.wall_time_s,
-                "reference": "s_F·F0·(f_l·f_v + f_PE) at the measured plateau length and "
-                             "velocity, a = 1",
+                "reference": "s_F·F0·(f_l·f_v + f_PE)·cos φ along the tendon at the "
+                             "measured plateau length and velocity, a = 1",
                 "metric_source": "tension sensor (BSLS-1) and the rig's end velocity, means "
                                  f"over {WINDOW[0]}–{WINDOW[1]} s after the release"}
 
@@ -118,7 +121,9 @@ def run_quick_release(setup: ExperimentSetup | None = None, controller: str = "p
     s_f = iso_force / float(base.isometric_force(0.0, 1.0))
     m = base.muscle
     v_n = float(np.max(np.abs(m.force_velocity_inverse(fr, 1.0))))
-    v_real = v_n * m.params.max_contraction_velocity * m.params.optimal_fiber_length
+    # the cable velocity of that fiber velocity at rest (ẋ = v_m/cos φ; σ = 1)
+    v_real = float(base.actuator_velocity(0.0, v_n * m.params.max_contraction_velocity
+                                          * m.params.optimal_fiber_length))
     v_cable = SPEED_USE * max_cable_speed(setup.profile, iso_force)
     if time_scale is None:
         ok = [s for s in TIME_SCALES if v_real / s <= v_cable]
@@ -170,14 +175,18 @@ def run_quick_release(setup: ExperimentSetup | None = None, controller: str = "p
         v_std.append(float(np.std(v[win])))
         f_std.append(float(np.nanstd(y[win])))
         fref.append(float(vm.forces(lm[-1], vmeas[-1], 1.0).total))
-        # Hill velocity for the measured force at that length: f_v = (F/s_F/F0 − f_PE)/f_l
+        # Hill velocity for the measured force at that length:
+        # f_v = (F/(s_F·F0·cos φ) − f_PE)/f_l, then the cable velocity v_m/(σ·cos φ)
         p = m.params
-        ln = vm.fiber_length(lm[-1]) / p.optimal_fiber_length
+        lf = float(vm.fiber_length(lm[-1]))
+        ln = lf / p.optimal_fiber_length
         fl = float(m.active_force_length(ln))
         fpe = float(m.passive_force_length(ln))
-        fv = max((fm[-1] / vm.max_isometric_force - fpe) / fl, 0.0)
-        vh.append(float(m.force_velocity_inverse(fv, 1.0)) * p.max_contraction_velocity
-                  * p.optimal_fiber_length / sigma)
+        cos = float(vm.cos_pennation(lf))
+        fv = max((fm[-1] / (vm.max_isometric_force * cos) - fpe) / fl, 0.0)
+        vh.append(float(vm.actuator_velocity(
+            lm[-1], float(m.force_velocity_inverse(fv, 1.0)) * p.max_contraction_velocity
+            * p.optimal_fiber_length)))
         logs.append(log)
         faults.append(fault_summary(log))
     fm_a, fref_a = np.array(fm), np.array(fref)
