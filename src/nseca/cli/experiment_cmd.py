@@ -16,14 +16,15 @@ from pathlib import Path
 
 from nseca.cli.args import add_force, add_seed
 from nseca.cli.common import print_json
-from nseca.errors import FileFormatError, ParameterError
+from nseca.errors import ParameterError
 from nseca.sim.experiments import REGISTRY
 from nseca.sim.experiments.setup import CONTROLLERS
 
 #: The names ``nseca experiment`` takes: every registered experiment, and ``table``.
 NAMES = (*REGISTRY.names, "table")
 
-FLAGS = {"seed": "--seed", "controller": "--controller", "activation": "--activation"}
+FLAGS = {"seed": "--seed", "controller": "--controller", "activation": "--activation",
+         "osim": "--osim", "muscle": "--design"}
 
 
 def _named(entries) -> str:
@@ -64,13 +65,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="controller configuration (default: paper)")
     p.add_argument("--profile", metavar="FILE", help="hardware profile (TOML)")
     p.add_argument("--design", metavar="FILE", help="design file (mechanism, muscle)")
+    p.add_argument("--osim", metavar="MODEL",
+                   help="the model the design's muscle comes from (.osim file or a built-in "
+                        "model's name; default: the built-in arm26 muscles)")
     add_seed(p, "sensor-noise seed")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--plot", metavar="DIR", help="write figure (PNG, SVG, CSV) and logs into "
                    "this folder (new, or one nseca wrote)")
     p.add_argument("--activation", metavar="FILE",
                    help=f"activation profile for {_with_activation()} (CSV or OpenSim .sto with "
-                        "fiber lengths; default: the built-in BIClong elbow 0°→90°→0° in 4 s)")
+                        "fiber lengths; default: the muscle's own elbow 0°→90°→0° in 4 s, built "
+                        "in for the arm26 muscles, OpenSim Static Optimization for a muscle of "
+                        "--osim)")
     add_force(p)
     p.set_defaults(func=run, flags=FLAGS)
 
@@ -93,19 +99,6 @@ def _print_text(name: str, result, rows) -> None:
         print(ComparisonTable(tuple(rows)).format())
 
 
-def _check_muscle(muscle: str, design: str | None) -> None:
-    """The virtual muscle must be able to render ``muscle`` (the design file's)."""
-    from nseca.emulation.hill import VirtualMuscle
-
-    try:
-        VirtualMuscle(muscle)
-    except ParameterError as exc:
-        if design is None:
-            raise
-        raise FileFormatError(design, "design.muscle",
-                              f"{muscle!r} cannot be emulated: must be {exc.allowed}") from None
-
-
 def run(args: argparse.Namespace) -> int:
     from nseca.io.atomic import output_directory
     from nseca.io.outguard import check_output
@@ -121,9 +114,10 @@ def run(args: argparse.Namespace) -> int:
     if args.activation and not (entry is not None and entry.activation):
         raise ParameterError("--activation", args.activation,
                              f"given only with {_with_activation()}")
-    setup = load_setup(args.profile, args.design, seed=args.seed)
-    if entry is not None and entry.virtual_muscle:
-        _check_muscle(setup.muscle, args.design)
+    if args.osim and not args.design:
+        raise ParameterError("--osim", args.osim, "given with --design (the design names the "
+                             "muscle of the model)")
+    setup = load_setup(args.profile, args.design, seed=args.seed, osim=args.osim)
     if args.activation:
         from nseca.activation import load_profile
 

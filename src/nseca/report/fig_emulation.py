@@ -28,7 +28,8 @@ def plot_contraction(result: Any, directory: str | Path, stem: str | None = None
     stem = stem or f"fig15_contraction_{result.controller}"
     m = result.metrics
     lopt = result.muscle["rest_length_m"]
-    length = lopt + result.length_m
+    length = (lopt + result.length_m if result.fiber_length_m is None
+              else result.fiber_length_m)
     fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(16, 4.6))
     ax.plot(result.t, result.activation, color="C2")
     ax.set_xlabel(f"time [s] (motion played {m['time_scale']:g}× slower)")
@@ -41,7 +42,7 @@ def plot_contraction(result: Any, directory: str | Path, stem: str | None = None
     bx.plot(length[::step], result.measured_n[::step], "D", ms=3, color="k",
             label="actuator (tension sensor)")
     bx.axvline(lopt, color="0.6", ls=":", lw=0.8)
-    bx.set_xlabel("actuator (fiber) length [m]")
+    bx.set_xlabel("fiber length the actuator stands for [m]")
     bx.set_ylabel(f"force [N] (muscle scaled ×{m['force_scale']:.3g})")
     bx.set_title(f"Fig. 15: {result.controller}, RMSE {m['rmse_n']:.3f} N "
                  f"(paper {PAPER['rmse_n']:g} N)")

@@ -2,13 +2,20 @@
 
 Every figure nseca writes is a :class:`FigureFiles`: the picture in two formats and the
 numbers it shows beside it, each file written atomically (whole or not at all).
+
+Inside ``with subject("BRA · mechanism k = …")`` every figure saved carries that line (what
+was emulated on what: the muscle and the design) under its plot, and its CSV starts with
+it as a ``#`` comment line, so a figure or its data taken out of the report still says
+which muscle and which mechanism it shows.
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import csv
 import io
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -51,15 +58,37 @@ class FigureFiles:
         }
 
 
+_SUBJECT: contextvars.ContextVar[str] = contextvars.ContextVar("nseca_figure_subject",
+                                                              default="")
+
+
+@contextlib.contextmanager
+def subject(text: str) -> Iterator[None]:
+    """Label every figure saved inside the block with ``text`` (module docstring)."""
+    token = _SUBJECT.set(" ".join(str(text).split()))
+    try:
+        yield
+    finally:
+        _SUBJECT.reset(token)
+
+
+def current_subject() -> str:
+    """The label of the enclosing :func:`subject` block ("" outside one)."""
+    return _SUBJECT.get()
+
+
 def write_csv(path: str | Path, columns: Mapping[str, Sequence[float] | np.ndarray]) -> Path:
     """Write equal-length columns to ``path`` as CSV (repr precision), atomically.
 
-    Columns of different lengths are padded with empty cells.
+    Columns of different lengths are padded with empty cells. Inside a :func:`subject`
+    block the first line is ``# <subject>``.
     """
     names = list(columns)
     arrays = [np.asarray(columns[n]).ravel() for n in names]
     n = max((a.size for a in arrays), default=0)
     buf = io.StringIO()
+    if current_subject():
+        buf.write(f"# {current_subject()}\n")
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(names)
     for i in range(n):
@@ -86,6 +115,9 @@ def save_figure(
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     files: dict[str, Path] = {}
+    if current_subject():
+        fig.text(0.5, 0.0, current_subject(), ha="center", va="top", fontsize=8,
+                 color="0.3")
     try:
         for ext in ("png", "svg"):
             path = directory / f"{stem}.{ext}"

@@ -1,22 +1,31 @@
 """Experiment ``contraction`` (paper §5.4, Fig. 14–15): the actuator as a virtual muscle.
 
-An activation profile (default: BIClong, elbow 0° → 90° → 0° in 4 s, OpenSim Static
-Optimization — :func:`nseca.activation.default_profile`; or a user's CSV/.sto) drives the
+An activation profile (default: the setup's muscle, elbow 0° → 90° → 0° in 4 s, OpenSim
+Static Optimization — :func:`nseca.activation.profile_for`: built in for the six arm26
+muscles, computed with OpenSim for a muscle of a user's ``.osim``; or a user's CSV/.sto) drives the
 :class:`~nseca.emulation.VirtualMuscleController` on the imperfect plant of the force
-experiments (:class:`~nseca.sim.experiments.setup.ExperimentSetup`). The load side follows
-the muscle's length trajectory: a :class:`~nseca.actuator.PrescribedEnd` with
-x(t) = l_fiber(t) − l_opt (fiber-only mapping, :mod:`nseca.emulation.hill`).
+experiments (:class:`~nseca.sim.experiments.setup.ExperimentSetup`) — the setup's muscle
+rendered on the setup's mechanism (its own design in ``nseca reproduce``). The load side
+follows the muscle's length trajectory: a :class:`~nseca.actuator.PrescribedEnd` with
+x(t) the fiber length projected on a rigid tendon (l_fiber(t) − l_opt without pennation,
+:mod:`nseca.muscle.actuator_map`).
 
 Choices, each reported in the JSON:
 
-* ``force_scale`` (default: 50 N / the profile's peak Hill force, ≤ 1): the actuator was
-  designed for a 50 N maximum output (paper §3.3); BIClong's total fiber force along the
-  default contraction is 82–144 N, which puts the spring 1 mm from its stop, beyond the
-  safety limit, where the pulley friction band is ± 22 % (paper fit extrapolated).
+* ``force_scale`` (default: 50 N / the profile's peak Hill force, up or down): the
+  actuator was designed for a 50 N maximum output (paper §3.3, :data:`RATED_FORCE`), and
+  every design nseca makes can render it within its safety limit
+  (:meth:`nseca.design.DesignBounds.for_hardware`). BIClong's total fiber force along the
+  default contraction is 82–144 N, which would put the spring 1 mm from its stop, beyond
+  the safety limit, where the pulley friction band is ± 22 % (paper fit extrapolated); a
+  muscle barely active in the motion (a triceps head while the elbow flexes: a few N) is
+  scaled up to the same 50 N, so every muscle's render uses the actuator's range alike.
 * ``time_scale`` σ (default: the smallest that the motor can follow,
-  :func:`nseca.emulation.feasibility.required_time_scale`): the default fiber shortens at
-  up to 55 mm/s, the default motor reels at most 33 mm/s; the motion is played σ times
-  slower with a σ times slower muscle (same normalized velocities, same forces).
+  :func:`nseca.emulation.feasibility.required_time_scale`, and at which the rendered force
+  changes at most at :data:`TRACKING_FORCE_RATE` = 25 N/s, :func:`tracking_time_scale`):
+  BIClong's fiber shortens at up to 55 mm/s, the default motor reels at most 33 mm/s; the
+  motion is played σ times slower with a σ times slower muscle (same normalized
+  velocities, same forces).
 * ``length_source``: ``"sensors"`` (default: the virtual muscle of issue 6, which renders
   the force "from its measured length and velocity" — the controller is told nothing
   about the motion) or ``"reference"`` (the paper's Fig. 7a and §5.1: "the force command
@@ -48,21 +57,23 @@ from __future__ import annotations
 import math
 import os
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from nseca.activation import ActivationProfile, default_profile, load_profile
+from nseca.activation import ActivationProfile, load_profile, profile_for
 from nseca.actuator import PrescribedEnd
 from nseca.control.force import fault_summary
 from nseca.control.model import ControllerModel
 from nseca.emulation import EstimatorSettings, VirtualMuscle, VirtualMuscleController
 from nseca.emulation.end_observer import EndObserverSettings
-from nseca.emulation.feasibility import check_trajectory, required_time_scale
+from nseca.emulation.feasibility import TIME_SCALES, check_trajectory, required_time_scale
 from nseca.errors import DomainError, FileFormatError, ParameterError
-from nseca.muscle import ARM26_MUSCLES
+from nseca.hardware.limits import RATED_FORCE
+from nseca.muscle.actuator_map import cos_pennation
 from nseca.sim.engine import simulate
 from nseca.sim.experiments.setup import (
     IMPROVED_GAINS,
@@ -74,18 +85,18 @@ from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row, Varian
 from nseca.sim.runlog import RunLog
 
 PAPER = {"rmse_n": 3.3483}
-#: The actuator's design maximum output force (paper §3.3) [N]: the default force scale
-#: renders the profile's peak Hill force at this value.
-RATED_FORCE = 50.0
 PREROLL = 1.0
 LENGTH_SOURCES = ("reference", "sensors")
 
 
-def resolve_profile(activation: Any, muscle: str | None = None) -> ActivationProfile:
-    """``None`` → the default profile; a path → :func:`load_profile` (an OpenSim
-    ``.sto`` with several muscles: the column of ``muscle``); a profile as is."""
+def resolve_profile(activation: Any, muscle: str | None = None,
+                    osim: str | None = None) -> ActivationProfile:
+    """``None`` → the profile of ``muscle`` (default BIClong) in the model ``osim``
+    (:func:`nseca.activation.profile_for`, kept for the process: Static Optimization of a
+    user's model takes seconds); a path → :func:`load_profile` (an OpenSim ``.sto`` with
+    several muscles: the column of ``muscle``); a profile as is."""
     if activation is None:
-        return default_profile()
+        return _muscle_profile(muscle or "BIClong", osim)
     if isinstance(activation, ActivationProfile):
         return activation
     if isinstance(activation, (str, os.PathLike)):
@@ -122,11 +133,52 @@ def emulation_controller(setup: ExperimentSetup, config: str, muscle: VirtualMus
         end_position=end_position, end_observer=end_observer, name=config)
 
 
+#: The fastest change of the rendered force [N/s] the default time scale lets through: the
+#: improved loop follows a force ramp with a lag of ≈ 30 ms (its step response), so 25 N/s
+#: keeps the lag error near 0.75 N, half of 3 % of the rated 50 N. BIClong's default
+#: contraction changes its scaled force at ≤ 25 N/s; the brachialis' and the short head's
+#: (scaled up from ≈ 20 N) reach 115–125 N/s at real speed.
+TRACKING_FORCE_RATE = 25.0
+
+
+def tracking_time_scale(t: np.ndarray, force: np.ndarray,
+                        max_rate: float = TRACKING_FORCE_RATE) -> float:
+    """The smallest σ of :data:`~nseca.emulation.feasibility.TIME_SCALES` at which the
+    rendered ``force`` [N] over ``t`` [s], played σ times slower, changes at most at
+    ``max_rate`` N/s (the largest σ when none does)."""
+    rate = float(np.max(np.abs(np.gradient(np.asarray(force, dtype=float),
+                                           np.asarray(t, dtype=float)))))
+    for s in TIME_SCALES:
+        if rate / s <= max_rate:
+            return s
+    return TIME_SCALES[-1]
+
+
+def _muscle_profile(muscle: str, osim: str | None) -> ActivationProfile:
+    """:func:`profile_for` of ``muscle`` in ``osim``, computed once per (muscle, model
+    file and its modification time)."""
+    key = (muscle, None if osim is None else str(osim), _mtime(osim))
+    if key not in _PROFILES:
+        _PROFILES[key] = profile_for(muscle, osim)
+    return _PROFILES[key]
+
+
+def _mtime(osim: str | None) -> float | None:
+    try:
+        return None if osim is None else os.stat(osim).st_mtime
+    except OSError:  # a built-in model's name
+        return None
+
+
+_PROFILES: dict[tuple, ActivationProfile] = {}
+
+
 def default_force_scale(muscle: VirtualMuscle, x: np.ndarray, v: np.ndarray,
                         a: np.ndarray) -> float:
-    """min(1, RATED_FORCE / peak rendered force at scale 1) (module docstring)."""
+    """RATED_FORCE / the peak rendered force at scale 1, up or down (module docstring),
+    within the virtual muscle's (0, 1000]."""
     peak = float(np.max(muscle.forces(x, v, a).total))
-    return min(1.0, RATED_FORCE / peak) if peak > 0 else 1.0
+    return min(1e3, RATED_FORCE / peak) if peak > 0 else 1.0
 
 
 @dataclass(frozen=True)
@@ -151,6 +203,9 @@ class ContractionResult:
     fault: dict[str, Any] = field(default_factory=dict)
     wall_time_s: float = math.nan
     end_observer: dict[str, Any] | None = None
+    mechanism: dict[str, float] = field(default_factory=dict)
+    #: the fiber length the actuator's true length stands for [m] (the mapping's inverse)
+    fiber_length_m: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def logs(self) -> tuple[RunLog, ...]:
@@ -158,6 +213,7 @@ class ContractionResult:
 
     def to_dict(self) -> dict[str, Any]:
         return {"experiment": "contraction", "controller": self.controller, **self.metrics,
+                "mechanism": self.mechanism,
                 "rmse_ratio_to_paper": self.metrics["rmse_n"] / PAPER["rmse_n"],
                 "paper": PAPER, "muscle": self.muscle, "length_source": self.length_source,
                 "end_observer": self.end_observer,
@@ -200,26 +256,32 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
         observer = None
     if not (isinstance(preroll, (int, float)) and math.isfinite(preroll) and 0 <= preroll <= 10):
         raise ParameterError("preroll", preroll, "in [0, 10] s")
-    prof = resolve_profile(activation, setup.muscle)
+    prof = resolve_profile(setup.activation if activation is None else activation,
+                           setup.muscle_name, setup.osim)
     if prof.fiber_length is None:
         raise DomainError(f"activation profile for {prof.muscle} has no fiber_length "
                           "column: the contraction needs the muscle's length trajectory")
-    # render the profile's muscle when it is a built-in one, else the setup's
-    name = prof.muscle if prof.muscle in ARM26_MUSCLES else setup.muscle
-    base = VirtualMuscle(name)
+    muscle = setup.muscle_model
+    if prof.muscle != muscle.name:
+        warnings.warn(f"the activation profile is {prof.muscle}'s; it drives the virtual "
+                      f"{muscle.name} (the setup's muscle)", stacklevel=2)
+    base = VirtualMuscle(muscle)
     tp = prof.time - prof.time[0]
     xp = base.extension(prof.fiber_length)
-    vp = np.gradient(xp, tp) if prof.fiber_velocity is None else prof.fiber_velocity
+    # the actuator's velocity: the fiber's over cos φ (the projection, actuator_map)
+    vp = (np.gradient(xp, tp) if prof.fiber_velocity is None else prof.fiber_velocity
+          / cos_pennation(muscle.params, prof.fiber_length))
     ap = prof.activation
     s_f = default_force_scale(base, xp, vp, ap) if force_scale is None else force_scale
     safety = setup.safety()
     f_lim = safety.max_tension
-    f_prof = np.asarray(VirtualMuscle(name, force_scale=s_f).forces(xp, vp, ap).total)
+    f_prof = np.asarray(VirtualMuscle(muscle, force_scale=s_f).forces(xp, vp, ap).total)
     if time_scale is None:
-        sigma = required_time_scale(setup.profile, setup.mechanism, tp, xp, f_prof)
+        sigma = max(required_time_scale(setup.profile, setup.mechanism, tp, xp, f_prof),
+                    tracking_time_scale(tp, f_prof))
     else:
         sigma = time_scale
-    vm = VirtualMuscle(name, force_scale=s_f, time_scale=sigma)
+    vm = VirtualMuscle(muscle, force_scale=s_f, time_scale=sigma)
     feas = check_trajectory(setup.profile, setup.mechanism, tp * vm.time_scale, xp, f_prof,
                             force_limit=f_lim, what=f"{prof.muscle} fiber-length trajectory")
     dt = setup.dt
@@ -271,7 +333,8 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
         preroll_s=float(preroll), t=tk[sel] - preroll, length_m=x_true[sel],
         activation=act[sel], measured_n=meas[sel], hill_active_n=hill.active[sel],
         hill_passive_n=hill.passive[sel], hill_total_n=hill.total[sel], log=log,
-        fault=fault_summary(log), wall_time_s=wall)
+        fault=fault_summary(log), wall_time_s=wall, mechanism=setup.mechanism.to_dict(),
+        fiber_length_m=np.asarray(vm.fiber_length(x_true[sel])))
 
 
 #: The controller-model error of the ``improved_motor_coulomb`` variant: the end observer's
@@ -293,12 +356,17 @@ def _notes(runs):
     d = runs.get("improved")
     if d is None:
         return []
+    s_f, sigma = d["force_scale"], d["time_scale"]
+    name, mech = d["muscle"]["muscle"], d["mechanism"]
+    speed = (f"the motion played {sigma:.3g}× slower: the motor's cable speed cannot follow "
+             f"the {d['profile']['duration_s']:.3g} s motion, and the muscle's v_max is scaled "
+             "alike, so the forces are unchanged" if sigma > 1.0 + 1e-9 else
+             "the motion played at its own speed (the motor's cable speed follows it)")
     notes = [
-        f"Muscle force scaled by {d['force_scale']:.3g} (peak {d['peak_reference_n']:.0f} N, "
-        f"the actuator's {RATED_FORCE:g} N design force) and the motion played "
-        f"{d['time_scale']:.3g}× slower (the motor's cable speed cannot follow the "
-        f"{d['profile']['duration_s']:.3g} s motion; the muscle's v_max is scaled alike, so "
-        "the forces are unchanged)."]
+        f"{name} on its mechanism (k = {mech['k']:g} N/m, a = {mech['a']:g} m, "
+        f"b = {mech['b']:g} m, c = {mech['c']:g} m): force scaled by {s_f:.3g} so its peak "
+        f"Hill force in the motion ({d['peak_reference_n'] / s_f:.3g} N) renders at the "
+        f"actuator's {RATED_FORCE:g} N rated force; {speed}."]
     told, eq18 = runs.get("improved_reference_length"), runs.get("improved_eq18_only")
     off = runs.get("improved_motor_coulomb")
     if told is not None and eq18 is not None and off is not None:

@@ -23,7 +23,6 @@ import numpy as np
 from nseca.actuator.loads import ExternalForce
 from nseca.control.position import MotorPositionController, gains_for_bandwidth
 from nseca.design.target import passive_force
-from nseca.muscle import get_muscle
 from nseca.sim.engine import simulate
 from nseca.sim.experiments.setup import ExperimentSetup
 from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
@@ -45,6 +44,8 @@ class PassiveResult:
     rmse_vs_muscle_n: float
     design_rmse_n: float
     log: RunLog = field(repr=False)
+    muscle: str = ""
+    mechanism: dict[str, float] = field(default_factory=dict)
 
     @property
     def logs(self) -> tuple[RunLog, ...]:
@@ -56,7 +57,8 @@ class PassiveResult:
                 "rmse_vs_muscle_n": self.rmse_vs_muscle_n}
 
     def to_dict(self) -> dict[str, Any]:
-        return {"experiment": "passive", **self.metrics,
+        return {"experiment": "passive", **self.metrics, "muscle": self.muscle,
+                "mechanism": self.mechanism,
                 "design_rmse_mechanism_vs_muscle_n": self.design_rmse_n,
                 "applied_n": self.applied_n, "extension_m": self.extension_m,
                 "measured_n": self.measured_n, "mechanism_n": self.mechanism_n,
@@ -103,7 +105,7 @@ def run_passive(setup: ExperimentSetup | None = None, *, f_max: float = F_MAX,
     ext_a, ten_a = np.array(ext_m), np.array(ten_m)
     dl = np.clip(ext_a, 0.0, mech.stroke)
     f_mech = np.asarray(mech.tension_from_extension(dl), dtype=float)
-    muscle = get_muscle(setup.muscle)
+    muscle = setup.muscle_model
     f_mus = np.asarray(passive_force(muscle, dl, "fiber"), dtype=float)
     grid = np.linspace(0.0, float(dl.max()), 200)
     design_rmse = float(np.sqrt(np.mean((np.asarray(mech.tension_from_extension(grid))
@@ -113,7 +115,8 @@ def run_passive(setup: ExperimentSetup | None = None, *, f_max: float = F_MAX,
         muscle_n=f_mus,
         rmse_vs_mechanism_n=float(np.sqrt(np.mean((ten_a - f_mech) ** 2))),
         rmse_vs_muscle_n=float(np.sqrt(np.mean((ten_a - f_mus) ** 2))),
-        design_rmse_n=design_rmse, log=log)
+        design_rmse_n=design_rmse, log=log, muscle=setup.muscle_name,
+        mechanism=mech.to_dict())
 
 
 EXPERIMENT = Experiment(

@@ -35,6 +35,7 @@ from nseca.control.safety import SafetyLimits
 from nseca.errors import FileFormatError, ParameterError
 from nseca.hardware import HardwareProfile
 from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
+from nseca.muscle import Muscle, get_muscle
 from nseca.sim.experiments.gains import (
     ACCEL_FRACTION,
     IMPROVED_GAINS,
@@ -69,7 +70,17 @@ class ExperimentSetup:
     seed:
         base seed of the sensor noise.
     muscle:
-        the emulated muscle (built-in name; the passive experiment's reference curve).
+        the emulated muscle: a :class:`~nseca.muscle.Muscle` (any Thelen muscle, e.g. of
+        a user's ``.osim``) or a built-in name; the passive experiment's reference curve
+        and the virtual muscle of the contraction, isometric and quick-release runs.
+    osim:
+        the model ``muscle`` comes from (a path or a built-in model's name; None: the
+        built-in library): where the contraction gets the muscle's activation and fiber
+        trajectory (:func:`nseca.activation.profile_for`).
+    activation:
+        the contraction's activation profile when none is passed to it (an
+        :class:`~nseca.activation.ActivationProfile`; None: the muscle's own, from
+        :func:`nseca.activation.profile_for` on ``osim``).
     """
 
     profile: HardwareProfile = field(default_factory=HardwareProfile.default)
@@ -78,7 +89,9 @@ class ExperimentSetup:
     true_friction: PulleyFriction | None = field(default_factory=PulleyFriction.paper)
     spring_rate_error: float = 0.05
     seed: int = 0
-    muscle: str = "BIClong"
+    muscle: str | Muscle = "BIClong"
+    osim: str | None = None
+    activation: Any = None
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
@@ -87,6 +100,15 @@ class ExperimentSetup:
         if not (math.isfinite(self.spring_rate_error) and -0.5 < self.spring_rate_error < 0.5):
             raise ParameterError("spring_rate_error", self.spring_rate_error, "in (−0.5, 0.5)",
                                  owner="ExperimentSetup")
+
+    @property
+    def muscle_model(self) -> Muscle:
+        """The emulated muscle as a :class:`~nseca.muscle.Muscle`."""
+        return self.muscle if isinstance(self.muscle, Muscle) else get_muscle(self.muscle)
+
+    @property
+    def muscle_name(self) -> str:
+        return self.muscle.name if isinstance(self.muscle, Muscle) else str(self.muscle)
 
     @property
     def dt(self) -> float:
@@ -107,20 +129,10 @@ class ExperimentSetup:
 
     def check(self) -> ExperimentSetup:
         """Raise before any run if this plant cannot be simulated: the spring sensor must
-        cover the mechanism's travel and RK4 must be stable at the profile's plant step
-        (the error says how many substeps would be). Returns ``self``."""
-        plant = self.plant()
-        try:
-            plant.check_step(self.profile.plant_step)
-        except ParameterError:
-            h = self.profile.plant_step
-            worst = max(plant.fastest_modes(), key=lambda m: m.amplification(h))
-            m = self.mechanism
-            raise ParameterError(
-                "mcu.plant_substeps", self.profile.mcu.plant_substeps,
-                f"≥ {plant.stable_substeps()} for the mechanism (k = {m.k:g} N/m, a = {m.a:g} m, "
-                f"b = {m.b:g} m): RK4 needs a plant step ≤ {plant.max_stable_step() * 1e3:.3g} "
-                f"ms, limiting mode {worst.name}") from None
+        cover the mechanism's travel. (RK4's step is the plant's own choice: the profile's
+        ``mcu.plant_substeps`` is a minimum, raised for a stiff design;
+        :func:`nseca.actuator.stepper.plant_timing`.) Returns ``self``."""
+        self.plant()
         return self
 
     def plant(self, load: Load | None = None) -> Plant:
@@ -169,26 +181,33 @@ class ExperimentSetup:
                                   else self.true_friction.to_dict()),
                 "guide_rod_coulomb_n": self.profile.pulley.coulomb_friction,
                 "spring_rate_error": self.spring_rate_error, "seed": int(self.seed),
-                "muscle": self.muscle}
+                "muscle": self.muscle_name, "osim": self.osim}
 
 
 def load_setup(profile: str | None = None, design: str | None = None, seed: int = 0,
-               spring_rate_error: float = 0.05) -> ExperimentSetup:
+               spring_rate_error: float = 0.05, osim: str | None = None) -> ExperimentSetup:
     """An :class:`ExperimentSetup` from optional profile (TOML) and design files, checked
     (:meth:`ExperimentSetup.check`) before it is returned: a design the profile's spring
-    sensor cannot read, or a plant RK4 cannot step at the profile's rate, is a
-    :class:`~nseca.errors.FileFormatError` naming the file and the field to change."""
+    sensor cannot read is a :class:`~nseca.errors.FileFormatError` naming the file and the
+    field to change. The emulated muscle is the design's (``design.muscle``), read from the
+    model ``osim`` when given (a user's ``.osim`` muscle), else from the built-in library."""
     prof = HardwareProfile.default() if profile is None else HardwareProfile.load(profile)
-    muscle = "BIClong"
+    name = "BIClong"
     if design is None:
         mech = TriangularSpringMechanism.paper_group7()
     else:
         from nseca.design import load_design
 
         d = load_design(design)
-        mech, muscle = d.mechanism, d.muscle
+        mech, name = d.mechanism, d.muscle
+    muscle: str | Muscle = name
+    if osim is not None:
+        from nseca.muscle import find_muscle
+
+        muscle = find_muscle(name, osim)
     setup = ExperimentSetup(profile=prof, mechanism=mech, seed=seed,
-                            spring_rate_error=spring_rate_error, muscle=muscle)
+                            spring_rate_error=spring_rate_error, muscle=muscle,
+                            osim=None if osim is None else str(osim))
     try:
         return setup.check()
     except ParameterError as exc:
@@ -201,13 +220,8 @@ def load_setup(profile: str | None = None, design: str | None = None, seed: int 
                 f"b = {mech.b:g} m plus the sensor offset {sensor.offset:g} m exceeds the "
                 f"spring sensor's stroke spring_sensor.stroke = {sensor.stroke:g} m of "
                 f"{src_profile}: the sensor must cover the spring's travel (use a design "
-                "with a smaller b or a profile with a longer sensor)") from None
-        if exc.field == "mcu.plant_substeps":
-            raise FileFormatError(
-                src_profile, "mcu.plant_substeps",
-                f"{exc.value} is too few for "
-                f"{'the design ' + str(design) if design else 'the default mechanism'}: "
-                f"must be {exc.allowed}") from None
+                "with a smaller b, or a profile sized for the design: nseca design ... "
+                "--profile-out FILE)") from None
         raise
 
 
