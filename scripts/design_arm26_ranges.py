@@ -1,137 +1,100 @@
-"""Provenance of :mod:`nseca.design.arm26_ranges`: the default fit ranges, from OpenSim.
+"""Provenance of ``src/nseca/data/models/arm26_sweeps.json``: arm26's motion, from OpenSim.
 
-Sweeps ``r_elbow_flex`` from 0° to 90° (1° steps) with ``r_shoulder_elev`` at 0 in
-OpenSim's ``arm26.osim``, equilibrates every muscle at activation 0.01 (OpenSim 4.6's
-floor) and records each muscle's fiber length and musculotendon length. The design
-layer's default fit range for a muscle is the extension its fiber covers beyond l_opt
-(``max fiber length − l_opt``) in this motion; for the musculotendon target it is the
-extension beyond the slack state ``l_opt·cos φ0 + l_ts``.
-
-OpenSim 4.6 rejects the old file until ``minimum_activation`` and ``min_control`` are at
-least 0.01, so the script copies it to a temporary directory and raises both to 0.01
-there (the shared data folder is read-only and stays unmodified).
+The default fit range of a design is the extension a muscle covers in its model's motion
+(:mod:`nseca.design.ranges`, :func:`nseca.design.motion.sweep_muscle`). With OpenSim
+installed nseca sweeps the model itself; without it, for the built-in arm26 model, it
+reads this table: every muscle × every rotational coordinate of the PACKAGED model
+``src/nseca/data/models/arm26.osim`` over the coordinate's full range in 1° steps
+(r_shoulder_elev −90–180°, r_elbow_flex 0–130°), every other coordinate at its default
+value (0), every muscle equilibrated by OpenSim (``equilibrateMuscles``) at activation 0.01,
+fiber and musculotendon lengths recorded and rounded to 1e-9 m. The computation is the
+library's own (:func:`nseca.design.motion.tabulate`, the OpenSim path of
+``sweep_muscle``); OpenSim 4.6 rejects the file until ``minimum_activation`` and
+``min_control`` are at least 0.01, and :func:`nseca.activation.opensim_so.load_model`
+raises both in memory (the file is never rewritten). The table records the model file's
+SHA-256: nseca refuses a table made from another file.
 
 Usage::
 
-    .venv/bin/python scripts/design_arm26_ranges.py            # print the table as JSON
-    .venv/bin/python scripts/design_arm26_ranges.py --write    # regenerate the module
+    .venv/bin/python scripts/design_arm26_ranges.py            # print the table
+    .venv/bin/python scripts/design_arm26_ranges.py --write    # regenerate the JSON
 
-Needs the ``opensim`` package (PyPI ``opensim`` 4.6); nseca itself does not at run time.
+Needs the ``opensim`` package (``pip install 'nseca[opensim]'``, OpenSim 4.6); nseca does
+not need it at run time. ``tests/test_design_motion.py`` checks that the shipped table
+equals a fresh sweep.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
-import re
-import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-OSIM = ROOT.parent / "shared" / "data" / "opensim" / "arm26.osim"
-MODULE = ROOT / "src" / "nseca" / "design" / "arm26_ranges.py"
-ACTIVATION = 0.01
-ANGLES_DEG = tuple(range(0, 91))
+MODELS = ROOT / "src" / "nseca" / "data" / "models"
+OSIM = MODELS / "arm26.osim"
+TABLE = MODELS / "arm26_sweeps.json"
 
 
-def sweep(osim_path: Path = OSIM) -> dict[str, dict[str, float]]:
-    """Fiber and musculotendon lengths of every muscle over the elbow sweep [m]."""
-    import opensim
+def build() -> dict:
+    """The table of the packaged arm26 model, with its provenance fields."""
+    from nseca.design.motion import tabulate
 
-    opensim.Logger.setLevelString("error")
-    opensim.Logger.removeFileSink()  # no opensim.log in the working directory
-    text = osim_path.read_text()
-    text = re.sub(r"<minimum_activation>[^<]*</minimum_activation>",
-                  f"<minimum_activation>{ACTIVATION}</minimum_activation>", text)
-    text = re.sub(r"<min_control>[^<]*</min_control>",
-                  f"<min_control>{ACTIVATION}</min_control>", text)
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "arm26.osim"
-        path.write_text(text)
-        model = opensim.Model(str(path))
-        state = model.initSystem()
-    coords = model.getCoordinateSet()
-    muscles = model.getMuscles()
-    names = [muscles.get(i).getName() for i in range(muscles.getSize())]
-    fiber: dict[str, list[float]] = {n: [] for n in names}
-    mt: dict[str, list[float]] = {n: [] for n in names}
-    for deg in ANGLES_DEG:
-        coords.get("r_shoulder_elev").setValue(state, 0.0)
-        coords.get("r_elbow_flex").setValue(state, math.radians(deg))
-        for i in range(muscles.getSize()):
-            muscles.get(i).setActivation(state, ACTIVATION)
-        model.equilibrateMuscles(state)
-        model.realizeDynamics(state)
-        for i, n in enumerate(names):
-            m = muscles.get(i)
-            fiber[n].append(m.getFiberLength(state))
-            mt[n].append(m.getLength(state))
-    out: dict[str, dict[str, float]] = {}
-    for i, n in enumerate(names):
-        m = opensim.Thelen2003Muscle.safeDownCast(muscles.get(i))
-        l_opt = m.getOptimalFiberLength()
-        slack = l_opt * math.cos(m.getPennationAngleAtOptimalFiberLength()) \
-            + m.getTendonSlackLength()
-        out[n] = {
-            "optimal_fiber_length": l_opt,
-            "slack_length": slack,
-            "fiber_length_min": min(fiber[n]),
-            "fiber_length_max": max(fiber[n]),
-            "fiber_length_at_0deg": fiber[n][0],
-            "fiber_length_at_90deg": fiber[n][-1],
-            "mt_length_min": min(mt[n]),
-            "mt_length_max": max(mt[n]),
-        }
-    return out
+    doc = tabulate(OSIM)
+    doc["model"] = "arm26"
+    doc["generated_by"] = "scripts/design_arm26_ranges.py"
+    doc["units"] = {"angle": "deg", "length": "m", "default": "rad (rotational), m"}
+    return doc
 
 
-def render_module(table: dict[str, dict[str, float]]) -> str:
-    """The source of ``nseca/design/arm26_ranges.py`` holding ``table`` as literal data."""
-    lines = [
-        '"""Fiber and musculotendon lengths of the arm26 muscles over the elbow 0°→90° sweep.',
-        "",
-        "Literal data generated by ``scripts/design_arm26_ranges.py`` (its provenance) with",
-        "OpenSim 4.6 from ``arm26.osim``: ``r_elbow_flex`` 0°→90° in 1° steps,",
-        "``r_shoulder_elev`` = 0, every muscle equilibrated at activation 0.01",
-        "(``minimum_activation`` and ``min_control`` raised to 0.01 so OpenSim 4.6 accepts the",
-        "file). Lengths in m; ``slack_length`` = l_opt·cos φ0 + l_ts. Do not edit by hand:",
-        "rerun the script with ``--write``.",
-        '"""',
-        "",
-        "from __future__ import annotations",
-        "",
-        "#: Sweep the table was computed over (documentation for the output).",
-        'ARM26_SWEEP = "arm26.osim, r_elbow_flex 0-90 deg (1 deg steps), r_shoulder_elev 0, '
-        'activation 0.01"',
-        "",
-        "#: Per muscle: lengths [m] over the sweep.",
-        "ARM26_LENGTHS: dict[str, dict[str, float]] = {",
-    ]
-    for name, row in table.items():
-        lines.append(f'    "{name}": {{')
-        for key, value in row.items():
-            lines.append(f'        "{key}": {value!r},')
-        lines.append("    },")
+def render(doc: dict) -> str:
+    """Compact JSON, one line per array (stable diffs), keys in insertion order."""
+    def dump(value) -> str:
+        return json.dumps(value, ensure_ascii=False, separators=(",", ":"))
+
+    lines = ["{"]
+    items = list(doc.items())
+    for i, (key, value) in enumerate(items):
+        end = "," if i < len(items) - 1 else ""
+        if key != "coordinates":
+            lines.append(f"  {dump(key)}:{dump(value)}{end}")
+            continue
+        lines.append(f"  {dump(key)}:[")
+        for j, c in enumerate(value):
+            lines.append("    {")
+            fields = list(c.items())
+            for k, (ck, cv) in enumerate(fields):
+                cend = "," if k < len(fields) - 1 else ""
+                if ck in ("fiber_length", "mt_length"):
+                    lines.append(f"      {dump(ck)}:{{")
+                    rows = list(cv.items())
+                    for m, (name, arr) in enumerate(rows):
+                        mend = "," if m < len(rows) - 1 else ""
+                        lines.append(f"        {dump(name)}:{dump(arr)}{mend}")
+                    lines.append(f"      }}{cend}")
+                else:
+                    lines.append(f"      {dump(ck)}:{dump(cv)}{cend}")
+            lines.append("    }" + ("," if j < len(value) - 1 else ""))
+        lines.append(f"  ]{end}")
     lines.append("}")
     return "\n".join(lines) + "\n"
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--osim", type=Path, default=OSIM, help="arm26.osim to sweep")
     parser.add_argument("--write", action="store_true",
-                        help=f"regenerate {MODULE.relative_to(ROOT)} (atomically)")
+                        help=f"regenerate {TABLE.relative_to(ROOT)} (atomically)")
     args = parser.parse_args()
-    table = sweep(args.osim)
+    text = render(build())
+    assert json.loads(text)  # the renderer writes valid JSON
     if args.write:
         from nseca.io.atomic import atomic_write
 
-        with atomic_write(MODULE) as fh:
-            fh.write(render_module(table))
-        print(f"wrote {MODULE}")
+        with atomic_write(TABLE) as fh:
+            fh.write(text)
+        print(f"wrote {TABLE} ({len(text.encode())} bytes)")
     else:
-        print(json.dumps(table, indent=2))
+        print(text, end="")
     return 0
 
 

@@ -125,8 +125,12 @@ def test_all_with_osim(capsys, tmp_path):
     for d in docs:
         assert d["covers_range"] and d["rmse"] >= 0
         assert load_design(out_dir / f"{d['muscle']}.toml").rmse == d["rmse"]
+    # each muscle's range from the model's motion over its default coordinate; only TRImed
+    # never passes l_opt there (its fiber reaches 0.1131 m < 0.1138 m at 130°)
     fallback = [d["muscle"] for d in docs if d["range_source"].startswith("fallback")]
-    assert sorted(fallback) == ["TRIlat", "TRImed"]
+    assert fallback == ["TRImed"]
+    assert all(d["range_source"].startswith("arm26.osim motion: ") for d in docs
+               if d["muscle"] != "TRImed")
 
 
 def test_tradeoff_cli(capsys, tmp_path):

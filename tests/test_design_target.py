@@ -1,10 +1,10 @@
-"""Design target and fit ranges: against closed forms, an independent series-equilibrium
-solve (scipy brentq) and OpenSim 4.6 (the arm26 range table)."""
+"""Design target and fit ranges: against closed forms and an independent series-equilibrium
+solve (scipy brentq); the ranges from the model's motion against OpenSim are in
+tests/test_design_motion.py."""
 
 from __future__ import annotations
 
 import math
-import re
 
 import numpy as np
 import pytest
@@ -16,13 +16,13 @@ from nseca.design import (
     FALLBACK_PASSIVE_FORCE,
     FitRange,
     default_fit_range,
+    fallback_extension,
     parse_range,
     passive_force,
     rest_length,
 )
-from nseca.design.arm26_ranges import ARM26_LENGTHS
 from nseca.errors import ParameterError
-from nseca.muscle import ARM26_MUSCLES, get_muscle, load_osim
+from nseca.muscle import get_muscle, load_osim
 from shared_data import OPENSIM_DATA
 
 DATA = OPENSIM_DATA
@@ -75,79 +75,44 @@ def test_musculotendon_target_solves_series_equilibrium(biclong):
     assert np.all(got[1:] < passive_force(biclong, dl[1:], "fiber"))
 
 
-def test_arm26_table_against_opensim(tmp_path):
-    assert OSIM.exists(), f"OpenSim test data missing: {DATA} (see its NOTICE.md)"
-    import opensim
-
-    opensim.Logger.setLevelString("error")
-    opensim.Logger.removeFileSink()
-    text = OSIM.read_text()
-    text = re.sub(r"<minimum_activation>[^<]*<", "<minimum_activation>0.01<", text)
-    text = re.sub(r"<min_control>[^<]*<", "<min_control>0.01<", text)
-    (tmp_path / "arm26.osim").write_text(text)
-    model = opensim.Model(str(tmp_path / "arm26.osim"))
-    state = model.initSystem()
-    coords = model.getCoordinateSet()
-    muscles = model.getMuscles()
-    mt_lengths: dict[str, list[float]] = {}
-    fiber_lengths: dict[str, list[float]] = {}
-    for deg, key in ((0, "fiber_length_at_0deg"), (90, "fiber_length_at_90deg")):
-        coords.get("r_shoulder_elev").setValue(state, 0.0)
-        coords.get("r_elbow_flex").setValue(state, math.radians(deg))
-        for i in range(muscles.getSize()):
-            muscles.get(i).setActivation(state, 0.01)
-        model.equilibrateMuscles(state)
-        for i in range(muscles.getSize()):
-            m = muscles.get(i)
-            # same OpenSim computation as the script: equal to OpenSim's tolerance, 1e-9
-            assert ARM26_LENGTHS[m.getName()][key] == pytest.approx(m.getFiberLength(state),
-                                                                   rel=1e-9)
-            mt_lengths.setdefault(m.getName(), []).append(m.getLength(state))
-            fiber_lengths.setdefault(m.getName(), []).append(m.getFiberLength(state))
-    # the range ends the design uses (the sweep's maxima) are the motion's ends: each
-    # muscle's length is monotone in the elbow angle over 0–90° in arm26
-    for name, row in ARM26_LENGTHS.items():
-        assert row["mt_length_max"] == pytest.approx(max(mt_lengths[name]), rel=1e-9)
-        assert row["mt_length_min"] == pytest.approx(min(mt_lengths[name]), rel=1e-9)
-        assert row["fiber_length_max"] == pytest.approx(max(fiber_lengths[name]), rel=1e-9)
-    # docs/conventions.md, "BIClong": the fiber is about 0.149 m at 0° and 0.100 m at 90°
-    # (to 1 mm)
-    row = ARM26_LENGTHS["BIClong"]
-    assert row["fiber_length_at_0deg"] == pytest.approx(0.149, abs=1e-3)
-    assert row["fiber_length_at_90deg"] == pytest.approx(0.100, abs=1e-3)
-
-
 def test_default_ranges_of_the_arm26_muscles():
-    assert set(ARM26_LENGTHS) == set(ARM26_MUSCLES)
     bic = default_fit_range(get_muscle("BIClong"))
     assert bic.lo == 0.0
-    assert bic.hi == ARM26_LENGTHS["BIClong"]["fiber_length_max"] - 0.1157
     assert bic.hi == pytest.approx(0.033, abs=5e-4)  # the brief's "0 to about 33 mm"
-    assert "arm26" in bic.source
+    assert bic.source.startswith("arm26 motion: fiber 0.1157 -> 0.1486 m")
     mt = default_fit_range(get_muscle("BIClong"), "musculotendon")
-    assert mt.hi == ARM26_LENGTHS["BIClong"]["mt_length_max"] - (0.1157 + 0.2723)
+    assert mt.source.startswith("arm26 motion: musculotendon 0.3880 -> 0.4246 m")
+    elbow = {"coordinate": "r_elbow_flex", "from_deg": 0, "to_deg": 90}
     for name in ("TRIlat", "TRImed"):  # never beyond l_opt between 0° and 90°: fallback
         m = get_muscle(name)
-        assert ARM26_LENGTHS[name]["fiber_length_max"] < m.params.optimal_fiber_length
-        fr = default_fit_range(m)
+        fr = default_fit_range(m, **elbow)
         assert fr.source.startswith("fallback") and "never extends" in fr.source
-        # closed form of f_PE = 0.1: l/l_opt = 1 + ε0/k_PE·ln(1 + 0.1·(e^k_PE − 1))
-        l_norm = 1 + 0.6 / 4 * math.log1p(FALLBACK_PASSIVE_FORCE * math.expm1(4.0))
-        assert fr.hi == pytest.approx((l_norm - 1) * m.params.optimal_fiber_length, rel=1e-9)
+        # the range ends where the target passive force (along the tendon, at the
+        # actuator's map) is 0.1·F0 (brentq tolerance 1e-12)
+        assert float(passive_force(m, fr.hi)) == pytest.approx(
+            FALLBACK_PASSIVE_FORCE * m.params.max_isometric_force, rel=1e-9)
+    # without pennation the closed form of f_PE = 0.1: l/l_opt = 1 + ε0/k_PE·ln(1 + 0.1·
+    # (e^k_PE − 1)) (BIClong's fallback, were its motion never to stretch it)
+    bic = get_muscle("BIClong")
+    l_norm = 1 + 0.6 / 4 * math.log1p(FALLBACK_PASSIVE_FORCE * math.expm1(4.0))
+    assert fallback_extension(bic) == pytest.approx((l_norm - 1) * 0.1157, rel=1e-9)
 
 
-def test_user_osim_muscle_uses_the_fallback(tmp_path):
+def test_user_osim_muscle_gets_the_range_of_its_own_model(tmp_path):
     assert OSIM.exists(), f"OpenSim test data missing: {DATA} (see its NOTICE.md)"
+    pytest.importorskip("opensim")
     text = OSIM.read_text().replace("<optimal_fiber_length>0.1157</optimal_fiber_length>",
                                     "<optimal_fiber_length>0.1200</optimal_fiber_length>")
     path = tmp_path / "custom.osim"
     path.write_text(text)
     with pytest.warns(Warning):
         muscles = load_osim(path)
-    fr = default_fit_range(muscles["BIClong"])
-    assert "not an arm26 muscle" in fr.source
-    f = float(passive_force(muscles["BIClong"], fr.hi))
-    assert f == pytest.approx(0.1 * 624.3, rel=1e-9)  # brentq tolerance 1e-12
+    fr = default_fit_range(muscles["BIClong"])  # custom.osim's motion, not arm26's
+    assert fr.source.startswith("custom.osim motion: fiber 0.1200 -> ")
+    assert "OpenSim 4.6 equilibrium on custom.osim" in fr.source
+    # the built-in arm26's BIClong is another muscle: refused, not given its lengths
+    with pytest.raises(ParameterError, match=r"optimal_fiber_length 0\.12"):
+        default_fit_range(muscles["BIClong"], osim="arm26")
 
 
 @pytest.mark.parametrize("text", ["abc", "0.03", "0.03:0.01", "-0.01:0.02", "nan:0.1",

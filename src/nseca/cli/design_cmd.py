@@ -28,7 +28,11 @@ STARTS = (1, 64)
 #: Library field → the flag the user wrote.
 FLAGS = {"n_starts": "--starts", "seed": "--seed", "sizes": "--sizes",
          "get_muscle.name": "NAME", "muscle": "NAME", "range": "--range", "envelope": "--envelope",
-         "DesignBounds.*": "--envelope"}
+         "DesignBounds.*": "--envelope", "coordinate": "--coordinate", "from_deg": "--from",
+         "to_deg": "--to"}
+
+#: The options that choose the motion of the default fit range (DesignOptions field → flag).
+MOTION_FLAGS = {"coordinate": "--coordinate", "from_deg": "--from", "to_deg": "--to"}
 
 METHODS = ("optimize", "l9", "tradeoff")
 
@@ -38,6 +42,7 @@ examples:
   nseca design BIClong --method l9 --json       # the paper's L9 test
   nseca design BIClong --envelope table1 --out design.toml --plot figs/
   nseca design BIClong --range 0:0.03 --envelope k_max=10000,a_max=0.03,height_max=0.05
+  nseca design BIClong --coordinate r_elbow_flex --from 0 --to 90   # range from this motion
   nseca design BIClong --tradeoff --plot figs/
   nseca design --all --osim arm26 --out designs/
 
@@ -46,6 +51,14 @@ a_max b_min b_max c_min c_max c height_max max_deflection capacity. The size env
 a <= a_max (width) and b + c <= height_max (height); a >= a_min is the minimum pulley
 spacing; max_deflection bounds the spring compression over the fit range and capacity the
 peak tension (default 196.1 N, the BSLS-1 sensor's 20 kgf).
+
+The default fit range is the extension the muscle covers as its model moves: one
+coordinate (--coordinate; default: the one that changes the muscle's length most) over
+--from..--to degrees (default: its whole range), the other coordinates at their defaults,
+the muscles in OpenSim's equilibrium at activation 0.01. It needs OpenSim
+(pip install 'nseca[opensim]') except for the built-in arm26 model, whose sweeps ship
+with nseca. A muscle the motion never stretches beyond its rest length gets the range
+where its passive force reaches 0.1*F0. The output names the range's source.
 """
 
 
@@ -62,8 +75,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--osim", metavar="FILE", help="read the muscle(s) from this OpenSim model "
                    "(an .osim file, or arm26 for the built-in one)")
     p.add_argument("--range", dest="fit_range", metavar="LO:HI",
-                   help="fit range of actuator extension in m (default: the arm26 motion, or "
-                        "the documented fallback)")
+                   help="fit range of actuator extension in m (default: from the model's "
+                        "motion, see below)")
+    p.add_argument("--coordinate", metavar="NAME",
+                   help="coordinate whose motion sets the default fit range (default: the "
+                        "one that changes the muscle's length most)")
+    p.add_argument("--from", dest="from_deg", type=float, metavar="DEG",
+                   help="start of that motion [deg] (default: the coordinate's range)")
+    p.add_argument("--to", dest="to_deg", type=float, metavar="DEG",
+                   help="end of that motion [deg] (default: the coordinate's range)")
     p.add_argument("--target", choices=("fiber", "musculotendon"), default="fiber",
                    help="fiber-only passive force (paper, default) or the passive "
                         "compliant musculotendon")
@@ -98,6 +118,9 @@ class DesignOptions:
     all: bool
     osim: str | None
     fit_range: str | None
+    coordinate: str | None
+    from_deg: float | None
+    to_deg: float | None
     target: str
     method: str
     envelope: str | None
@@ -124,10 +147,30 @@ class DesignOptions:
                                                       "evaluates Table 1's levels)")
         if ns.sizes is not None and method != "tradeoff":
             raise ParameterError("--sizes", ns.sizes, "omitted unless --method tradeoff")
+        _check_motion_flags(ns)
         return cls(name=ns.name, all=bool(ns.all), osim=ns.osim, fit_range=ns.fit_range,
+                   coordinate=ns.coordinate, from_deg=ns.from_deg, to_deg=ns.to_deg,
                    target=ns.target, method=method, envelope=ns.envelope,
                    free_c=bool(ns.free_c), sizes=ns.sizes, seed=ns.seed, starts=ns.starts,
                    out=ns.out, plot=ns.plot, json=bool(ns.json), force=bool(ns.force))
+
+
+def _check_motion_flags(ns: argparse.Namespace) -> None:
+    """--coordinate/--from/--to choose the default range's motion: not with --range, and
+    --from/--to with --all only for an explicit --coordinate (each muscle's default
+    coordinate may differ)."""
+    given = {flag: getattr(ns, dest) for dest, flag in MOTION_FLAGS.items()
+             if getattr(ns, dest) is not None}
+    if not given:
+        return
+    flag, value = next(iter(given.items()))
+    if ns.fit_range is not None:
+        raise ParameterError(flag, value, f"omitted with --range {ns.fit_range} (the motion "
+                             "sets only the default fit range)")
+    if ns.all and ns.coordinate is None:
+        flag = "--from" if ns.from_deg is not None else "--to"
+        raise ParameterError(flag, given[flag], "given with --coordinate when used with --all "
+                             "(each muscle's default coordinate may differ)")
 
 
 @dataclass(frozen=True)
@@ -325,7 +368,10 @@ def _inputs(opts: DesignOptions) -> DesignInputs:
         _sizes(opts.sizes)
     _check_outputs(opts)
     muscles = _muscles(opts)
-    ranges = {n: user_range or default_fit_range(m, opts.target) for n, m in muscles.items()}
+    ranges = {n: user_range or default_fit_range(m, opts.target, osim=opts.osim,
+                                                 coordinate=opts.coordinate,
+                                                 from_deg=opts.from_deg, to_deg=opts.to_deg)
+              for n, m in muscles.items()}
     if opts.method == "optimize":  # detect an unreachable range before any work
         for n, fr in ranges.items():
             try:

@@ -3,7 +3,9 @@ muscle's passive curve.
 
 - :mod:`~nseca.design.target`: the target, the muscle's passive force against actuator
   extension (fiber-only as in the paper, or the passive compliant musculotendon);
-- :mod:`~nseca.design.ranges`: the fit range (arm26 motion defaults, documented fallback);
+- :mod:`~nseca.design.ranges`: the fit range (from the model's motion, documented fallback);
+- :mod:`~nseca.design.motion`: a muscle's lengths as its model moves (OpenSim, or the
+  shipped arm26 table without it);
 - :mod:`~nseca.design.metrics`: RMSE, maximum error, R², coverage of the range;
 - :mod:`~nseca.design.orthogonal`: the paper's L9(3⁴) orthogonal test (§3.3, Table 1);
 - :mod:`~nseca.design.optimize`: continuous constrained optimization of k, a, b (and c);
@@ -15,6 +17,7 @@ muscle's passive curve.
 from nseca.design.bounds import DEFAULT_CAPACITY, DesignBounds, parse_envelope
 from nseca.design.evaluate import evaluate_design
 from nseca.design.metrics import FitMetrics, evaluate_fit, mechanism_force
+from nseca.design.motion import MotionSweep, sweep_muscle
 from nseca.design.optimize import check_reachable, design_all, fit_mechanism, optimize_design
 from nseca.design.orthogonal import (
     L9_ARRAY,
@@ -50,6 +53,7 @@ __all__ = [
     "FitRange",
     "L9Group",
     "L9Result",
+    "MotionSweep",
     "TradeoffResult",
     "TradeoffRow",
     "check_reachable",
@@ -70,4 +74,5 @@ __all__ = [
     "passive_force",
     "rest_length",
     "size_tradeoff",
+    "sweep_muscle",
 ]
