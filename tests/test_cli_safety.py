@@ -94,7 +94,7 @@ REFUSED = [
     (["reproduce", "--out", "good-report", "--osim", "truncated.osim"], ("truncated.osim",)),
     (["reproduce", "--out", "good-report", "--profile", "bad.toml"],
      ("bad.toml", "torque_constant")),
-    (["reproduce", "--out", "good-report", "--muscle", "TRIlong"], ("--muscle", "pennation")),
+    (["reproduce", "--out", "good-report", "--muscle", "Nope"], ("--muscle", "'Nope'")),
     (["simulate", "--seed", "-1"], ("--seed", "-1")),
     (["simulate", "--duration", "1e9"], ("--duration", "1e9", "600")),
     (["simulate", "--csv", "afile.txt"], ("--csv", "afile.txt")),
@@ -131,10 +131,12 @@ def test_refused_with_one_line_and_nothing_touched(home, args, needles):
 
 
 def test_a_design_the_sensor_cannot_read_names_the_file_field(home):
-    from nseca.design import optimize_design
+    from nseca.design import DesignBounds, optimize_design
     from nseca.muscle import get_muscle
 
-    d = optimize_design(get_muscle("TRIlong"), seed=0)  # b ≈ 48 mm: beyond the 50 mm KSF50
+    # the realistic box without the hardware's limits: b = 50 mm, beyond the KSF50's 48 mm
+    d = optimize_design(get_muscle("TRIlong"), bounds=DesignBounds.realistic(), seed=0)
+    assert d.mechanism.b > 0.048
     d.save(home / "tri.toml")
     before = snapshot(home)
     proc = run(["experiment", "step", "--design", "tri.toml"], home)

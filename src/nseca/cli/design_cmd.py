@@ -29,7 +29,7 @@ STARTS = (1, 64)
 FLAGS = {"n_starts": "--starts", "seed": "--seed", "sizes": "--sizes",
          "get_muscle.name": "NAME", "muscle": "NAME", "range": "--range", "envelope": "--envelope",
          "DesignBounds.*": "--envelope", "coordinate": "--coordinate", "from_deg": "--from",
-         "to_deg": "--to"}
+         "to_deg": "--to", "profile": "--profile", "profile_out": "--profile-out"}
 
 #: The options that choose the motion of the default fit range (DesignOptions field → flag).
 MOTION_FLAGS = {"coordinate": "--coordinate", "from_deg": "--from", "to_deg": "--to"}
@@ -102,6 +102,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="PATH",
                    help="write the design TOML here (with --all: a directory of NAME.toml)")
     p.add_argument("--plot", metavar="DIR", help="write the figures (PNG, SVG, CSV) here")
+    p.add_argument("--profile", metavar="FILE",
+                   help="hardware profile the design must run on (TOML; default: the default "
+                        "profile): b within its spring sensor's travel, a peak tension that "
+                        "renders the rated 50 N within the safety limit, the motor's holding "
+                        "tension as capacity")
+    p.add_argument("--profile-out", metavar="FILE",
+                   help="write a hardware profile sized for the design (a longer spring sensor "
+                        "when b needs one); lifts the sensor-travel limit of the design")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_force(p)
     p.set_defaults(func=run, flags=FLAGS)
@@ -132,6 +140,8 @@ class DesignOptions:
     plot: str | None
     json: bool
     force: bool
+    profile: str | None = None
+    profile_out: str | None = None
 
     @classmethod
     def from_args(cls, ns: argparse.Namespace) -> DesignOptions:
@@ -147,12 +157,20 @@ class DesignOptions:
                                                       "evaluates Table 1's levels)")
         if ns.sizes is not None and method != "tradeoff":
             raise ParameterError("--sizes", ns.sizes, "omitted unless --method tradeoff")
+        for flag, given in (("--profile", ns.profile), ("--profile-out", ns.profile_out)):
+            if given is not None and method != "optimize":
+                raise ParameterError(flag, given, "given only with --method optimize (the "
+                                                  "hardware bounds the optimized design)")
+        if ns.profile_out is not None and ns.all:
+            raise ParameterError("--profile-out", ns.profile_out,
+                                 "omitted with --all (one hardware profile per design)")
         _check_motion_flags(ns)
         return cls(name=ns.name, all=bool(ns.all), osim=ns.osim, fit_range=ns.fit_range,
                    coordinate=ns.coordinate, from_deg=ns.from_deg, to_deg=ns.to_deg,
                    target=ns.target, method=method, envelope=ns.envelope,
                    free_c=bool(ns.free_c), sizes=ns.sizes, seed=ns.seed, starts=ns.starts,
-                   out=ns.out, plot=ns.plot, json=bool(ns.json), force=bool(ns.force))
+                   out=ns.out, plot=ns.plot, json=bool(ns.json), force=bool(ns.force),
+                   profile=ns.profile, profile_out=ns.profile_out)
 
 
 def _check_motion_flags(ns: argparse.Namespace) -> None:
@@ -203,6 +221,10 @@ def _bounds(args: DesignOptions):
     from nseca.design import parse_envelope
 
     bounds = parse_envelope(args.envelope)
+    if args.method == "optimize":  # the design must run on the hardware
+        bounds = bounds.for_hardware(_hardware(args))
+        if args.profile_out is not None:  # the sensor is sized for the design afterwards
+            bounds = bounds.replace(sensor_travel=math.inf)
     if args.free_c and bounds.c_fixed:
         keys = {item.partition("=")[0].strip() for item in (args.envelope or "").split(",")}
         if keys & {"c", "c_min", "c_max"}:
@@ -211,6 +233,22 @@ def _bounds(args: DesignOptions):
                                  f"not with a fixed c = {bounds.c_min!r} m")
         bounds = bounds.replace(c_min=0.005, c_max=0.02)
     return bounds
+
+
+def _hardware(args: DesignOptions):
+    from nseca.hardware import HardwareProfile
+
+    return HardwareProfile.default() if args.profile is None else HardwareProfile.load(
+        args.profile)
+
+
+def _write_profile(result, args: DesignOptions) -> dict:
+    """The hardware profile sized for the design (``--profile-out``), written whole."""
+    from nseca.design.hardware_fit import size_profile
+
+    sized, changes = size_profile(_hardware(args), result.mechanism)
+    sized.save(args.profile_out)
+    return {"profile_file": str(args.profile_out), "profile_changes": changes}
 
 
 def _sizes(text: str | None):
@@ -355,6 +393,8 @@ def _check_outputs(opts: DesignOptions) -> None:
                      force=opts.force)
     if opts.plot is not None:
         check_output(opts.plot, flag="--plot", kind="dir", force=opts.force)
+    if opts.profile_out is not None:
+        check_output(opts.profile_out, flag="--profile-out", kind="file", force=opts.force)
 
 
 def _inputs(opts: DesignOptions) -> DesignInputs:
@@ -402,8 +442,11 @@ def _print_tradeoff(name: str, r) -> None:
 
 def _print_written(written: dict) -> None:
     for key, value in written.items():
-        if key == "design_file":
+        if key in ("design_file", "profile_file"):
             print(f"  wrote {value}")
+        elif key == "profile_changes":
+            print("  hardware: " + ("; ".join(value) if value else
+                                    "the profile fits the design as it is"))
         else:
             for f in value:
                 print("  wrote " + ", ".join(f["files"].values()))
@@ -427,6 +470,9 @@ def run(args: argparse.Namespace) -> int:
     inputs = _inputs(opts)
     results = _design_all(opts, inputs)
     outputs = _write_all(results, inputs.muscles, opts)  # every result computed: now write
+    if opts.profile_out is not None:
+        (name, result), = results.items()
+        outputs[name].update(_write_profile(result, opts))
     if opts.json:
         _print_results_json(opts, results, outputs)
     else:

@@ -291,6 +291,7 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
     tau = np.clip((tk - preroll) / sigma, 0.0, tp[-1])
     act = np.interp(tau, tp, ap)
     ts = np.concatenate([[0.0], preroll + sigma * tp]) if preroll > 0 else sigma * tp
+    ts[-1] = max(ts[-1], tk[-1])  # (preroll + σ·t may round below the last tick)
     xs = np.concatenate([[xp[0]], xp]) if preroll > 0 else xp
     load = PrescribedEnd((ts, xs))
     x_known = load.sample(tk)[:, 0] if length_source == "reference" else None
