@@ -157,26 +157,30 @@ def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | 
     """Everything a reproduction needs, checked before the first stage.
 
     The seed; the model file and the muscle in it (or the built-in library); the hardware
-    profile file; the default experiment plant on that profile (the spring sensor covers
-    the mechanism's travel, RK4 is stable at the profile's step); the muscle's support by
-    the virtual-muscle stages. Raises the error of the first problem found; its field is
-    the argument's name (``muscle``, ``seed``, ``osim``, ``profile``). Returns the muscle,
+    profile file; for a muscle of a model nseca does not ship, the ``opensim`` package
+    (the muscle's motion and its activation come from OpenSim: the fit range's sweep and
+    Static Optimization). Raises the error of the first problem found; its field is the
+    argument's name (``muscle``, ``seed``, ``osim``, ``profile``). Returns the muscle,
     which the stages then use (the model file is read, and its notes shown, once).
     """
-    from nseca.emulation.hill import VirtualMuscle
-    from nseca.sim.experiments.setup import load_setup
+    from nseca.muscle import find_muscle
+    from nseca.muscle.osim import BUILTIN_MODELS
 
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
         raise ParameterError("seed", seed, f"an integer in [0, {SEED_MAX}]")
-    from nseca.muscle import find_muscle
-
     m = find_muscle(muscle, osim)
-    load_setup(profile=str(profile) if profile else None, seed=seed).check()
-    try:
-        VirtualMuscle(m)
-    except ParameterError as exc:
-        raise ParameterError("muscle", muscle, f"{exc.allowed} for the virtual-muscle "
-                             "stages (contraction, isometric, quick-release)") from None
+    if profile is not None:
+        from nseca.hardware import HardwareProfile
+
+        HardwareProfile.load(profile)
+    if osim is not None and str(osim) not in BUILTIN_MODELS:
+        import importlib.util
+
+        if importlib.util.find_spec("opensim") is None:
+            raise ParameterError(
+                "osim", str(osim), "a built-in model (" + ", ".join(BUILTIN_MODELS) + ") "
+                "unless the opensim package is installed (pip install 'nseca[opensim]'): a "
+                "muscle of a user's model gets its motion and activation from OpenSim")
     return m
 
 

@@ -68,28 +68,105 @@ def _answering(fig: Any, answers: str) -> Any:
     return fig if fig.paper_figure else replace(fig, paper_figure=answers)
 
 
+#: The motion of the reproduction (paper §5.4, Fig. 14): the elbow 0° → 90° → 0° in 4 s.
+#: The design's fit range is the muscle's span over it and the contraction plays it.
+PAPER_MOTION = ("r_elbow_flex", 0.0, 90.0)
+
+
+def _motion(ctx: Context) -> tuple[str | None, float | None, float | None]:
+    """(coordinate, from, to) of the run's motion: the paper's elbow motion when the model
+    has that coordinate, else the muscle's default coordinate over its range (None)."""
+    if ctx.osim is None or PAPER_MOTION[0] in _coordinates(ctx.osim):
+        return PAPER_MOTION
+    return (None, None, None)
+
+
+def _coordinates(osim: Path) -> set[str]:
+    """Names of the coordinates of an ``.osim`` file (plain XML)."""
+    import xml.etree.ElementTree as ET
+
+    from nseca.muscle.osim import resolve_model
+
+    root = ET.parse(resolve_model(osim)).getroot()
+    return {e.get("name", "") for e in root.iter("Coordinate")}
+
+
+def _sweep(ctx: Context) -> Any:
+    """The muscle's length over the run's motion (:func:`nseca.design.motion.sweep_muscle`)."""
+    if "sweep" not in ctx.shared:
+        from nseca.design.motion import sweep_muscle
+
+        coordinate, lo, hi = _motion(ctx)
+        ctx.shared["sweep"] = sweep_muscle(_muscle(ctx).name, ctx.osim, coordinate, lo, hi)
+    return ctx.shared["sweep"]
+
+
+def _fit_range(ctx: Context) -> Any:
+    """The design's fit range: the muscle's fiber span over the run's motion."""
+    from nseca.design.ranges import default_fit_range
+
+    sw = _sweep(ctx)
+    return default_fit_range(_muscle(ctx), osim=ctx.osim, coordinate=sw.coordinate,
+                             from_deg=sw.from_deg, to_deg=sw.to_deg)
+
+
+def _hardware(ctx: Context) -> Any:
+    from nseca.hardware import HardwareProfile
+
+    return HardwareProfile.default() if ctx.profile is None else HardwareProfile.load(
+        ctx.profile)
+
+
+def _design(ctx: Context) -> Any:
+    """The muscle's optimized design on the run's hardware (computed once per worker; the
+    optimizer is deterministic per seed, so both workers get the same design)."""
+    if "design_optimized" not in ctx.shared:
+        from nseca.design import DesignBounds, optimize_design
+
+        bounds = DesignBounds.realistic().for_hardware(_hardware(ctx))
+        ctx.shared["design_optimized"] = optimize_design(
+            _muscle(ctx), _fit_range(ctx), bounds=bounds, seed=ctx.seed)
+    return ctx.shared["design_optimized"]
+
+
+def _activation(ctx: Context) -> Any:
+    """The muscle's activation and fiber trajectory over the run's motion."""
+    if "activation" not in ctx.shared:
+        from nseca.activation import profile_for
+
+        sw = _sweep(ctx)
+        ctx.shared["activation"] = profile_for(sw.muscle, ctx.osim, coordinate=sw.coordinate,
+                                               start_deg=sw.from_deg, end_deg=sw.to_deg)
+    return ctx.shared["activation"]
+
+
 def stage_design(ctx: Context, out: Path) -> StageOutput:
     """§3.3, Table 1, Fig. 6 and 13: the L9 orthogonal test and the constrained optimizer."""
     from nseca.design import DesignBounds, l9_test, optimize_design, size_tradeoff
     from nseca.report.fig_design import plot_design, plot_l9, plot_tradeoff
 
     m = _muscle(ctx)
-    l9 = l9_test(m)
-    table1 = optimize_design(m, bounds=DesignBounds.table1(), seed=ctx.seed)
-    best = optimize_design(m, seed=ctx.seed)
-    trade = size_tradeoff(m, seed=ctx.seed)
+    fr = _fit_range(ctx)
+    l9 = l9_test(m, fr)
+    table1 = optimize_design(m, fr, bounds=DesignBounds.table1(), seed=ctx.seed)
+    best = _design(ctx)
+    trade = size_tradeoff(m, fit_range=fr, seed=ctx.seed)
     best_l9 = l9.groups[l9.best - 1]
-    ctx.shared["design_optimized"] = best
-    figs = [
-        plot_l9(l9, out / "figures", muscle=m),
-        plot_design(best, m, out / "figures", stem="fig13_passive_design_optimized"),
-        _answering(plot_tradeoff(trade, out / "figures"), TRADEOFF_ANSWERS),
-    ]
+    from nseca.report.figures import subject
+
+    with subject(_subject(ctx)):
+        figs = [
+            plot_l9(l9, out / "figures", muscle=m),
+            plot_design(best, m, out / "figures", stem="fig13_passive_design_optimized"),
+            _answering(plot_tradeoff(trade, out / "figures"), TRADEOFF_ANSWERS),
+        ]
     best.save(out / "data" / "design_optimized.toml")
     g7 = l9.groups[6]
     stated = l9.paper_stated
     metrics = {
+        "muscle": m.name,
         "fit_range_m": list(l9.fit_range.as_tuple()),
+        "fit_range_source": fr.source,
         "l9_rmse_n": [g.metrics.rmse for g in l9.groups],
         "l9_best_group": l9.best,
         "l9_best_rmse_n": best_l9.metrics.rmse,
@@ -102,6 +179,10 @@ def stage_design(ctx: Context, out: Path) -> StageOutput:
         "tradeoff": trade.to_dict(),
     }
     notes = [
+        f"{m.name}'s fit range 0–{fr.hi * 1e3:.1f} mm ({fr.source}). Optimized design, used "
+        f"by every later stage: {_kab(best.mechanism)}, c = {best.mechanism.c:g} m, RMSE "
+        f"{best.rmse:.3g} N, within the hardware (b ≤ the spring sensor's travel, peak tension "
+        "≥ 180 N to render the rated 50 N within the safety limit).",
         f"Best L9 group: {l9.best}; the standard array's group 7 ({_kab(g7.mechanism)}) "
         f"has RMSE {g7.metrics.rmse:.3g} N. The paper's stated set ({_kab(stated.mechanism)}) "
         f"has a stroke of {stated.metrics.stroke * 1e3:.1f} mm, "
@@ -112,16 +193,15 @@ def stage_design(ctx: Context, out: Path) -> StageOutput:
 
 
 def _setup(ctx: Context):
-    """The imperfect plant shared by the experiments (built once per run)."""
+    """The imperfect plant shared by the experiments (built once per run): the run's
+    hardware profile, the muscle's own optimized design and its activation profile."""
     if "setup" not in ctx.shared:
-        from nseca.sim.experiments.setup import load_setup
+        from nseca.sim.experiments.setup import ExperimentSetup
 
-        setup = load_setup(profile=str(ctx.profile) if ctx.profile else None, seed=ctx.seed)
-        if setup.muscle != ctx.muscle:
-            from dataclasses import replace
-
-            setup = replace(setup, muscle=ctx.muscle)
-        ctx.shared["setup"] = setup
+        ctx.shared["setup"] = ExperimentSetup(
+            profile=_hardware(ctx), mechanism=_design(ctx).mechanism, seed=ctx.seed,
+            muscle=_muscle(ctx), osim=None if ctx.osim is None else str(ctx.osim),
+            activation=_activation(ctx)).check()
     return ctx.shared["setup"]
 
 
@@ -145,42 +225,57 @@ def _experiment(entry: Experiment) -> Callable[[Context, Path], StageOutput]:
     variants, and its notes built from those runs' values."""
 
     def run(ctx: Context, out: Path) -> StageOutput:
-        from nseca.report.experiment_figures import figures_for
-        from nseca.sim.experiments.limits import EXPERIMENT as LIMITS
-        from nseca.sim.experiments.setup import CONTROLLERS
-        from nseca.sim.experiments.table import rows_for, variant_row
+        from nseca.report.figures import subject
 
         setup = _setup(ctx)
-        lim = _limits(ctx, setup)
-        if entry.controlled:
-            results = {c: entry.run(setup, c) for c in CONTROLLERS}
-            runs: dict[str, Any] = dict(results)
-        else:
-            r = lim if entry is LIMITS else entry.run(setup)
-            results = {c: r for c in CONTROLLERS}
-            runs = {"": r}
-        figs, metrics, docs = [], {}, {}
-        for ctl, res in runs.items():
-            key = ctl or entry.name
-            stem = f"{entry.name}_{ctl}" if ctl else entry.name
-            figs += [_captioned(f, ctl) for f in figures_for(res, out / "figures", stem)]
-            for j, log in enumerate(getattr(res, "logs", ()) or ()):
-                log.to_csv(out / "data" / f"{stem}_log{j}.csv")
-            docs[key] = res.to_dict()
-            metrics[key] = _scalars(docs[key])
-        rows = rows_for(entry, results, setup, lim)
-        variants = {}
-        for v in entry.variants:
-            res = v.run(setup)
-            docs[v.key] = res.to_dict()
-            variants[v.key] = {k: res.metrics[k] for k in v.keep}
-            if v.row:
-                rows.append(variant_row(entry, v, res))
-        metrics["table_rows"] = [r.to_dict() for r in rows]
-        metrics.update(variants)
-        return StageOutput(metrics, figs, entry.notes(docs))
+        with subject(_subject(ctx)):
+            return _run_experiment(entry, ctx, setup, out)
 
     return run
+
+
+def _subject(ctx: Context) -> str:
+    """What the run emulates on what: the muscle (and its model) and the design."""
+    m = _design(ctx).mechanism
+    where = f" of {Path(str(ctx.osim)).name}" if ctx.osim is not None else ""
+    return (f"{_muscle(ctx).name}{where} · mechanism k = {m.k:.6g} N/m, a = {m.a:.6g} m, "
+            f"b = {m.b:.6g} m, c = {m.c:.6g} m")
+
+
+def _run_experiment(entry: Experiment, ctx: Context, setup: Any, out: Path) -> StageOutput:
+    from nseca.report.experiment_figures import figures_for
+    from nseca.sim.experiments.limits import EXPERIMENT as LIMITS
+    from nseca.sim.experiments.setup import CONTROLLERS
+    from nseca.sim.experiments.table import rows_for, variant_row
+
+    lim = _limits(ctx, setup)
+    if entry.controlled:
+        results = {c: entry.run(setup, c) for c in CONTROLLERS}
+        runs: dict[str, Any] = dict(results)
+    else:
+        r = lim if entry is LIMITS else entry.run(setup)
+        results = {c: r for c in CONTROLLERS}
+        runs = {"": r}
+    figs, metrics, docs = [], {}, {}
+    for ctl, res in runs.items():
+        key = ctl or entry.name
+        stem = f"{entry.name}_{ctl}" if ctl else entry.name
+        figs += [_captioned(f, ctl) for f in figures_for(res, out / "figures", stem)]
+        for j, log in enumerate(getattr(res, "logs", ()) or ()):
+            log.to_csv(out / "data" / f"{stem}_log{j}.csv")
+        docs[key] = {**res.to_dict(), "subject": _subject(ctx)}
+        metrics[key] = _scalars(docs[key])
+    rows = rows_for(entry, results, setup, lim)
+    variants = {}
+    for v in entry.variants:
+        res = v.run(setup)
+        docs[v.key] = res.to_dict()
+        variants[v.key] = {k: res.metrics[k] for k in v.keep}
+        if v.row:
+            rows.append(variant_row(entry, v, res))
+    metrics["table_rows"] = [r.to_dict() for r in rows]
+    metrics.update(variants)
+    return StageOutput(metrics, figs, [_subject(ctx), *entry.notes(docs)])
 
 
 def _captioned(fig: Any, controller: str) -> Any:

@@ -1,7 +1,8 @@
 """Experiment ``isometric`` (paper §6, future work): force at fixed lengths across
 activations, against the Hill model's force–length curve.
 
-For each fiber length l_j (default 0.8–1.3·l_opt) the cable end is fixed at the actuator
+For each fiber length l_j (default 0.8–1.3·l_opt, shortened to what the mechanism's
+stroke holds: :func:`default_lengths`) the cable end is fixed at the actuator
 extension that stands for it, x_j = :meth:`VirtualMuscle.extension
 <nseca.emulation.VirtualMuscle.extension>` (l_j) (:class:`~nseca.actuator.FixedEnd`; the
 fiber projected on a rigid tendon, x_j = l_j − l_opt without pennation,
@@ -39,6 +40,26 @@ from nseca.sim.runlog import RunLog
 LENGTHS = (0.8, 0.9, 1.0, 1.1, 1.2, 1.3)
 ACTIVATIONS = (0.25, 0.5, 0.75, 1.0)
 RAMP, HOLD, WINDOW, START = 0.4, 0.6, 0.2, 0.5
+
+
+#: The share of the mechanism's stroke the longest default length may take: the rest is
+#: the spring deflection that renders the force there.
+STROKE_SHARE = 0.9
+
+
+def default_lengths(setup: ExperimentSetup) -> tuple[float, ...]:
+    """:data:`LENGTHS` (0.8–1.3·l_opt), or, when the longest lies beyond what the
+    mechanism's stroke can hold (a short-stroke design: the brachialis' 19 mm), six evenly
+    spaced lengths from 0.8·l_opt up to the fiber at :data:`STROKE_SHARE` of the stroke."""
+    vm = VirtualMuscle(setup.muscle)
+    l_hi = float(vm.fiber_length(STROKE_SHARE * setup.mechanism.stroke)) / vm.optimal_fiber_length
+    if l_hi >= LENGTHS[-1]:
+        return LENGTHS
+    if l_hi <= LENGTHS[0]:
+        raise ParameterError("lengths", None, f"given: the mechanism's stroke "
+                             f"{setup.mechanism.stroke:.4g} m does not reach {LENGTHS[0]}·l_opt "
+                             f"of {vm.name}", owner="run_isometric")
+    return tuple(float(v) for v in np.linspace(LENGTHS[0], l_hi, len(LENGTHS)))
 
 
 def activation_staircase(levels: np.ndarray, dt: float, *, start: float = START,
@@ -89,7 +110,7 @@ class IsometricResult:
 
 
 def run_isometric(setup: ExperimentSetup | None = None, controller: str = "paper", *,
-                  lengths: Any = LENGTHS, activations: Any = ACTIVATIONS,
+                  lengths: Any = None, activations: Any = ACTIVATIONS,
                   force_scale: float | None = None, ramp: float = RAMP, hold: float = HOLD,
                   model: ControllerModel | None = None, seed: int | None = None
                   ) -> IsometricResult:
@@ -97,6 +118,8 @@ def run_isometric(setup: ExperimentSetup | None = None, controller: str = "paper
     of l_opt (mapped to actuator extensions by :meth:`VirtualMuscle.extension`)."""
     setup = ExperimentSetup() if setup is None else setup
     check_controller(controller)
+    if lengths is None:
+        lengths = default_lengths(setup)
     ln = np.asarray(lengths, dtype=float)
     av = np.asarray(activations, dtype=float)
     if ln.ndim != 1 or ln.size < 1 or np.any(~np.isfinite(ln)) or np.any(ln <= 0):
