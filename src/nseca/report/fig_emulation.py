@@ -71,7 +71,7 @@ def plot_isometric(result: Any, directory: str | Path, stem: str | None = None
 
     stem = stem or f"isometric_{result.controller}"
     mu = result.muscle
-    vm = VirtualMuscle(mu["muscle"], force_scale=mu["force_scale"])
+    vm = result.virtual_muscle or VirtualMuscle(mu["muscle"], force_scale=mu["force_scale"])
     grid = np.linspace(result.lengths_norm.min() - 0.05, result.lengths_norm.max() + 0.05, 200)
     xg = vm.extension(grid * vm.optimal_fiber_length)
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
@@ -100,8 +100,8 @@ def plot_quick_release(result: Any, directory: str | Path, stem: str | None = No
 
     stem = stem or f"quick_release_{result.controller}"
     mu = result.muscle
-    vm = VirtualMuscle(mu["muscle"], force_scale=mu["force_scale"],
-                       time_scale=mu["time_scale"])
+    vm = result.virtual_muscle or VirtualMuscle(mu["muscle"], force_scale=mu["force_scale"],
+                                                time_scale=mu["time_scale"])
     vmin = min(float(result.velocity_m_s.min()), float(result.hill_velocity_m_s.min()))
     vg = np.linspace(1.3 * min(vmin, -1e-3), 0.0, 200)
     xm = float(np.mean(result.length_m))

@@ -96,6 +96,8 @@ class IsometricResult:
     logs: tuple[RunLog, ...] = field(repr=False)
     faults: tuple[dict[str, Any], ...] = ()
     wall_time_s: float = math.nan
+    #: the virtual muscle rendered (its model curves for the figure; not in the JSON)
+    virtual_muscle: Any = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         return {"experiment": "isometric", "controller": self.controller, **self.metrics,
@@ -173,7 +175,8 @@ def run_isometric(setup: ExperimentSetup | None = None, controller: str = "paper
                "force_scale": float(s_f), "peak_reference_n": float(ref.max())}
     return IsometricResult(controller=controller, metrics=metrics, muscle=vm.to_dict(),
                            lengths_norm=ln, activations=av, measured_n=meas, reference_n=ref,
-                           logs=tuple(logs), faults=tuple(faults), wall_time_s=wall)
+                           logs=tuple(logs), faults=tuple(faults), wall_time_s=wall,
+                           virtual_muscle=vm)
 
 
 EXPERIMENT = Experiment(

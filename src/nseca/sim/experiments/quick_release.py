@@ -81,6 +81,8 @@ class QuickReleaseResult:
     logs: tuple[RunLog, ...] = field(repr=False)
     faults: tuple[dict[str, Any], ...] = ()
     wall_time_s: float = math.nan
+    #: the virtual muscle rendered (its model curves for the figure; not in the JSON)
+    virtual_muscle: Any = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         return {"experiment": "quick-release", "controller": self.controller, **self.metrics,
@@ -205,7 +207,7 @@ def run_quick_release(setup: ExperimentSetup | None = None, controller: str = "p
         isometric_n=np.array(iso_m), isometric_reference_n=np.array(iso_r), force_n=fm_a,
         velocity_m_s=np.array(vmeas), length_m=np.array(lm), reference_n=fref_a,
         hill_velocity_m_s=np.array(vh), logs=tuple(logs), faults=tuple(faults),
-        wall_time_s=wall)
+        wall_time_s=wall, virtual_muscle=vm)
 
 
 EXPERIMENT = Experiment(
