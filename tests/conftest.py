@@ -22,6 +22,36 @@ def opensim_quiet():
 
 
 @pytest.fixture(scope="module")
+def opensim_arm(tmp_path_factory):
+    """OpenSim's arm26 (activation floors raised to 0.01, as OpenSim 4.6 requires) and an
+    initialized state: the reference of the OpenSim comparisons."""
+    import opensim as osim
+
+    from test_muscle_opensim import ARM26, _fixed_copy
+
+    assert ARM26.exists(), f"OpenSim test data missing: {ARM26}"
+    osim.Logger.setLevelString("error")
+    model = osim.Model(str(_fixed_copy(tmp_path_factory.mktemp("arm26"))))
+    state = model.initSystem()
+    return model, state
+
+
+@pytest.fixture(scope="module")
+def ours():
+    """nseca's arm26 muscles with the same activation floors as :func:`opensim_arm`."""
+    import warnings
+
+    from nseca.muscle import load_osim
+    from test_muscle_opensim import ARM26
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        muscles = load_osim(ARM26)
+    return {name: m.__class__(m.params.replace(minimum_activation=0.01, min_control=0.01))
+            for name, m in muscles.items()}
+
+
+@pytest.fixture(scope="module")
 def data_dir() -> Path:
     """The OpenSim data folder (``tests/data/opensim``, part of the repository).
 

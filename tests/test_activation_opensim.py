@@ -215,16 +215,9 @@ def test_profile_for_a_users_muscle_runs_static_optimization(tmp_path):
     # Stronger (1500 N against 987.26 N): less activation for the same work.
     assert p.activation.max() < bra.activation.max() - 1e-3
     # Independent check of one frame against OpenSim's own state at that activation.
-    import opensim as osim_api
-
     k = int(np.argmax(p.coordinate))
-    model, _ = load_model(osim)
-    state = model.initSystem()
-    model.getCoordinateSet().get("r_elbow_flex").setValue(state, np.radians(p.coordinate[k]))
-    mus = osim_api.Muscle.safeDownCast(model.getForceSet().get("FLEXOR_X"))
-    mus.setActivation(state, float(p.activation[k]))
-    model.equilibrateMuscles(state)
-    assert mus.getFiberLength(state) == pytest.approx(p.fiber_length[k], abs=1e-4)
+    fiber, _ = _opensim_frame(osim, "FLEXOR_X", p.coordinate[k], p.activation[k])
+    assert fiber == pytest.approx(p.fiber_length[k], abs=1e-4)
 
 
 def test_profile_for_another_motion_of_arm26_runs_static_optimization():
@@ -248,21 +241,29 @@ def test_profile_for_a_users_model_without_opensim(tmp_path, monkeypatch):
         profile_for("FLEXOR_X", osim)
 
 
-def test_generated_lengths_are_opensims_state(regenerated):
+def _opensim_frame(model_path, muscle: str, elbow_deg: float, activation: float
+                   ) -> tuple[float, float]:
+    """OpenSim's own (fiber length, musculotendon length) [m] of ``muscle`` with the elbow
+    at ``elbow_deg`` (other coordinates at their defaults), equilibrated at ``activation``."""
     import opensim as osim
 
+    model, _ = load_model(model_path)
+    state = model.initSystem()
+    model.getCoordinateSet().get("r_elbow_flex").setValue(state, np.radians(elbow_deg))
+    mus = osim.Muscle.safeDownCast(model.getForceSet().get(muscle))
+    mus.setActivation(state, float(activation))
+    model.equilibrateMuscles(state)
+    return mus.getFiberLength(state), mus.getLength(state)
+
+
+def test_generated_lengths_are_opensims_state(regenerated):
     p = regenerated.profiles["BIClong"]
     # Independent check of one frame: set OpenSim's state by hand at 90° and the profile's
     # activation; OpenSim's fiber length must be the profile's (equilibrium tol 1e-8 m).
     k = int(np.argmax(p.coordinate))
-    model, _ = load_model(MODEL)
-    state = model.initSystem()
-    model.getCoordinateSet().get("r_elbow_flex").setValue(state, np.radians(p.coordinate[k]))
-    mus = osim.Muscle.safeDownCast(model.getForceSet().get("BIClong"))
-    mus.setActivation(state, float(p.activation[k]))
-    model.equilibrateMuscles(state)
-    assert mus.getFiberLength(state) == pytest.approx(p.fiber_length[k], abs=1e-7)
-    assert mus.getLength(state) == pytest.approx(p.mt_length[k], abs=1e-9)
+    fiber, mt = _opensim_frame(MODEL, "BIClong", p.coordinate[k], p.activation[k])
+    assert fiber == pytest.approx(p.fiber_length[k], abs=1e-7)
+    assert mt == pytest.approx(p.mt_length[k], abs=1e-9)
     # The musculotendon velocity is geometric: it must be d(mt_length)/dt. Central
     # differences at 50 Hz have truncation error h²/6·|l'''| ≈ 2e-5 m/s here; allow 1e-4.
     fd = np.gradient(p.mt_length, p.time)

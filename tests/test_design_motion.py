@@ -28,7 +28,7 @@ from nseca.muscle.osim import BUILTIN_MODELS
 
 ARM26 = BUILTIN_MODELS["arm26"]
 TABLE = ARM26.parent / "arm26_sweeps.json"
-HAVE_OPENSIM = motion_mod._opensim_available()
+HAVE_OPENSIM = opensim_so.opensim_available()
 needs_opensim = pytest.mark.skipif(not HAVE_OPENSIM, reason="needs the opensim package")
 
 

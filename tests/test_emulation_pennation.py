@@ -28,7 +28,7 @@ from nseca.errors import ParameterError
 from nseca.muscle import Muscle, get_muscle, load_osim
 from nseca.muscle import actuator_map as amap
 from nseca.muscle import kernels as mk
-from test_muscle_opensim import ARM26, _fixed_copy, _slider_model
+from test_muscle_opensim import _slider_model
 
 H = HILL_CONSTANTS.index
 PENNATED = ("TRIlong", "TRIlat", "TRImed")
@@ -214,23 +214,6 @@ def test_design_target_is_the_virtual_muscles_passive_force(tri, strong):
 
 
 # ---- against OpenSim -----------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def opensim_arm(tmp_path_factory):
-    osim.Logger.setLevelString("error")
-    model = osim.Model(str(_fixed_copy(tmp_path_factory.mktemp("arm26_penn"))))
-    state = model.initSystem()
-    return model, state
-
-
-@pytest.fixture(scope="module")
-def ours():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        muscles = load_osim(ARM26)
-    return {name: m.__class__(m.params.replace(minimum_activation=0.01, min_control=0.01))
-            for name, m in muscles.items()}
-
-
 @pytest.fixture(scope="module")
 def strong_slider(opensim_arm, tmp_path_factory):
     """The constructed muscle in OpenSim (TRIlong's curve properties, STRONG's F0, l_opt,

@@ -49,25 +49,8 @@ def _fixed_copy(tmp: Path) -> Path:
     return out
 
 
-@pytest.fixture(scope="module")
-def opensim_arm(tmp_path_factory):
-    assert ARM26.exists(), f"OpenSim test data missing: {ARM26}"
-    osim.Logger.setLevelString("error")
-    tmp = tmp_path_factory.mktemp("arm26")
-    model = osim.Model(str(_fixed_copy(tmp)))
-    state = model.initSystem()
-    return model, state
-
-
-@pytest.fixture(scope="module")
-def ours():
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        muscles = load_osim(ARM26)
-    return {name: m.__class__(m.params.replace(minimum_activation=0.01, min_control=0.01))
-            for name, m in muscles.items()}
+# the fixtures opensim_arm and ours live in conftest.py (shared with
+# tests/test_emulation_pennation.py)
 
 
 def _slider_model(src):

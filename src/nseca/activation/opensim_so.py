@@ -78,6 +78,15 @@ def import_opensim() -> ModuleType:
     return opensim
 
 
+def opensim_available() -> bool:
+    """Whether OpenSim's Python API imports (:func:`import_opensim` would succeed)."""
+    try:
+        import_opensim()
+    except OpenSimUnavailableError:
+        return False
+    return True
+
+
 @contextlib.contextmanager
 def _quiet_opensim(osim: ModuleType, quiet: bool) -> Iterator[None]:
     """Silence OpenSim's logger (it prints to stdout) while the block runs.

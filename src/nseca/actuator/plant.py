@@ -153,7 +153,7 @@ class Plant:
         if not isinstance(self.load, Load):
             raise ParameterError("load", load, "a Load (FixedEnd, PrescribedEnd, "
                                  "MassSpringLoad, ExternalForce)", owner="Plant")
-        if self.mechanism.b + self.profile.spring_sensor.offset > self.profile.spring_sensor.stroke:
+        if self.mechanism.b > self.profile.spring_sensor.travel:
             raise ParameterError(
                 "spring_sensor.stroke", self.profile.spring_sensor.stroke,
                 f"≥ b + offset = {self.mechanism.b + self.profile.spring_sensor.offset:g} m "

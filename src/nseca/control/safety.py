@@ -160,7 +160,7 @@ class SafetyLimits:
                                  0.9 * profile.tension_sensor.range),
                  max_current=1.1 * profile.driver.current_limit,
                  cable_travel=(-travel, travel), max_speed=1.2 * profile.no_load_speed,
-                 spring_reading=(-ks.offset + 0.5 * lsb, ks.stroke - ks.offset - 0.5 * lsb),
+                 spring_reading=(-ks.offset + 0.5 * lsb, ks.travel - 0.5 * lsb),
                  current_range=profile.current_sensor.range)
         d.update(changes)
         return cls(**d)

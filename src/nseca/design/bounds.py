@@ -174,9 +174,8 @@ class DesignBounds:
         )
 
         f = RATED_FORCE if rated_force is None else float(rated_force)
-        ks = profile.spring_sensor
         return self.replace(
-            sensor_travel=min(self.sensor_travel, ks.stroke - ks.offset),
+            sensor_travel=min(self.sensor_travel, profile.spring_sensor.travel),
             min_peak_tension=max(self.min_peak_tension, SAFETY_MARGIN * f / SAFETY_FRACTION),
             capacity=min(self.capacity, max_motor_tension(profile)))
 

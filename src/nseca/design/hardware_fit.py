@@ -22,8 +22,7 @@ STROKE_STEP = 0.01
 
 def fits(profile: HardwareProfile, mechanism: TriangularSpringMechanism) -> bool:
     """Whether ``profile``'s spring sensor reads the mechanism's travel (b + offset ≤ stroke)."""
-    ks = profile.spring_sensor
-    return mechanism.b + ks.offset <= ks.stroke
+    return mechanism.b <= profile.spring_sensor.travel
 
 
 def size_profile(profile: HardwareProfile, mechanism: TriangularSpringMechanism

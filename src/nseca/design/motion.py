@@ -52,7 +52,7 @@ from nseca.errors import ConvergenceError, DomainError, FileFormatError, Paramet
 from nseca.muscle.osim import BUILTIN_MODELS, missing_model_hint, resolve_model
 
 __all__ = ["CROSSING_M", "MAX_STEP_DEG", "SWEEP_ACTIVATION", "TABLES", "MotionSweep",
-           "sweep_muscle", "tabulate"]
+           "coordinate_names", "sweep_muscle", "tabulate"]
 
 #: Activation of every muscle during the sweep: OpenSim 4.6's floor, the passive state.
 SWEEP_ACTIVATION = 0.01
@@ -384,16 +384,6 @@ def _builtin_name(path: Path) -> str | None:
     return None
 
 
-def _opensim_available() -> bool:
-    from nseca.activation import opensim_so
-
-    try:
-        opensim_so.import_opensim()
-    except opensim_so.OpenSimUnavailableError:
-        return False
-    return True
-
-
 def _model(osim: str | os.PathLike[str] | None) -> _LiveModel | _TableModel:
     """The model ``osim`` names (None: the built-in arm26), in OpenSim when it is installed,
     else its shipped table; DomainError for another model without OpenSim."""
@@ -402,7 +392,9 @@ def _model(osim: str | os.PathLike[str] | None) -> _LiveModel | _TableModel:
         raise FileFormatError(str(path), "<file>", "no such file" + missing_model_hint(path))
     builtin = _builtin_name(path)
     name = builtin or path.name
-    if _opensim_available():
+    from nseca.activation.opensim_so import opensim_available
+
+    if opensim_available():
         st = path.stat()
         return _live(str(path.resolve()), name, st.st_mtime_ns, st.st_size)
     if builtin in TABLES:
@@ -414,6 +406,12 @@ def _model(osim: str | os.PathLike[str] | None) -> _LiveModel | _TableModel:
 
 
 # -- the sweep ---------------------------------------------------------------------------
+
+def coordinate_names(osim: str | os.PathLike[str] | None = None) -> tuple[str, ...]:
+    """The coordinates of the model ``osim`` names (None: the built-in arm26), read from
+    the model the sweeps use (OpenSim's, or the shipped table)."""
+    return tuple(_model(osim).coordinates)
+
 
 def _angle(fname: str, value: Any, c: _Coordinate) -> float:
     allowed = f"within {c.name}'s range [{c.lo_deg:g}, {c.hi_deg:g}] deg"

@@ -16,7 +16,8 @@ it [N]:
 
 Each failure raises :class:`~nseca.errors.DomainError` naming the time, the value and the
 limit. :func:`required_time_scale` gives the smallest slow-down σ that passes the speed
-check. SI units.
+check (and, on request, keeps the rendered force's rate within what the force loop
+tracks, :data:`TRACKING_FORCE_RATE`). SI units.
 """
 
 from __future__ import annotations
@@ -36,6 +37,12 @@ from nseca.mechanism import TriangularSpringMechanism
 SPEED_FRACTION = 0.9
 #: Slow-downs tried by :func:`required_time_scale`.
 TIME_SCALES = (1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 16.0, 20.0)
+#: The fastest change of the rendered force [N/s] a slow-down lets through when asked
+#: (``max_force_rate``): the improved loop follows a force ramp with a lag of ≈ 30 ms (its
+#: step response), so 25 N/s keeps the lag error near 0.75 N, half of 3 % of the rated
+#: 50 N. BIClong's default contraction changes its scaled force at ≤ 25 N/s; the
+#: brachialis' and the short head's (scaled up from ≈ 20 N) reach 115–125 N/s at real speed.
+TRACKING_FORCE_RATE = 25.0
 
 
 @dataclass(frozen=True)
@@ -112,14 +119,21 @@ def check_trajectory(profile: HardwareProfile, mechanism: TriangularSpringMechan
 
 def required_time_scale(profile: HardwareProfile, mechanism: TriangularSpringMechanism,
                         t: np.ndarray, x: np.ndarray, force: np.ndarray, *,
-                        speed_fraction: float = SPEED_FRACTION) -> float:
+                        speed_fraction: float = SPEED_FRACTION,
+                        max_force_rate: float | None = None) -> float:
     """The smallest σ of :data:`TIME_SCALES` for which the trajectory played σ times
-    slower (same forces, dynamic similarity) passes the speed check."""
+    slower (same forces, dynamic similarity) passes the speed check and, with
+    ``max_force_rate`` [N/s], at which the force changes at most that fast (the largest σ
+    when none is slow enough for the rate: the speed alone is a hard limit)."""
     f = np.asarray(force, dtype=float)
     v_req = required_speed(mechanism, profile.cable.stiffness, t, x, f)
     v_lim = speed_fraction * max_cable_speed(profile, float(np.max(f)))
-    for s in TIME_SCALES:
+    for i, s in enumerate(TIME_SCALES):
         if v_req / s <= v_lim:
-            return s
+            if max_force_rate is None:
+                return s
+            rate = float(np.max(np.abs(np.gradient(f, t))))
+            return next((r for r in TIME_SCALES[i:] if rate / r <= max_force_rate),
+                        TIME_SCALES[-1])
     raise DomainError(f"the trajectory needs a cable speed of {v_req * 1e3:.4g} mm/s, more "
                       f"than {TIME_SCALES[-1]:g}× the actuator's {v_lim * 1e3:.4g} mm/s")

@@ -238,6 +238,11 @@ class SpringSensorParams(_Group):
         "report more)")
     delay: int = _delay_field()
 
+    @property
+    def travel(self) -> float:
+        """The longest spring travel b it reads [m]: the stroke less the mounting offset."""
+        return self.stroke - self.offset
+
 
 @dataclass(frozen=True)
 class EncoderParams(_Group):

@@ -174,9 +174,9 @@ def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | 
 
         HardwareProfile.load(profile)
     if osim is not None and str(osim) not in BUILTIN_MODELS:
-        import importlib.util
+        from nseca.activation.opensim_so import opensim_available
 
-        if importlib.util.find_spec("opensim") is None:
+        if not opensim_available():
             raise ParameterError(
                 "osim", str(osim), "a built-in model (" + ", ".join(BUILTIN_MODELS) + ") "
                 "unless the opensim package is installed (pip install 'nseca[opensim]'): a "

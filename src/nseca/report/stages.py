@@ -76,19 +76,11 @@ PAPER_MOTION = ("r_elbow_flex", 0.0, 90.0)
 def _motion(ctx: Context) -> tuple[str | None, float | None, float | None]:
     """(coordinate, from, to) of the run's motion: the paper's elbow motion when the model
     has that coordinate, else the muscle's default coordinate over its range (None)."""
-    if ctx.osim is None or PAPER_MOTION[0] in _coordinates(ctx.osim):
+    from nseca.design.motion import coordinate_names
+
+    if ctx.osim is None or PAPER_MOTION[0] in coordinate_names(ctx.osim):
         return PAPER_MOTION
     return (None, None, None)
-
-
-def _coordinates(osim: Path) -> set[str]:
-    """Names of the coordinates of an ``.osim`` file (plain XML)."""
-    import xml.etree.ElementTree as ET
-
-    from nseca.muscle.osim import resolve_model
-
-    root = ET.parse(resolve_model(osim)).getroot()
-    return {e.get("name", "") for e in root.iter("Coordinate")}
 
 
 def _sweep(ctx: Context) -> Any:
@@ -194,14 +186,14 @@ def stage_design(ctx: Context, out: Path) -> StageOutput:
 
 def _setup(ctx: Context):
     """The imperfect plant shared by the experiments (built once per run): the run's
-    hardware profile, the muscle's own optimized design and its activation profile."""
+    hardware profile and the muscle's own optimized design (the experiments that play the
+    muscle's activation profile get it added: :func:`_experiment`)."""
     if "setup" not in ctx.shared:
         from nseca.sim.experiments.setup import ExperimentSetup
 
         ctx.shared["setup"] = ExperimentSetup(
             profile=_hardware(ctx), mechanism=_design(ctx).mechanism, seed=ctx.seed,
-            muscle=_muscle(ctx), osim=None if ctx.osim is None else str(ctx.osim),
-            activation=_activation(ctx)).check()
+            muscle=_muscle(ctx), osim=None if ctx.osim is None else str(ctx.osim)).check()
     return ctx.shared["setup"]
 
 
@@ -228,6 +220,10 @@ def _experiment(entry: Experiment) -> Callable[[Context, Path], StageOutput]:
         from nseca.report.figures import subject
 
         setup = _setup(ctx)
+        if entry.activation:  # the muscle's trajectory, only where it is played
+            from dataclasses import replace
+
+            setup = replace(setup, activation=_activation(ctx))
         with subject(_subject(ctx)):
             return _run_experiment(entry, ctx, setup, out)
 

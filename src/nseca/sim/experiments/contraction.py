@@ -22,7 +22,7 @@ Choices, each reported in the JSON:
   scaled up to the same 50 N, so every muscle's render uses the actuator's range alike.
 * ``time_scale`` σ (default: the smallest that the motor can follow,
   :func:`nseca.emulation.feasibility.required_time_scale`, and at which the rendered force
-  changes at most at :data:`TRACKING_FORCE_RATE` = 25 N/s, :func:`tracking_time_scale`):
+  changes at most at :data:`~nseca.emulation.feasibility.TRACKING_FORCE_RATE` = 25 N/s):
   BIClong's fiber shortens at up to 55 mm/s, the default motor reels at most 33 mm/s; the
   motion is played σ times slower with a σ times slower muscle (same normalized
   velocities, same forces).
@@ -70,7 +70,11 @@ from nseca.control.force import fault_summary
 from nseca.control.model import ControllerModel
 from nseca.emulation import EstimatorSettings, VirtualMuscle, VirtualMuscleController
 from nseca.emulation.end_observer import EndObserverSettings
-from nseca.emulation.feasibility import TIME_SCALES, check_trajectory, required_time_scale
+from nseca.emulation.feasibility import (
+    TRACKING_FORCE_RATE,
+    check_trajectory,
+    required_time_scale,
+)
 from nseca.errors import DomainError, FileFormatError, ParameterError
 from nseca.hardware.limits import RATED_FORCE
 from nseca.muscle.actuator_map import cos_pennation
@@ -131,27 +135,6 @@ def emulation_controller(setup: ExperimentSetup, config: str, muscle: VirtualMus
         muscle, activation, model=model, gains=IMPROVED_GAINS if imp else PAPER_GAINS,
         dt=setup.dt, observer=imp, feedforward=imp, safety=safety, estimator=estimator,
         end_position=end_position, end_observer=end_observer, name=config)
-
-
-#: The fastest change of the rendered force [N/s] the default time scale lets through: the
-#: improved loop follows a force ramp with a lag of ≈ 30 ms (its step response), so 25 N/s
-#: keeps the lag error near 0.75 N, half of 3 % of the rated 50 N. BIClong's default
-#: contraction changes its scaled force at ≤ 25 N/s; the brachialis' and the short head's
-#: (scaled up from ≈ 20 N) reach 115–125 N/s at real speed.
-TRACKING_FORCE_RATE = 25.0
-
-
-def tracking_time_scale(t: np.ndarray, force: np.ndarray,
-                        max_rate: float = TRACKING_FORCE_RATE) -> float:
-    """The smallest σ of :data:`~nseca.emulation.feasibility.TIME_SCALES` at which the
-    rendered ``force`` [N] over ``t`` [s], played σ times slower, changes at most at
-    ``max_rate`` N/s (the largest σ when none does)."""
-    rate = float(np.max(np.abs(np.gradient(np.asarray(force, dtype=float),
-                                           np.asarray(t, dtype=float)))))
-    for s in TIME_SCALES:
-        if rate / s <= max_rate:
-            return s
-    return TIME_SCALES[-1]
 
 
 def _muscle_profile(muscle: str, osim: str | None) -> ActivationProfile:
@@ -277,8 +260,8 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
     f_lim = safety.max_tension
     f_prof = np.asarray(VirtualMuscle(muscle, force_scale=s_f).forces(xp, vp, ap).total)
     if time_scale is None:
-        sigma = max(required_time_scale(setup.profile, setup.mechanism, tp, xp, f_prof),
-                    tracking_time_scale(tp, f_prof))
+        sigma = required_time_scale(setup.profile, setup.mechanism, tp, xp, f_prof,
+                                    max_force_rate=TRACKING_FORCE_RATE)
     else:
         sigma = time_scale
     vm = VirtualMuscle(muscle, force_scale=s_f, time_scale=sigma)
