@@ -149,7 +149,8 @@ def test_opensim_test_data_is_in_the_repository():
     for name in ("arm26.osim", "arm26_InverseKinematics.mot",
                  "arm26_Setup_StaticOptimization.xml",
                  "std_Thelen2003Muscle_arm26_StaticOptimization_activation.sto",
-                 "std_Thelen2003Muscle_arm26_StaticOptimization_force.sto", "NOTICE.md"):
+                 "std_Thelen2003Muscle_arm26_StaticOptimization_force.sto", "NOTICE.md",
+                 "subject01_gait2392_scaled.osim"):
         assert (data / name).is_file(), name
     notice = (data / "NOTICE.md").read_text(encoding="utf-8")
     assert "0435b081dc383498e217f92ca63bb97616145c14" in notice and "Apache" in notice

@@ -208,8 +208,13 @@ def _read_properties(path: str, el: ET.Element, where: str) -> dict[str, float]:
     return out
 
 
-def load_osim(path: str | os.PathLike[str]) -> dict[str, Muscle]:
+def load_osim(path: str | os.PathLike[str],
+              skipped: list[tuple[str, str]] | None = None) -> dict[str, Muscle]:
     """Every Thelen2003Muscle of the ``.osim`` model ``path``, by name, in file order.
+
+    The muscles of other types (:data:`OTHER_MUSCLES`) are not read: they are reported with
+    a :class:`OsimCompatibilityWarning`, or, when ``skipped`` is a list, appended to it as
+    (name, type) pairs instead.
 
     ``path`` is a file or the name of a built-in model (``"arm26"``; :func:`resolve_model`).
     Raises :class:`~nseca.errors.FileFormatError` (naming the file and the element) for a
@@ -245,6 +250,8 @@ def load_osim(path: str | os.PathLike[str]) -> dict[str, Muscle]:
             continue
         if el.tag in OTHER_MUSCLES:
             others.append(f"{el.get('name', '?')} ({el.tag})")
+            if skipped is not None:
+                skipped.append((el.get("name", "?"), el.tag))
             continue
         if el.tag != "Thelen2003Muscle":
             continue
@@ -269,7 +276,7 @@ def load_osim(path: str | os.PathLike[str]) -> dict[str, Muscle]:
         raise FileFormatError(spath, "Model/ForceSet",
                               f"no Thelen2003Muscle in the model{found}; only "
                               "Thelen2003Muscle is supported")
-    if others:
+    if others and skipped is None:
         warnings.warn(f"{spath}: skipped muscles of unsupported types: {', '.join(others)}",
                       OsimCompatibilityWarning, stacklevel=2)
     summary = compatibility_summary(list(muscles.values()))
