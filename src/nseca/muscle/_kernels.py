@@ -171,7 +171,12 @@ def _build_equilibrium():
 
 def equilibrium_fiber_length(c, lmt: np.ndarray, a: np.ndarray, fv: np.ndarray, lo: float,
                              ftol: float, xtol: float, maxit: int) -> tuple[np.ndarray, int]:
-    """Compiled per-state safeguarded Newton at fixed f_v (the NumPy solver's iteration)."""
+    """Compiled per-state safeguarded Newton at fixed f_v (the NumPy solver's iteration).
+
+    ``lo`` is the shortest fiber l_min, where each state's residual must be < 0: the
+    states clamped there (:mod:`nseca.muscle.equilibrium`) are decided before and not
+    passed.
+    """
     global _EQ_KERNEL
     if _EQ_KERNEL is None:
         _EQ_KERNEL = _build_equilibrium()

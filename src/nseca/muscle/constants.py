@@ -33,10 +33,11 @@ class MuscleConstants:
         self.phi_max = p.maximum_pennation_angle
         self.sin_max = math.sin(p.maximum_pennation_angle)
         self.cos_max = math.cos(p.maximum_pennation_angle) if self.h > 0.0 else 1.0
-        self.lmin = (curves.minimum_fiber_length(p.optimal_fiber_length,
-                                                 p.pennation_angle_at_optimal,
-                                                 p.maximum_pennation_angle)
-                     if self.h > 0.0 else 0.0)
+        # OpenSim 4.6's shortest fiber (MuscleFixedWidthPennationModel): h/sin φ_max, so 0
+        # for a straight muscle with φ_max > 0, and 0.01·l_opt when φ_max = 0.
+        self.lmin = curves.minimum_fiber_length(p.optimal_fiber_length,
+                                                p.pennation_angle_at_optimal,
+                                                p.maximum_pennation_angle)
         self.inv_vmax_lopt = 1.0 / (p.max_contraction_velocity * p.optimal_fiber_length)
         self.gamma = p.kshape_active
         self.inv_gamma = 1.0 / p.kshape_active
