@@ -219,8 +219,10 @@ class Muscle:
         musculotendon lengthening speed ``velocity`` [m/s] (see :mod:`.equilibrium`).
 
         ``tendon="compliant"`` solves for the fiber length; ``"rigid"`` takes the tendon at
-        its slack length (the paper's simplification). Raises ConvergenceError naming the
-        state where no equilibrium exists; never returns NaN.
+        its slack length (the paper's simplification). Where the fiber force exceeds the
+        tendon force even at the shortest fiber, the state is clamped there as OpenSim's
+        Thelen2003Muscle does (``clamped``, ``bound``); ConvergenceError only for a solve
+        that does not converge; never returns NaN.
         """
         return solve(self._c, mt_length, activation, velocity, tendon)
 
