@@ -1,7 +1,8 @@
 """The default fit range from the model's own motion (nseca.design.motion, design.ranges).
 
-Against OpenSim 4.6 itself (the shipped arm26 table equals a fresh sweep; a raw OpenSim
-equilibrium written out here), the no-OpenSim table path (OpenSim hidden by patching
+Against OpenSim 4.6 itself (the shipped arm26 table equals a fresh OpenSim sweep; a raw
+OpenSim equilibrium written out here; the live sweep — OpenSim's path lengths, nseca's
+fiber equilibrium — against both), the no-OpenSim table path (OpenSim hidden by patching
 its importer), a user's .osim (a renamed, changed muscle gets its range from the motion),
 the errors, and the command line's --coordinate/--from/--to.
 """
@@ -102,7 +103,8 @@ def test_biclong_default_sweep(path):
     assert "(default coordinate: largest musculotendon length change" in s.source
     assert "r_elbow_flex 0–130°" in s.source and "activation 0.01" in s.source
     if path == "opensim":
-        assert s.source.startswith("OpenSim 4.6 equilibrium on arm26.osim")
+        assert s.source.startswith("OpenSim 4.6 path lengths on arm26.osim with nseca's "
+                                   "fiber equilibrium (nseca.muscle.Muscle.equilibrium)")
     else:
         assert s.source.startswith("nseca's shipped OpenSim 4.6 table for arm26")
     with pytest.raises(ValueError):  # the arrays are read-only (a cached sweep is shared)
@@ -254,6 +256,104 @@ def test_table_against_a_raw_opensim_equilibrium(no_opensim, tmp_path):
             assert s.mt_length[k] == pytest.approx(m.getLength(state), abs=2e-9)
 
 
+@needs_opensim
+def test_live_sweep_against_the_shipped_table():
+    """The live sweep (OpenSim's path lengths, nseca's equilibrium) against the table
+    (OpenSim's own equilibrium, rounded to 1e-9 m), every muscle × coordinate at every
+    degree. Tolerances: musculotendon lengths 1e-9 m (the same path geometry; the
+    table's rounding is ≤ 5e-10 m); fiber lengths 2e-9 m (that rounding plus the two
+    equilibria's difference: nseca balances the forces to 1e-10·F0, OpenSim to its own
+    tolerance; measured 7e-10 m in all, 4e-10 m against OpenSim unrounded)."""
+    doc = json.loads(TABLE.read_text())
+    for c in doc["coordinates"]:
+        for m in doc["muscles"]:
+            s = sweep_muscle(m, coordinate=c["name"])
+            assert s.source.startswith("OpenSim 4.6 path lengths on arm26.osim"), m
+            np.testing.assert_allclose(s.mt_length, c["mt_length"][m], rtol=0, atol=1e-9,
+                                       err_msg=f"{c['name']} {m}")
+            np.testing.assert_allclose(s.fiber_length, c["fiber_length"][m], rtol=0,
+                                       atol=2e-9, err_msg=f"{c['name']} {m}")
+
+
+@needs_opensim
+def test_crossing_screen_and_length_changes():
+    """Crossers are read over the full 1° grid: their changes are the table's (1e-9 m: its
+    rounding); a coordinate a muscle does not cross changes it by nothing (≤ CROSSING_M
+    between the screening angles; arm26's: rounding, < 1e-15 m)."""
+    live = motion_mod._model("arm26")
+    assert isinstance(live, motion_mod._LiveModel)
+    table = motion_mod._table_model("arm26")
+    for m in ARM26_MUSCLES_IN_FILE:
+        got, ref = live.mt_changes(m), table.mt_changes(m)
+        assert set(got) == set(ref) == {"r_shoulder_elev", "r_elbow_flex"}
+        for c in got:
+            if ref[c] > motion_mod.CROSSING_M:
+                assert got[c] == pytest.approx(ref[c], abs=1e-9), (m, c)
+            else:
+                assert 0.0 <= got[c] < 1e-15, (m, c)
+    # the screening reads every muscle at SCREEN_ANGLES angles, the full grid only the
+    # crossers: BRA, TRIlat and TRImed do not cross the shoulder
+    crossers = live._crossers("r_shoulder_elev")
+    assert sorted(live.muscles[i] for i in crossers) == ["BIClong", "BICshort", "TRIlong"]
+    assert all(row.size == 271 for row in crossers.values())
+    idx = motion_mod._screen_index(271)
+    assert idx.size == motion_mod.SCREEN_ANGLES == 9 and (idx[0], idx[-1]) == (0, 270)
+    assert set(np.diff(idx)) <= {33, 34, 35}
+
+
+@needs_opensim
+def test_nseca_equilibrium_failure_falls_back_to_opensim_for_that_muscle(monkeypatch):
+    """A muscle whose nseca equilibrium finds no solution gets OpenSim's own equilibrium
+    (and says so); the other muscles keep nseca's."""
+    from nseca.errors import ConvergenceError
+    from nseca.muscle.model import Muscle
+
+    motion_mod._live.cache_clear()
+    real = Muscle.equilibrium
+
+    def failing(self, mt_length, activation, *args, **kwargs):
+        if self.params.name == "BRA":
+            raise ConvergenceError("no equilibrium (test)")
+        return real(self, mt_length, activation, *args, **kwargs)
+
+    monkeypatch.setattr(Muscle, "equilibrium", failing)
+    try:
+        bra = sweep_muscle("BRA")
+        bic = sweep_muscle("BIClong")
+        assert bra.source.startswith("OpenSim 4.6 equilibrium on arm26.osim, r_elbow_flex")
+        assert bic.source.startswith("OpenSim 4.6 path lengths on arm26.osim")
+        shipped = json.loads(TABLE.read_text())["coordinates"][1]
+        assert shipped["name"] == "r_elbow_flex"
+        # OpenSim's computation: the table's, to its rounding
+        np.testing.assert_allclose(bra.fiber_length, shipped["fiber_length"]["BRA"], rtol=0,
+                                   atol=1e-9)
+    finally:
+        monkeypatch.undo()
+        motion_mod._live.cache_clear()
+
+
+@needs_opensim
+def test_live_caches_stay_bounded(monkeypatch):
+    """Many different motions: the per-motion caches are emptied at their bounds (made
+    small here), and a sweep after that is the same."""
+    monkeypatch.setattr(motion_mod, "_MAX_SWEEPS", 3)
+    monkeypatch.setattr(motion_mod, "_MAX_MOTIONS", 2)
+    monkeypatch.setattr(motion_mod, "_MAX_EQUILIBRIA", 2)
+    motion_mod._live.cache_clear()
+    try:
+        live = motion_mod._model("arm26")
+        first = sweep_muscle("BIClong", coordinate="r_elbow_flex", from_deg=0, to_deg=90)
+        for k in range(8):
+            sweep_muscle("BIClong", coordinate="r_elbow_flex", from_deg=k + 1, to_deg=90)
+            assert len(live._sweeps) <= 3 and len(live._motions) <= 2
+            live._opensim_equilibrium("r_elbow_flex", np.array([0.0, k + 1.0]))
+            assert len(live._equilibria) <= 2
+        again = sweep_muscle("BIClong", coordinate="r_elbow_flex", from_deg=0, to_deg=90)
+        np.testing.assert_array_equal(again.fiber_length, first.fiber_length)
+    finally:
+        motion_mod._live.cache_clear()
+
+
 def test_table_refuses_another_model(monkeypatch, no_opensim):
     motion_mod._read_table.cache_clear()
     motion_mod._table_model.cache_clear()
@@ -335,7 +435,7 @@ def test_user_osim_muscle_gets_its_range_from_the_motion(custom_osim):
     assert m.params.optimal_fiber_length == 0.125
     fr = default_fit_range(m)  # the model the muscle was read from
     assert fr.source.startswith("custom.osim motion: fiber 0.1250 -> ")
-    assert "OpenSim 4.6 equilibrium on custom.osim" in fr.source
+    assert "OpenSim 4.6 path lengths on custom.osim with nseca's fiber equilibrium" in fr.source
     s = sweep_muscle("MYbic", custom_osim)
     assert s.model == "custom.osim" and s.coordinate == "r_elbow_flex"
     assert fr.hi == float(s.fiber_length.max()) - 0.125

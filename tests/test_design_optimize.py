@@ -22,6 +22,8 @@ from nseca.design import (
     passive_force,
     size_tradeoff,
 )
+from nseca.design import optimize as optimize_mod
+from nseca.design.optimize import default_bounds, fit_mechanism
 from nseca.errors import DomainError, ParameterError
 from nseca.mechanism import TriangularSpringMechanism
 from nseca.muscle import get_muscle
@@ -167,3 +169,103 @@ def test_bad_optimizer_arguments(biclong):
         optimize_design(biclong, n_starts=0)
     with pytest.raises(ParameterError, match="target = 'tendon'"):
         optimize_design(biclong, target="tendon")
+
+
+#: The previous optimizer's answers on the default bounds (commit 2958092: SLSQP over the
+#: scaled (k, a, b) with finite differences and the curve interpolated on a ξ grid), RMSE
+#: [N] over these ranges (each muscle's default range to 0.01 mm): the variable-projection
+#: optimizer must do at least as well on every one.
+PREVIOUS_RMSE = [
+    ("BIClong", 0.03288, 1.033399935799099),
+    ("BICshort", 0.01592, 0.10933776034373396),
+    ("BRA", 0.00773, 0.024929688135038378),
+    ("TRIlong", 0.05939, 21.126701863958758),
+    ("TRIlat", 0.00429, 0.011377728982690311),
+    ("TRImed", 0.032, 0.9534709365186294),
+]
+
+
+@pytest.mark.parametrize(("name", "hi", "previous"), PREVIOUS_RMSE)
+def test_no_worse_than_the_previous_optimizer(name, hi, previous):
+    d = optimize_design(get_muscle(name), FitRange(0.0, hi))
+    assert d.covers_range and d.rmse <= previous
+
+
+def test_spring_rate_on_two_bounds_at_once():
+    """k_max and the capacity both hold k (the kink of the reduced problem, finished by the
+    polish): both reported, the capacity honoured, better than the previous optimizer's
+    6.269786 N (which stopped short of the capacity)."""
+    tri = get_muscle("TRIlong")
+    b = default_bounds().replace(k_max=2000.0, capacity=80.0)
+    d = optimize_design(tri, FitRange(0.0, 0.04), bounds=b)
+    assert {"k_max", "capacity", "sensor_travel"} <= set(d.active_constraints)
+    assert d.mechanism.k == pytest.approx(2000.0, rel=1e-12)
+    assert d.peak_force <= 80.0 * (1 + 1e-9)
+    assert d.rmse < 6.2697
+
+
+def test_answer_on_a_bound_is_exactly_the_bound(biclong):
+    """A variable that ends within 1e-9 (scaled) of its bound is put on it: Table 1's
+    corner for BICshort is (3750, 0.01, 0.03, 0.01) exactly."""
+    d = optimize_design(get_muscle("BICshort"), FitRange(0.0, 0.0159),
+                        bounds=DesignBounds.table1())
+    assert d.mechanism == TriangularSpringMechanism(3750.0, 0.01, 0.03, 0.01)
+    assert d.active_constraints == ("k_min", "a_min", "b_max")
+
+
+def _central(f, x, h=1e-7):
+    return np.array([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(x.size)]).T
+
+
+@pytest.mark.parametrize("bounds", [
+    default_bounds(),
+    DesignBounds.realistic(c_min=0.005, c_max=0.02, max_deflection=0.02, height_max=0.06),
+    default_bounds().replace(c_min=0.005, c_max=0.02, capacity=20.0),
+])
+def test_exact_gradients(biclong, bounds):
+    """The reduced and the full problem's gradients against central differences, at points
+    where the best k is free and where it sits on a bound."""
+    dl = FitRange(0.0, 0.033).grid()
+    prob = optimize_mod._Problem(dl, passive_force(biclong, dl), bounds)
+    rng = np.random.default_rng(3)
+    for x in rng.uniform(0.05, 0.95, (4, len(prob.names))):
+        np.testing.assert_allclose(prob.objective_grad(x), _central(prob.objective, x),
+                                   rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(prob.constraints_jac(x), _central(prob.constraints, x),
+                                   rtol=1e-5, atol=1e-6)
+        z = prob.full_start(x)
+        z[0] = min(max(z[0], 0.05), 0.95)
+        np.testing.assert_allclose(prob.full_objective_grad(z),
+                                   _central(prob.full_objective, z), rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(prob.full_constraints_jac(z),
+                                   _central(prob.full_constraints, z), rtol=1e-5, atol=1e-6)
+
+
+def test_closed_form_curve_is_the_mechanisms(biclong):
+    """The optimizer's unchecked closed forms (ξ(Δl), F_c, the stroke) against the
+    mechanism's API."""
+    dl = FitRange(0.0, 0.04).grid()
+    for a, b, c in ((0.01, 0.03, 0.01), (0.05, 0.048, 0.01), (0.02, 0.005, 0.02)):
+        cv = optimize_mod._Curve(a, b, c, dl, passive_force(biclong, dl), default_bounds())
+        mech = TriangularSpringMechanism(cv.k, a, b, c)
+        assert cv.stroke == pytest.approx(mech.stroke, rel=1e-14)
+        inside = dl <= mech.stroke
+        np.testing.assert_allclose(cv.k * cv.g[inside],
+                                   mech.tension_from_extension(dl[inside]), rtol=1e-11)
+        np.testing.assert_allclose(cv.g[~inside], cv.g0, rtol=1e-14)  # held at the peak
+
+
+def test_cost_of_a_design(biclong, monkeypatch):
+    """About 60–150 curve evaluations per design with the default 4 starts (the previous
+    optimizer: ≈ 1400): guards the speed without timing it."""
+    count = [0]
+    init = optimize_mod._Curve.__init__
+
+    def counted(self, *args, **kwargs):
+        count[0] += 1
+        init(self, *args, **kwargs)
+
+    monkeypatch.setattr(optimize_mod._Curve, "__init__", counted)
+    dl = FitRange(0.0, 0.03288).grid()
+    fit_mechanism(dl, passive_force(biclong, dl))
+    assert count[0] <= 300

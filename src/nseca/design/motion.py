@@ -3,30 +3,39 @@
 The default fit range of a design (:mod:`nseca.design.ranges`) is the extension a muscle
 covers when its model moves. :func:`sweep_muscle` moves one rotational coordinate of an
 OpenSim model from ``from_deg`` to ``to_deg`` in steps of at most :data:`MAX_STEP_DEG`
-(1°) with every other coordinate at its default value, puts every muscle at activation
-:data:`SWEEP_ACTIVATION` (0.01, OpenSim 4.6's floor: the passive state), equilibrates the
-muscles and records the muscle's fiber length and musculotendon length:
+(1°) with every other coordinate at its default value, puts the muscle at activation
+:data:`SWEEP_ACTIVATION` (0.01, OpenSim 4.6's floor: the passive state), in equilibrium,
+and records its fiber length and musculotendon length:
 
-- **with OpenSim's Python API** (``pip install 'nseca[opensim]'``): OpenSim's own
-  ``equilibrateMuscles`` on the model, loaded by
-  :func:`nseca.activation.opensim_so.load_model` (which raises the muscles'
-  ``minimum_activation`` and ``min_control`` to the 0.01 OpenSim 4.6 requires);
+- **with OpenSim's Python API** (``pip install 'nseca[opensim]'``): the musculotendon
+  lengths from OpenSim's path geometry alone (``realizePosition``, ``getLength``) on the
+  model loaded by :func:`nseca.activation.opensim_so.load_model` (which raises the
+  muscles' ``minimum_activation`` and ``min_control`` to the 0.01 OpenSim 4.6 requires),
+  and the fiber lengths from nseca's own Thelen 2003 equilibrium of the muscle as nseca
+  reads the file (:meth:`nseca.muscle.Muscle.equilibrium`, all the angles at once), which
+  agrees with OpenSim's ``equilibrateMuscles`` to about 1e-9 m (arm26: 4e-10 m; the
+  92 muscles of gait2392 over every coordinate: 9e-10 m, apart from musculotendon lengths
+  too short for any fiber, where OpenSim reports a fiber length of 0). OpenSim's own
+  equilibrium, at every pose, is used for a muscle only where nseca's does not apply (not
+  a Thelen2003Muscle, a rigid tendon) or finds no equilibrium; the sweep's ``source``
+  says which. Which muscles cross a coordinate is screened at :data:`SCREEN_ANGLES`
+  angles of its 1° grid (every muscle there); only the crossers are read at every angle;
 - **without it, for a model that ships with nseca** (``arm26``): the shipped table
-  ``nseca/data/models/arm26_sweeps.json`` — the same OpenSim 4.6 computation for every
-  muscle × every rotational coordinate over the coordinate's full range in 1° steps, made
-  by ``scripts/design_arm26_ranges.py`` (its provenance; :func:`tabulate`) — interpolated
-  linearly onto the requested angles (exact at whole degrees);
+  ``nseca/data/models/arm26_sweeps.json`` — OpenSim 4.6's ``equilibrateMuscles`` at every
+  pose for every muscle × every rotational coordinate over the coordinate's full range in
+  1° steps, made by ``scripts/design_arm26_ranges.py`` (its provenance; :func:`tabulate`)
+  — interpolated linearly onto the requested angles (exact at whole degrees);
 - **without it, for any other model**: :class:`~nseca.errors.DomainError` (the sweep
   needs OpenSim, or the user gives the range explicitly).
 
 The **default coordinate** (``coordinate=None``) is, among the model's unlocked rotational
 coordinates, the one whose full-range sweep changes the muscle's musculotendon length the
 most. A muscle crosses a coordinate when its length changes with it (by more than
-:data:`CROSSING_M`); the coordinate it depends on most is the motion that stretches it
-most. For arm26 (full ranges, the other coordinate at 0): BIClong, BICshort and BRA
-change most with ``r_elbow_flex`` (BIClong 83.9 mm, against 49.3 mm over
-``r_shoulder_elev``), TRIlong with ``r_shoulder_elev`` (86.8 mm); TRIlat and TRImed cross
-only the elbow.
+:data:`CROSSING_M`; with OpenSim, between the screening angles); the coordinate it
+depends on most is the motion that stretches it most. For arm26 (full ranges, the other
+coordinate at 0): BIClong, BICshort and BRA change most with ``r_elbow_flex`` (BIClong
+83.9 mm, against 49.5 mm over ``r_shoulder_elev``), TRIlong with ``r_shoulder_elev``
+(86.8 mm); TRIlat and TRImed cross only the elbow.
 
 Angles are in degrees. A coordinate's range is read from the model in radians and
 rounded to 1e-6° (arm26's ``3.14159265`` is 180°), so whole-degree ranges stay whole.
@@ -40,6 +49,7 @@ import importlib.resources
 import json
 import math
 import os
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,8 +61,8 @@ import numpy as np
 from nseca.errors import ConvergenceError, DomainError, FileFormatError, ParameterError
 from nseca.muscle.osim import BUILTIN_MODELS, missing_model_hint, resolve_model
 
-__all__ = ["CROSSING_M", "MAX_STEP_DEG", "SWEEP_ACTIVATION", "TABLES", "MotionSweep",
-           "coordinate_names", "sweep_muscle", "tabulate"]
+__all__ = ["CROSSING_M", "MAX_STEP_DEG", "SCREEN_ANGLES", "SWEEP_ACTIVATION", "TABLES",
+           "MotionSweep", "coordinate_names", "sweep_muscle", "tabulate"]
 
 #: Activation of every muscle during the sweep: OpenSim 4.6's floor, the passive state.
 SWEEP_ACTIVATION = 0.01
@@ -63,6 +73,11 @@ MAX_STEP_DEG = 1.0
 #: A muscle crosses a coordinate when its musculotendon length changes by more than this
 #: over the coordinate's full range [m] (1 µm; a muscle that does not cross it changes by 0).
 CROSSING_M = 1e-6
+
+#: Angles of a coordinate's screening, evenly spread over its 1° grid (both ends): a muscle
+#: whose musculotendon length changes by more than CROSSING_M between them crosses the
+#: coordinate, and only the crossers are read at every angle.
+SCREEN_ANGLES = 9
 
 #: Built-in model → its shipped sweep table (package data next to the model).
 TABLES: dict[str, str] = {"arm26": "arm26_sweeps.json"}
@@ -77,6 +92,14 @@ _RANGE_DIGITS = 6
 _RANGE_TOL_DEG = 1e-6
 
 _OWNER = "sweep_muscle"
+
+#: Bounds of a live model's caches beyond the full ranges' path lengths (those are bounded
+#: by the model: its coordinates × crossing muscles × 1° grid): sweeps of one muscle (two
+#: arrays of ≤ 361 floats), other motions' path lengths and OpenSim equilibria (of every
+#: muscle).
+_MAX_SWEEPS = 256
+_MAX_MOTIONS = 16
+_MAX_EQUILIBRIA = 8
 
 
 # -- the result --------------------------------------------------------------------------
@@ -182,7 +205,9 @@ def _grid(a: float, b: float) -> np.ndarray:
 
 
 class _LiveModel:
-    """A model loaded in OpenSim: equilibrium sweeps, cached per (coordinate, angles)."""
+    """A model loaded in OpenSim (module docstring): musculotendon lengths from its path
+    geometry, fiber lengths from nseca's equilibrium, caches bounded by the model's size
+    (its coordinates × muscles) or by a count."""
 
     def __init__(self, path: Path, name: str) -> None:
         from nseca.activation import opensim_so
@@ -208,36 +233,128 @@ class _LiveModel:
         ms = self.model.getMuscles()
         self._muscles = [ms.get(i) for i in range(ms.getSize())]
         self.muscles = tuple(m.getName() for m in self._muscles)
+        self._row = {m: i for i, m in enumerate(self.muscles)}
         self._constrained = self.model.getConstraintSet().getSize() > 0
         self.version = str(getattr(self.osim, "__version__", "?"))
-        self._lengths: dict[tuple, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
-        self._mt: dict[str, np.ndarray] = {}
+        # coordinate → each muscle's musculotendon length change over the screening angles
+        self._screen: dict[str, np.ndarray] = {}
+        # coordinate → muscle row → musculotendon lengths over the full 1° grid (crossers)
+        self._full: dict[str, dict[int, np.ndarray]] = {}
+        # (coordinate, angles) → every muscle's musculotendon lengths: other motions
+        self._motions: dict[tuple, np.ndarray] = {}
+        # (coordinate, angles, row) → (fiber, musculotendon, how): the sweeps asked for
+        self._sweeps: dict[tuple, tuple[np.ndarray, np.ndarray, str]] = {}
+        # (coordinate, angles) → OpenSim's equilibrium of every muscle (tabulate, fallback)
+        self._equilibria: dict[tuple, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
+        self._thelen: dict[str, Any] | None = None
 
-    def _pose(self, coordinate: str, rad: float) -> None:
-        """Every coordinate at its default, ``coordinate`` at ``rad``, speeds 0."""
-        driven = None
-        for c in self._coords:
-            if c.getName() == coordinate:
-                driven = c
-            else:
-                c.setValue(self.state, float(c.getDefaultValue()), False)
-            c.setSpeedValue(self.state, 0.0)
-        # the driven coordinate last: with constraints, the model is assembled around it
-        driven.setValue(self.state, float(rad), self._constrained)
+    # -- poses and path lengths ----------------------------------------------------------
 
-    def lengths(self, coordinate: str, angles: np.ndarray) -> dict[str, tuple]:
-        """muscle → (fiber lengths, musculotendon lengths) at ``angles`` [deg]."""
+    def _poses(self, coordinate: str, angles: np.ndarray):
+        """Put the model at each of ``angles`` [deg] of ``coordinate`` in turn (yielding its
+        index) with every other coordinate at its default and speeds 0; with constraints,
+        the model is assembled around the driven coordinate, so the others are reset at
+        every pose, else once."""
+        driven = next(c for c in self._coords if c.getName() == coordinate)
+        for k, deg in enumerate(angles):
+            if k == 0 or self._constrained:
+                for c in self._coords:
+                    if c.getName() != coordinate:
+                        c.setValue(self.state, float(c.getDefaultValue()), False)
+                    c.setSpeedValue(self.state, 0.0)
+            # the driven coordinate last: with constraints, the model is assembled around it
+            driven.setValue(self.state, float(math.radians(deg)), self._constrained)
+            yield k
+
+    def _path_lengths(self, coordinate: str, angles: np.ndarray,
+                      rows: list[int]) -> np.ndarray:
+        """Musculotendon lengths [m] of the muscles ``rows`` at ``angles`` [deg] from
+        OpenSim's path geometry alone (realizePosition, getLength): (len(rows), n)."""
+        out = np.empty((len(rows), len(angles)))
+        muscles = [self._muscles[i] for i in rows]
+        with self._quiet(self.osim, True):
+            for k in self._poses(coordinate, angles):
+                self.model.realizePosition(self.state)
+                for j, m in enumerate(muscles):
+                    out[j, k] = m.getLength(self.state)
+        return out
+
+    def _screening(self, coordinate: str) -> np.ndarray:
+        """Each muscle's musculotendon length change [m] between :data:`SCREEN_ANGLES`
+        angles of ``coordinate``'s full 1° grid: a muscle crosses the coordinate where it
+        exceeds CROSSING_M."""
+        if coordinate not in self._screen:
+            grid = _full_grid(self.coordinates[coordinate])
+            every = list(range(len(self._muscles)))
+            mt = self._path_lengths(coordinate, grid[_screen_index(grid.size)], every)
+            self._screen[coordinate] = mt.max(axis=1) - mt.min(axis=1)
+        return self._screen[coordinate]
+
+    def _crossers(self, coordinate: str) -> dict[int, np.ndarray]:
+        """Row → musculotendon lengths over ``coordinate``'s full 1° grid, for the muscles
+        that cross it (:meth:`_screening`); only they are read at every angle."""
+        if coordinate not in self._full:
+            rows = [int(i) for i in np.flatnonzero(self._screening(coordinate) > CROSSING_M)]
+            grid = _full_grid(self.coordinates[coordinate])
+            full = self._path_lengths(coordinate, grid, rows) if rows else np.empty((0, 0))
+            self._full[coordinate] = {i: full[j] for j, i in enumerate(rows)}
+        return self._full[coordinate]
+
+    def mt_changes(self, muscle: str) -> dict[str, float]:
+        """Full-range change of ``muscle``'s musculotendon length per sweepable coordinate
+        [m] (path geometry only): over the full 1° grid where it crosses the coordinate,
+        else its change between the screening angles (at most CROSSING_M)."""
+        i = self._row[muscle]
+        out = {}
+        for name, c in self.coordinates.items():
+            if c.sweepable:
+                change = float(self._screening(name)[i])
+                if change > CROSSING_M:
+                    row = self._crossers(name)[i]
+                    change = float(row.max() - row.min())
+                out[name] = change
+        return out
+
+    # -- fiber lengths -------------------------------------------------------------------
+
+    def _nseca_muscle(self, i: int) -> Any:
+        """nseca's Muscle for row ``i`` (its Thelen2003Muscle as nseca reads the file), or
+        None where OpenSim's own equilibrium is needed: another muscle type, a rigid tendon
+        (ignore_tendon_compliance), or a file nseca cannot read."""
+        if self._thelen is None:
+            from nseca.errors import NsecaError
+            from nseca.muscle.osim import OsimCompatibilityWarning, load_osim
+
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", OsimCompatibilityWarning)
+                    self._thelen = load_osim(self.path)
+            except NsecaError:
+                self._thelen = {}
+        m = self._muscles[i]
+        try:
+            rigid = bool(m.get_ignore_tendon_compliance())
+        except AttributeError:
+            rigid = False
+        if rigid or m.getConcreteClassName() != "Thelen2003Muscle":
+            return None
+        return self._thelen.get(self.muscles[i])
+
+    def _opensim_equilibrium(self, coordinate: str, angles: np.ndarray) -> dict[str, tuple]:
+        """muscle → (fiber, musculotendon lengths) at ``angles`` [deg] from OpenSim's own
+        ``equilibrateMuscles`` at every pose, every muscle at activation SWEEP_ACTIVATION
+        (the shipped tables' computation, :func:`tabulate`; cached, at most
+        :data:`_MAX_EQUILIBRIA` motions)."""
         key = (coordinate, tuple(float(a) for a in angles))
-        if key in self._lengths:
-            return self._lengths[key]
+        if key in self._equilibria:
+            return self._equilibria[key]
         n = len(angles)
         fiber = np.empty((len(self._muscles), n))
         mt = np.empty((len(self._muscles), n))
         k = 0
         with self._quiet(self.osim, True):
             try:
-                for k, deg in enumerate(angles):
-                    self._pose(coordinate, math.radians(deg))
+                for k in self._poses(coordinate, angles):
                     for m in self._muscles:
                         m.setActivation(self.state, SWEEP_ACTIVATION)
                     self.model.equilibrateMuscles(self.state)
@@ -250,37 +367,70 @@ class _LiveModel:
                     f"OpenSim muscle equilibrium failed on {self.name} at {coordinate} = "
                     f"{angles[k]:.6g} deg (activation {SWEEP_ACTIVATION}): {exc}") from None
         out = {name: (fiber[i], mt[i]) for i, name in enumerate(self.muscles)}
-        if len(self._lengths) >= 64:  # a long session asking many motions: keep it bounded
-            self._lengths.clear()
-        self._lengths[key] = out
+        if len(self._equilibria) >= _MAX_EQUILIBRIA:
+            self._equilibria.clear()
+        self._equilibria[key] = out
         return out
 
-    def mt_changes(self, muscle: str) -> dict[str, float]:
-        """Full-range change of ``muscle``'s musculotendon length per sweepable coordinate
-        [m] (geometry only: no equilibrium needed)."""
-        i = self.muscles.index(muscle)
-        out = {}
-        for name, c in self.coordinates.items():
-            if not c.sweepable:
-                continue
-            if name not in self._mt:
-                grid = _full_grid(c)
-                mt = np.empty((len(self._muscles), grid.size))
-                with self._quiet(self.osim, True):
-                    for k, deg in enumerate(grid):
-                        self._pose(name, math.radians(deg))
-                        self.model.realizePosition(self.state)
-                        for j, m in enumerate(self._muscles):
-                            mt[j, k] = m.getLength(self.state)
-                self._mt[name] = mt
-            row = self._mt[name][i]
-            out[name] = float(row.max() - row.min())
+    def _motion(self, coordinate: str, key: tuple, angles: np.ndarray) -> np.ndarray:
+        """Every muscle's path lengths at ``angles`` (another motion than a crossed
+        coordinate's full range, as ``--all`` with ``--from``/``--to`` asks for every
+        muscle; cached, at most :data:`_MAX_MOTIONS` motions)."""
+        k = (coordinate, key)
+        if k not in self._motions:
+            if len(self._motions) >= _MAX_MOTIONS:
+                self._motions.clear()
+            self._motions[k] = self._path_lengths(coordinate, angles,
+                                                  list(range(len(self._muscles))))
+        return self._motions[k]
+
+    def lengths(self, coordinate: str, angles: np.ndarray,
+                muscle: str) -> tuple[np.ndarray, np.ndarray, str]:
+        """``muscle``'s (fiber lengths, musculotendon lengths, how) at ``angles`` [deg]:
+        the path's lengths (the full grid's where the muscle crosses the coordinate and
+        the motion is the full range), the fiber from nseca's equilibrium of all the
+        angles at once — OpenSim's own equilibrium for this muscle only where nseca's
+        does not apply or finds no equilibrium. ``how`` is "nseca" or "opensim"."""
+        i = self._row[muscle]
+        key = (coordinate, tuple(float(a) for a in angles), i)
+        if key in self._sweeps:
+            return self._sweeps[key]
+        mt = None
+        if coordinate in self._full and np.array_equal(
+                angles, _full_grid(self.coordinates[coordinate])):
+            mt = self._full[coordinate].get(i)
+        if mt is None:
+            mt = self._motion(coordinate, key[1], angles)[i]
+        m = self._nseca_muscle(i)
+        fiber = None
+        if m is not None:
+            try:
+                fiber = np.asarray(m.equilibrium(mt, activation=SWEEP_ACTIVATION).fiber_length,
+                                   dtype=float).reshape(mt.shape)
+            except ConvergenceError:
+                fiber = None  # this muscle only: OpenSim's equilibrium below
+        how = "nseca"
+        if fiber is None:
+            fiber, mt = self._opensim_equilibrium(coordinate, angles)[muscle]
+            how = "opensim"
+        out = (fiber, mt, how)
+        if len(self._sweeps) >= _MAX_SWEEPS:  # a long session asking many motions: bounded
+            self._sweeps.clear()
+        self._sweeps[key] = out
         return out
 
-    def describe(self, coordinate: str, a: float, b: float, n: int) -> str:
-        return (f"OpenSim {self.version} equilibrium on {self.path.name}, "
-                f"{_motion_text(coordinate, a, b)} ({n} angles ≤ {MAX_STEP_DEG:g}° apart, "
-                f"other coordinates at their defaults), activation {SWEEP_ACTIVATION:g}")
+    def describe(self, coordinate: str, a: float, b: float, n: int, how: str) -> str:
+        motion = (f"{_motion_text(coordinate, a, b)} ({n} angles ≤ {MAX_STEP_DEG:g}° apart, "
+                  f"other coordinates at their defaults), activation {SWEEP_ACTIVATION:g}")
+        if how == "opensim":
+            return f"OpenSim {self.version} equilibrium on {self.path.name}, {motion}"
+        return (f"OpenSim {self.version} path lengths on {self.path.name} with nseca's "
+                f"fiber equilibrium (nseca.muscle.Muscle.equilibrium), {motion}")
+
+
+def _screen_index(n: int) -> np.ndarray:
+    """Indices of the screening angles on a grid of ``n`` angles (both ends included)."""
+    return np.unique(np.round(np.linspace(0, n - 1, min(SCREEN_ANGLES, n))).astype(int))
 
 
 class _TableModel:
@@ -310,16 +460,29 @@ class _TableModel:
                 self._mt[c["name"]] = {m: np.asarray(v, dtype=float)
                                        for m, v in c["mt_length"].items()}
 
-    def lengths(self, coordinate: str, angles: np.ndarray) -> dict[str, tuple]:
+    def _motion(self, coordinate: str, key: tuple, angles: np.ndarray) -> np.ndarray:
+        """Every muscle's path lengths at ``angles`` (another motion than a crossed
+        coordinate's full range, as ``--all`` with ``--from``/``--to`` asks for every
+        muscle; cached, at most :data:`_MAX_MOTIONS` motions)."""
+        k = (coordinate, key)
+        if k not in self._motions:
+            if len(self._motions) >= _MAX_MOTIONS:
+                self._motions.clear()
+            self._motions[k] = self._path_lengths(coordinate, angles,
+                                                  list(range(len(self._muscles))))
+        return self._motions[k]
+
+    def lengths(self, coordinate: str, angles: np.ndarray,
+                muscle: str) -> tuple[np.ndarray, np.ndarray, str]:
         grid = self._grid[coordinate]
-        return {m: (np.interp(angles, grid, self._fiber[coordinate][m]),
-                    np.interp(angles, grid, self._mt[coordinate][m])) for m in self.muscles}
+        return (np.interp(angles, grid, self._fiber[coordinate][muscle]),
+                np.interp(angles, grid, self._mt[coordinate][muscle]), "table")
 
     def mt_changes(self, muscle: str) -> dict[str, float]:
         return {name: float(self._mt[name][muscle].max() - self._mt[name][muscle].min())
                 for name, c in self.coordinates.items() if c.sweepable}
 
-    def describe(self, coordinate: str, a: float, b: float, n: int) -> str:
+    def describe(self, coordinate: str, a: float, b: float, n: int, how: str) -> str:
         return (f"nseca's shipped OpenSim {self.version} table for {self.name} "
                 f"({self.file}, 1° steps, interpolated), {_motion_text(coordinate, a, b)} "
                 f"({n} angles, other coordinates at their defaults), activation "
@@ -495,11 +658,11 @@ def sweep_muscle(muscle: str, osim: str | os.PathLike[str] | None = None,
                              f"{c.name}'s range [{c.lo_deg:g}, {c.hi_deg:g}] deg)",
                              owner=_OWNER)
     angles = _grid(a, b)
-    fiber, mt = model.lengths(c.name, angles)[muscle]
+    fiber, mt, how = model.lengths(c.name, angles, muscle)
     return MotionSweep(model=model.name, model_path=str(model.path), muscle=muscle,
                        coordinate=c.name, from_deg=a, to_deg=b, angle_deg=angles,
                        fiber_length=fiber, mt_length=mt,
-                       source=model.describe(c.name, a, b, angles.size) + note,
+                       source=model.describe(c.name, a, b, angles.size, how) + note,
                        default_coordinate=coordinate is None, length_changes=changes)
 
 
@@ -521,7 +684,7 @@ def tabulate(osim: str | os.PathLike[str] | None = None) -> dict:
             "default": c.default, "locked": c.locked}
         if c.sweepable:
             grid = _full_grid(c)
-            lengths = model.lengths(name, grid)
+            lengths = model._opensim_equilibrium(name, grid)
             entry["angle_deg"] = {"from": c.lo_deg, "to": c.hi_deg, "n": int(grid.size)}
             entry["fiber_length"] = {m: [round(float(v), 9) for v in lengths[m][0]]
                                      for m in model.muscles}
