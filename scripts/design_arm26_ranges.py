@@ -8,10 +8,12 @@ reads this table: every muscle × every rotational coordinate of the PACKAGED mo
 (r_shoulder_elev −90–180°, r_elbow_flex 0–130°), every other coordinate at its default
 value (0), every muscle equilibrated by OpenSim (``equilibrateMuscles``) at activation 0.01,
 fiber and musculotendon lengths recorded and rounded to 1e-9 m. The computation is the
-library's own (:func:`nseca.design.motion.tabulate`, the OpenSim path of
-``sweep_muscle``); OpenSim 4.6 rejects the file until ``minimum_activation`` and
-``min_control`` are at least 0.01, and :func:`nseca.activation.opensim_so.load_model`
-raises both in memory (the file is never rewritten). The table records the model file's
+library's own (:func:`nseca.design.motion.tabulate`, which keeps OpenSim's
+``equilibrateMuscles`` so the table stays OpenSim's numbers; a live ``sweep_muscle`` takes
+OpenSim's path lengths with nseca's equilibrium, equal to 2e-9 m); OpenSim 4.6 rejects the
+file until ``minimum_activation`` and ``min_control`` are at least 0.01, and
+:func:`nseca.activation.opensim_so.load_model` raises both in memory (the file is never
+rewritten). The table records the model file's
 SHA-256: nseca refuses a table made from another file.
 
 Usage::

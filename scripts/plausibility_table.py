@@ -67,7 +67,7 @@ def _design() -> list[str]:
     runs = [
         ("`n_starts`", f"integer in [{lo}, {hi}]", "–",
          "SLSQP starts of optimize_design / size_tradeoff / fit_mechanism: 4 (the default) "
-         "already finds the same optimum from different seeds; more would run for minutes"),
+         "already finds the same optimum from different seeds; 64 is ample for a search"),
         ("`n_points`", f"integer in [{plo}, {phi}]", "–",
          "grid points over the fit range: a curve needs 3; more do not change the metrics"),
         ("`sizes`", f"each {b.LENGTH_RANGE.interval()}, > a_min, >= b_min + c_min; at most "

@@ -78,9 +78,16 @@ def test_a_short_contraction_of_the_muscles_own_profile(name, designs):
     assert d["muscle"]["muscle"] == name
     assert d["mechanism"] == designs[name].mechanism.to_dict()
     assert r.fault.get("fault", "ok") == "ok"
-    # s_F is defined so that the profile's peak Hill force renders at the rated force
-    # (the run's peak is at the true, not the planned, length: within a few percent)
-    assert d["peak_reference_n"] == pytest.approx(RATED_FORCE, rel=0.05)
+    # s_F = min(S, 50 N / the profile's peak Hill force at scale 1) with the design's S = 1:
+    # the rated force, unless that would render the muscle stronger than its design (the
+    # run's peak is at the true, not the planned, length: within a few percent)
+    s = d["muscle"]["force_scale"]
+    assert d["muscle"]["design_force_scale"] == 1.0 and s == d["force_scale"] <= 1.0
+    assert d["muscle"]["scale_agrees_with_mechanism"] == (s == 1.0)
+    if s < 1.0:
+        assert d["peak_reference_n"] == pytest.approx(RATED_FORCE, rel=0.05)
+    else:
+        assert d["peak_reference_n"] <= 1.05 * RATED_FORCE
     assert np.isfinite(d["rmse_n"]) and d["rmse_n"] < 0.1 * RATED_FORCE
 
 

@@ -109,7 +109,7 @@ def test_user_osim_muscle_gets_the_range_of_its_own_model(tmp_path):
         muscles = load_osim(path)
     fr = default_fit_range(muscles["BIClong"])  # custom.osim's motion, not arm26's
     assert fr.source.startswith("custom.osim motion: fiber 0.1200 -> ")
-    assert "OpenSim 4.6 equilibrium on custom.osim" in fr.source
+    assert "OpenSim 4.6 path lengths on custom.osim with nseca's fiber equilibrium" in fr.source
     # the built-in arm26's BIClong is another muscle: refused, not given its lengths
     with pytest.raises(ParameterError, match=r"optimal_fiber_length 0\.12"):
         default_fit_range(muscles["BIClong"], osim="arm26")

@@ -63,6 +63,32 @@ def float_in(lo: float, hi: float, unit: str = "") -> Callable[[str], float]:
 seed = int_in(0, SEED_MAX)
 
 
+def force_scale(text: str) -> float | str:
+    """``--force-scale``: ``auto`` or a number in (0, 1000] (the design's force scale S)."""
+    if text.strip().lower() == "auto":
+        return "auto"
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0.0 < value <= 1e3):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: must be {force_scale.allowed}")
+    return value
+
+
+force_scale.allowed = "auto or a number in (0, 1000]"  # type: ignore[attr-defined]
+force_scale.unit = ""  # type: ignore[attr-defined]
+
+
+def add_force_scale(p: argparse.ArgumentParser) -> None:
+    """The ``--force-scale S|auto`` option of the commands that design a mechanism."""
+    p.add_argument("--force-scale", type=force_scale, default=1.0, metavar="S|auto",
+                   help="fit the mechanism to S times the muscle's passive curve and emulate "
+                        "the muscle S times as strong in every later stage (default 1); auto: "
+                        "the largest S the envelope, the spring sensor and the motor match "
+                        "to RMSE <= 3 %% of the scaled peak")
+
+
 def option_ranges() -> list[tuple[str, str, str, str]]:
     """(command, flag, allowed, unit) of every ranged option of every subcommand, from the
     parser itself (docs/plausibility.md is generated from it)."""

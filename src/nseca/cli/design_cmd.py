@@ -16,20 +16,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from nseca.cli.args import add_force, add_seed, int_in
+from nseca.cli.args import add_force, add_force_scale, add_seed, int_in
 from nseca.cli.common import print_json, progress
 from nseca.errors import DomainError, ParameterError
 from nseca.io.atomic import output_directory
 from nseca.io.outguard import check_output
 
-#: Multi-start counts worth running: each start is one SLSQP solve (≈ 0.1 s).
+#: Multi-start counts worth running: each start is one SLSQP solve (≈ 10 ms).
 STARTS = (1, 64)
 
 #: Library field → the flag the user wrote.
 FLAGS = {"n_starts": "--starts", "seed": "--seed", "sizes": "--sizes",
          "get_muscle.name": "NAME", "muscle": "NAME", "range": "--range", "envelope": "--envelope",
          "DesignBounds.*": "--envelope", "coordinate": "--coordinate", "from_deg": "--from",
-         "to_deg": "--to", "profile": "--profile", "profile_out": "--profile-out"}
+         "to_deg": "--to", "profile": "--profile", "profile_out": "--profile-out",
+         "force_scale": "--force-scale", "design.force_scale": "--force-scale"}
 
 #: The options that choose the motion of the default fit range (DesignOptions field → flag).
 MOTION_FLAGS = {"coordinate": "--coordinate", "from_deg": "--from", "to_deg": "--to"}
@@ -45,6 +46,19 @@ examples:
   nseca design BIClong --coordinate r_elbow_flex --from 0 --to 90   # range from this motion
   nseca design BIClong --tradeoff --plot figs/
   nseca design --all --osim arm26 --out designs/
+  nseca design soleus_r --osim gait.osim --force-scale auto --out soleus.toml
+  nseca design --all --osim gait.osim --force-scale auto --json
+
+--all designs every Thelen2003Muscle of the model and prints one row per muscle: its
+design, RMSE, fit range and the range's source, or the reason it has none; muscles of
+other types are listed as skipped. The exit status is 0 when at least one muscle was
+designed, 2 when none was.
+
+--force-scale S fits the mechanism to S times the muscle's passive curve and is stored in
+the design file; every later stage (nseca experiment --design, nseca reproduce) emulates
+the muscle S times as strong. auto finds the largest S that the envelope, the spring
+sensor and the motor match to RMSE <= 3 % of the scaled peak (a strong muscle such as a
+soleus gets S < 1).
 
 --envelope is [realistic|table1][,KEY=VALUE...] in SI units, KEY one of k_min k_max a_min
 a_max b_min b_max c_min c_max c height_max max_deflection capacity. The size envelope is
@@ -97,6 +111,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--sizes", metavar="S1,S2,...",
                    help="envelope sizes in m for the trade-off (default 0.030-0.080 m)")
     add_seed(p, "seed of the multi-start")
+    add_force_scale(p)
     p.add_argument("--starts", type=int_in(*STARTS), default=4,
                    help=f"SLSQP starts, {STARTS[0]} to {STARTS[1]} (default 4)")
     p.add_argument("--out", metavar="PATH",
@@ -142,6 +157,7 @@ class DesignOptions:
     force: bool
     profile: str | None = None
     profile_out: str | None = None
+    force_scale: float | str = 1.0
 
     @classmethod
     def from_args(cls, ns: argparse.Namespace) -> DesignOptions:
@@ -161,6 +177,9 @@ class DesignOptions:
             if given is not None and method != "optimize":
                 raise ParameterError(flag, given, "given only with --method optimize (the "
                                                   "hardware bounds the optimized design)")
+        if ns.force_scale != 1.0 and method != "optimize":
+            raise ParameterError("--force-scale", ns.force_scale, "given only with --method "
+                                 "optimize (the L9 test and the trade-off are at full scale)")
         if ns.profile_out is not None and ns.all:
             raise ParameterError("--profile-out", ns.profile_out,
                                  "omitted with --all (one hardware profile per design)")
@@ -170,7 +189,8 @@ class DesignOptions:
                    target=ns.target, method=method, envelope=ns.envelope,
                    free_c=bool(ns.free_c), sizes=ns.sizes, seed=ns.seed, starts=ns.starts,
                    out=ns.out, plot=ns.plot, json=bool(ns.json), force=bool(ns.force),
-                   profile=ns.profile, profile_out=ns.profile_out)
+                   profile=ns.profile, profile_out=ns.profile_out,
+                   force_scale=ns.force_scale)
 
 
 def _check_motion_flags(ns: argparse.Namespace) -> None:
@@ -194,27 +214,32 @@ def _check_motion_flags(ns: argparse.Namespace) -> None:
 @dataclass(frozen=True)
 class DesignInputs:
     """What the designs are computed from, every part checked: the muscles by name, each
-    one's fit range, and the design bounds."""
+    one's fit range (with ``--all``: computed per muscle by :func:`_model_rows`), the
+    design bounds, and the muscles of other types the model has."""
 
     muscles: dict[str, Any]
     ranges: dict[str, Any]
     bounds: Any
+    skipped: tuple[tuple[str, str], ...] = ()
 
 
 # -- input -------------------------------------------------------------------------------
 
-def _muscles(args: DesignOptions) -> dict:
+def _muscles(args: DesignOptions) -> tuple[dict, list[tuple[str, str]]]:
+    """The muscles to design by name, and (with --all --osim) the model's muscles of other
+    types as (name, type)."""
     from nseca import muscle as mus
 
+    skipped: list[tuple[str, str]] = []
     if args.all:
         if args.name:
             raise ParameterError("NAME", args.name, "omitted with --all")
         if args.osim:
-            return dict(mus.load_osim(args.osim))
-        return {n: mus.get_muscle(n) for n in mus.ARM26_MUSCLES}
+            return dict(mus.load_osim(args.osim, skipped=skipped)), skipped
+        return {n: mus.get_muscle(n) for n in mus.ARM26_MUSCLES}, skipped
     if not args.name:
         raise ParameterError("NAME", None, "a muscle name (or --all)")
-    return {args.name: mus.find_muscle(args.name, args.osim)}
+    return {args.name: mus.find_muscle(args.name, args.osim)}, skipped
 
 
 def _bounds(args: DesignOptions):
@@ -277,7 +302,8 @@ def _range_text(fr) -> str:
 
 def _print_design(d) -> None:
     m = d.mechanism
-    print(f"{d.muscle}: {d.method} (target: {d.target})")
+    scale = "" if d.force_scale == 1.0 else f", force scale S = {d.force_scale:.6g}"
+    print(f"{d.muscle}: {d.method} (target: {d.target}{scale})")
     print(f"  {_range_text(d.fit_range)}")
     print(f"  k = {m.k:.2f} N/m   a = {_mm(m.a)}   b = {_mm(m.b)}   c = {_mm(m.c)}")
     print(f"  RMSE {d.rmse:.4g} N   max error {d.max_error:.4g} N   R² {d.r_squared:.6f}")
@@ -311,14 +337,33 @@ def _print_l9(r) -> None:
 
 def _result_for(muscle, args: DesignOptions, fr, bounds):
     from nseca.design import l9_test, optimize_design, size_tradeoff
+    from nseca.design.scale import auto_force_scale
 
     if args.method == "l9":
         return l9_test(muscle, fr, args.target)
     if args.method == "tradeoff":
         return size_tradeoff(muscle, _sizes(args.sizes), fr, args.target, base=bounds,
                              seed=args.seed, n_starts=args.starts)
+    if args.force_scale == "auto":
+        return auto_force_scale(muscle, fr, args.target, bounds=bounds, seed=args.seed,
+                                n_starts=args.starts)
     return optimize_design(muscle, fr, args.target, bounds=bounds, seed=args.seed,
-                           n_starts=args.starts)
+                           n_starts=args.starts, force_scale=args.force_scale)
+
+
+@dataclass(frozen=True)
+class _Job:
+    """A muscle's design with the command's options (picklable: it runs in a worker)."""
+
+    args: DesignOptions
+    bounds: Any
+
+    def __call__(self, muscle, fr):
+        from nseca.design import check_reachable
+
+        if self.args.method == "optimize":
+            check_reachable(fr, self.bounds)
+        return _result_for(muscle, self.args, fr, self.bounds)
 
 
 def _write_outputs(name: str, muscle, result, args: DesignOptions, out_path: Path | None,
@@ -397,21 +442,34 @@ def _check_outputs(opts: DesignOptions) -> None:
         check_output(opts.profile_out, flag="--profile-out", kind="file", force=opts.force)
 
 
+def _range_for(opts: DesignOptions, user_range):
+    """The fit range of a muscle: the user's, or from the model's motion."""
+    from nseca.design import default_fit_range
+
+    def fit_range(m):
+        return user_range or default_fit_range(m, opts.target, osim=opts.osim,
+                                               coordinate=opts.coordinate,
+                                               from_deg=opts.from_deg, to_deg=opts.to_deg)
+    return fit_range
+
+
 def _inputs(opts: DesignOptions) -> DesignInputs:
     """Every input checked before any work: range, envelope, sizes, outputs, muscles, and
-    (for ``optimize``) that each range is reachable within the envelope."""
-    from nseca.design import check_reachable, default_fit_range, parse_range
+    (for ``optimize`` of one muscle) that its range is reachable within the envelope.
+    With ``--all`` the ranges are left to :func:`_model_rows` (one muscle's failure is
+    its row's reason)."""
+    from nseca.design import check_reachable, parse_range
 
     user_range = parse_range(opts.fit_range) if opts.fit_range is not None else None
     bounds = _bounds(opts)
     if opts.method == "tradeoff":
         _sizes(opts.sizes)
     _check_outputs(opts)
-    muscles = _muscles(opts)
-    ranges = {n: user_range or default_fit_range(m, opts.target, osim=opts.osim,
-                                                 coordinate=opts.coordinate,
-                                                 from_deg=opts.from_deg, to_deg=opts.to_deg)
-              for n, m in muscles.items()}
+    muscles, skipped = _muscles(opts)
+    if opts.all:
+        return DesignInputs(muscles, {}, bounds, tuple(skipped))
+    fit_range = _range_for(opts, user_range)
+    ranges = {n: fit_range(m) for n, m in muscles.items()}
     if opts.method == "optimize":  # detect an unreachable range before any work
         for n, fr in ranges.items():
             try:
@@ -421,16 +479,72 @@ def _inputs(opts: DesignOptions) -> DesignInputs:
     return DesignInputs(muscles, ranges, bounds)
 
 
-def _design_all(opts: DesignOptions, inputs: DesignInputs) -> dict:
-    """The design of every muscle (a progress bar on a terminal, not with ``--json``)."""
-    items = list(inputs.muscles.items())
-    return {n: _result_for(m, opts, inputs.ranges[n], inputs.bounds)
-            for n, m in progress(items, total=len(items), desc="designing", quiet=opts.json)}
+def _model_rows(opts: DesignOptions, inputs: DesignInputs) -> list:
+    """One :class:`~nseca.design.batch.DesignRow` per muscle of the model (a progress bar
+    on a terminal, not with ``--json``)."""
+    from nseca.design import parse_range
+    from nseca.design.batch import default_workers, design_rows
+
+    user_range = parse_range(opts.fit_range) if opts.fit_range is not None else None
+
+    def bar(it, total):
+        return progress(it, total=total, desc="designing", quiet=opts.json)
+
+    return design_rows(inputs.muscles, _Job(opts, inputs.bounds), _range_for(opts, user_range),
+                       skipped=inputs.skipped, workers=default_workers(), progress=bar)
+
+
+def _design_one(opts: DesignOptions, inputs: DesignInputs) -> dict:
+    """The design of the one muscle."""
+    (n, m), = inputs.muscles.items()
+    return {n: _result_for(m, opts, inputs.ranges[n], inputs.bounds)}
 
 
 def _print_results_json(opts: DesignOptions, results: dict, outputs: dict) -> None:
     docs = [{**r.to_dict(), **outputs[n]} for n, r in results.items()]
-    print_json({"muscles": docs} if opts.all else docs[0])
+    print_json(docs[0])
+
+
+def _print_rows_json(rows: list, outputs: dict) -> None:
+    from nseca.design.batch import DESIGNED, INFEASIBLE, SKIPPED
+
+    docs = [{**r.to_dict(), **outputs.get(r.muscle, {})} for r in rows]
+    count = {k: sum(r.status == k for r in rows) for k in (DESIGNED, INFEASIBLE, SKIPPED)}
+    print_json({"muscles": docs, "summary": count})
+
+
+def _source_kind(source: str) -> str:
+    """The short form of a fit range's source for the table (the JSON has it whole)."""
+    head = source.split(":", 1)[0]
+    return head if len(head) <= 40 else head[:39] + "…"
+
+
+def _print_rows_text(rows: list, outputs: dict) -> None:
+    """The --all table: one line per muscle, then each designed muscle's written files."""
+    from nseca.design.batch import DESIGNED, INFEASIBLE, SKIPPED
+
+    count = {k: sum(r.status == k for r in rows) for k in (DESIGNED, INFEASIBLE, SKIPPED)}
+    print(f"{len(rows)} muscles: {count[DESIGNED]} designed, {count[INFEASIBLE]} infeasible, "
+          f"{count[SKIPPED]} skipped")
+    head = (f"{'muscle':<16} {'status':<10} {'S':>7} {'k N/m':>8} {'a mm':>6} {'b mm':>6} "
+            f"{'c mm':>5} {'range mm':>12} {'RMSE N':>9} {'RMSE %':>7}  range source / reason")
+    print(head)
+    for r in rows:
+        d = r.design
+        if d is not None:
+            m = d.mechanism
+            pct = 100.0 * d.rmse / r.target_peak if r.target_peak else float("nan")
+            rng = f"{d.fit_range.lo * 1e3:.1f}-{d.fit_range.hi * 1e3:.1f}"
+            print(f"{r.muscle:<16} {r.status:<10} {d.force_scale:7.4g} {m.k:8.0f} "
+                  f"{m.a * 1e3:6.1f} {m.b * 1e3:6.1f} {m.c * 1e3:5.1f} {rng:>12} "
+                  f"{d.rmse:9.4g} {pct:7.3g}  {_source_kind(d.fit_range.source)}")
+        else:
+            print(f"{r.muscle:<16} {r.status:<10} {'':>7} {'':>8} {'':>6} {'':>6} {'':>5} "
+                  f"{'':>12} {'':>9} {'':>7}  {r.reason}")
+    for r in rows:
+        if outputs.get(r.muscle):
+            print(f"{r.muscle}:")
+            _print_written(outputs[r.muscle])
 
 
 def _print_tradeoff(name: str, r) -> None:
@@ -465,10 +579,24 @@ def _print_results_text(results: dict, outputs: dict) -> None:
         _print_written(outputs[n])
 
 
+def _run_all(opts: DesignOptions, inputs: DesignInputs) -> int:
+    """--all: a row per muscle; exit 0 when at least one was designed, 2 when none."""
+    rows = _model_rows(opts, inputs)
+    results = {r.muscle: r.result for r in rows if r.result is not None}
+    outputs = _write_all(results, inputs.muscles, opts)  # every result computed: now write
+    if opts.json:
+        _print_rows_json(rows, outputs)
+    else:
+        _print_rows_text(rows, outputs)
+    return 0 if results else 2
+
+
 def run(args: argparse.Namespace) -> int:
     opts = DesignOptions.from_args(args)
     inputs = _inputs(opts)
-    results = _design_all(opts, inputs)
+    if opts.all:
+        return _run_all(opts, inputs)
+    results = _design_one(opts, inputs)
     outputs = _write_all(results, inputs.muscles, opts)  # every result computed: now write
     if opts.profile_out is not None:
         (name, result), = results.items()

@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from nseca.cli.args import add_force, add_seed
+from nseca.cli.args import add_force, add_force_scale, add_seed
 from nseca.cli.common import print_json
 
 #: Library field → the flag the user wrote (for error messages).
 FLAGS = {"muscle": "--muscle", "get_muscle.name": "--muscle", "seed": "--seed",
-         "out": "--out", "workers": "--workers"}
+         "out": "--out", "workers": "--workers", "force_scale": "--force-scale"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -33,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "(an .osim file, or arm26 for the built-in one)")
     p.add_argument("--profile", metavar="FILE", help="hardware profile TOML (default: paper's)")
     add_seed(p)
+    add_force_scale(p)
     p.add_argument("--workers", type=int, default=2, choices=(1, 2),
                    help="processes to run the stages in (default 2; the numbers are the same)")
     p.add_argument("--json", action="store_true", help="print summary.json's content")
@@ -78,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = reproduce(args.out, muscle=args.muscle, osim=args.osim,
                            profile=args.profile, seed=args.seed, on_stage=on_stage,
-                           workers=args.workers, force=args.force)
+                           workers=args.workers, force=args.force,
+                           force_scale=args.force_scale)
     finally:
         for bar in bars:
             bar.close()

@@ -11,9 +11,13 @@ muscle's passive curve.
 - :mod:`~nseca.design.optimize`: continuous constrained optimization of k, a, b (and c);
 - :mod:`~nseca.design.tradeoff`: best RMSE against the size envelope;
 - :mod:`~nseca.design.result`: :class:`DesignResult` and the TOML design file;
-- :mod:`~nseca.design.evaluate`: metrics of a given mechanism (e.g. a loaded design).
+- :mod:`~nseca.design.evaluate`: metrics of a given mechanism (e.g. a loaded design);
+- :mod:`~nseca.design.scale`: force-scaled designs (S·F_PE), the largest scale the
+  hardware matches;
+- :mod:`~nseca.design.batch`: every muscle of a model, one row each.
 """
 
+from nseca.design.batch import DesignRow, design_rows
 from nseca.design.bounds import DEFAULT_CAPACITY, DesignBounds, parse_envelope
 from nseca.design.evaluate import evaluate_design
 from nseca.design.metrics import FitMetrics, evaluate_fit, mechanism_force
@@ -36,6 +40,7 @@ from nseca.design.ranges import (
     parse_range,
 )
 from nseca.design.result import DesignResult, load_design, load_mechanism
+from nseca.design.scale import auto_force_scale
 from nseca.design.target import TARGETS, passive_force, rest_length
 from nseca.design.tradeoff import DEFAULT_SIZES, TradeoffResult, TradeoffRow, size_tradeoff
 
@@ -49,6 +54,7 @@ __all__ = [
     "TARGETS",
     "DesignBounds",
     "DesignResult",
+    "DesignRow",
     "FitMetrics",
     "FitRange",
     "L9Group",
@@ -56,9 +62,11 @@ __all__ = [
     "MotionSweep",
     "TradeoffResult",
     "TradeoffRow",
+    "auto_force_scale",
     "check_reachable",
     "default_fit_range",
     "design_all",
+    "design_rows",
     "evaluate_design",
     "evaluate_fit",
     "fallback_extension",

@@ -8,8 +8,10 @@ The default range comes from the muscle's own model moving (:func:`default_fit_r
 
 1. **the model's motion** — :func:`nseca.design.motion.sweep_muscle` moves one coordinate
    of the model the muscle belongs to (by default the one that changes its length most,
-   over its whole range; or ``coordinate``, ``from_deg``, ``to_deg``), with the muscles
-   in OpenSim's equilibrium at activation 0.01. The range is ``[0, x_max]`` with x_max
+   over its whole range; or ``coordinate``, ``from_deg``, ``to_deg``), its musculotendon
+   length from OpenSim's path geometry and its fiber in equilibrium at activation 0.01
+   (nseca's :meth:`~nseca.muscle.Muscle.equilibrium`, which agrees with OpenSim's to
+   ~1e-9 m; the shipped arm26 table holds OpenSim's own). The range is ``[0, x_max]`` with x_max
    the largest extension in the motion: for the fiber target the actuator's image of the
    longest fiber, :func:`nseca.muscle.actuator_map.extension_from_fiber` (``l_m − l_opt``
    without pennation), for the musculotendon target ``max l_mt − (l_opt·cos φ0 + l_ts)``.

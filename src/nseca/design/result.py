@@ -21,6 +21,7 @@ File layout (SI units; written atomically with tomli_w, read with tomllib)::
     r_squared = 0.9999
     stroke = 0.0487                  # *  [m]
     peak_force = 66.0                # *  [N]
+    force_scale = 1.0                #    S: the mechanism fits S·F_PE (absent: 1)
     covers_range = true
     active_constraints = ["k_max"]
     seed = 0
@@ -47,7 +48,8 @@ Plausibility (checked on load, the error naming the file and the TOML key):
 - ``design.rmse``, ``max_error`` in [0, 1e9] N or inf (range not covered), ``peak_force``
   in [0, 1e9] N (a mechanism within the plausible k, a, b, c peaks below 2.5e8 N),
   ``stroke`` in [0, 2] m (below 1.0 m for such a mechanism), ``r_squared`` ≤ 1 or nan,
-  ``seed`` an integer ≥ 0, ``range`` a :class:`FitRange`, ``[design.bounds]`` a
+  ``seed`` an integer ≥ 0, ``force_scale`` in (0, 1000] (absent: 1, the muscle at full
+  scale), ``range`` a :class:`FitRange`, ``[design.bounds]`` a
   :class:`DesignBounds` (each with its own ranges).
 """
 
@@ -67,7 +69,7 @@ from nseca import __version__
 from nseca.design.bounds import LENGTH_RANGE, SPRING_RATE_RANGE, DesignBounds
 from nseca.design.metrics import FitMetrics
 from nseca.design.ranges import FitRange
-from nseca.design.target import TARGETS
+from nseca.design.target import TARGETS, check_force_scale
 from nseca.errors import FileFormatError, NsecaError, ParameterError
 from nseca.io.atomic import atomic_write
 from nseca.mechanism import TriangularSpringMechanism
@@ -93,12 +95,17 @@ _REQUIRED = {"format": str, "muscle": str, "method": str, "target": str, "range"
              "rmse": float, "max_error": float, "stroke": float, "peak_force": float}
 _OPTIONAL = {"range_source": str, "r_squared": float, "covers_range": bool,
              "active_constraints": list, "seed": int, "notes": list, "nseca_version": str,
-             "bounds": dict}
+             "bounds": dict, "force_scale": float}
 
 
 @dataclass(frozen=True)
 class DesignResult:
-    """A designed mechanism and how well it matches the muscle (forces N, lengths m)."""
+    """A designed mechanism and how well it matches the muscle (forces N, lengths m).
+
+    ``force_scale`` S: the mechanism matches S times the muscle's passive curve, and every
+    later stage renders the muscle S times as strong (:mod:`nseca.design.scale`); the
+    forces (rmse, max_error, peak_force) are those of the scaled curve.
+    """
 
     mechanism: TriangularSpringMechanism
     muscle: str
@@ -115,14 +122,17 @@ class DesignResult:
     bounds: DesignBounds | None = None
     seed: int | None = None
     notes: tuple[str, ...] = field(default_factory=tuple)
+    force_scale: float = 1.0
 
     @classmethod
     def from_fit(cls, mechanism: TriangularSpringMechanism, metrics: FitMetrics, *,
                  muscle: str, method: str, target: str, fit_range: FitRange,
                  active_constraints: tuple[str, ...] = (), bounds: DesignBounds | None = None,
-                 seed: int | None = None, notes: tuple[str, ...] = ()) -> DesignResult:
-        return cls(mechanism=mechanism, muscle=muscle, method=method, target=target,
-                   fit_range=fit_range, rmse=metrics.rmse, max_error=metrics.max_error,
+                 seed: int | None = None, notes: tuple[str, ...] = (),
+                 force_scale: float = 1.0) -> DesignResult:
+        return cls(force_scale=float(force_scale), mechanism=mechanism, muscle=muscle,
+                   method=method, target=target, fit_range=fit_range, rmse=metrics.rmse,
+                   max_error=metrics.max_error,
                    r_squared=metrics.r_squared, stroke=metrics.stroke,
                    peak_force=metrics.peak_force, covers_range=metrics.covers_range,
                    active_constraints=tuple(active_constraints), bounds=bounds, seed=seed,
@@ -145,7 +155,8 @@ class DesignResult:
         return self.mechanism.c
 
     def to_dict(self) -> dict:
-        d = {"muscle": self.muscle, "method": self.method, "target": self.target}
+        d = {"muscle": self.muscle, "method": self.method, "target": self.target,
+             "force_scale": self.force_scale}
         d.update(self.mechanism.to_dict())
         d.update({
             "rmse": self.rmse, "max_error": self.max_error, "r_squared": self.r_squared,
@@ -160,7 +171,8 @@ class DesignResult:
 
     def to_toml_dict(self) -> dict:
         design = {"format": FORMAT, "muscle": self.muscle, "method": self.method,
-                  "target": self.target, "range": list(self.fit_range.as_tuple()),
+                  "target": self.target, "force_scale": float(self.force_scale),
+                  "range": list(self.fit_range.as_tuple()),
                   "range_source": self.fit_range.source, "rmse": float(self.rmse),
                   "max_error": float(self.max_error), "r_squared": float(self.r_squared),
                   "stroke": float(self.stroke), "peak_force": float(self.peak_force),
@@ -289,6 +301,12 @@ def load_design(path: str | os.PathLike[str]) -> DesignResult:
                                        if allow_inf else "")
             raise FileFormatError(path, f"design.{key}", f"{value!r} is not allowed: must be "
                                                          f"{allowed}")
+    scale = d.get("force_scale", 1.0)
+    try:
+        check_force_scale(scale, "design.force_scale")
+    except ParameterError as exc:
+        raise FileFormatError(path, "design.force_scale",
+                              f"{scale!r} is not allowed: must be {exc.allowed}") from None
     r2 = d.get("r_squared", math.nan)
     if not (math.isnan(r2) or r2 <= 1.0):
         raise FileFormatError(path, "design.r_squared",
@@ -335,4 +353,5 @@ def load_design(path: str | os.PathLike[str]) -> DesignResult:
                         peak_force=d["peak_force"],
                         covers_range=d.get("covers_range", bool(np.isfinite(d["rmse"]))),
                         active_constraints=tuple(d.get("active_constraints", ())),
-                        bounds=bounds, seed=d.get("seed"), notes=tuple(d.get("notes", ())))
+                        bounds=bounds, seed=d.get("seed"), notes=tuple(d.get("notes", ())),
+                        force_scale=float(scale))

@@ -35,6 +35,20 @@ from nseca.muscle import actuator_map as amap
 #: The targets a design can fit.
 TARGETS: tuple[str, ...] = ("fiber", "musculotendon")
 
+#: Allowed force scales S of a design: (0, 1000] (the virtual muscle's own range).
+FORCE_SCALE_MAX = 1e3
+
+
+def check_force_scale(value: object, field: str = "force_scale") -> float:
+    """``value`` as a float if it is a finite number in (0, :data:`FORCE_SCALE_MAX`], else
+    ParameterError naming ``field``."""
+    ok = (isinstance(value, (int, float, np.floating)) and not isinstance(value, bool)
+          and math.isfinite(value) and 0.0 < value <= FORCE_SCALE_MAX)
+    if not ok:
+        raise ParameterError(field, value, f"a number in (0, {FORCE_SCALE_MAX:g}] (the muscle's "
+                                           "force scale S: the design fits S·F_PE)")
+    return float(value)
+
 
 def validate_target(target: str) -> str:
     """Return ``target`` if it is one of :data:`TARGETS`, else raise ParameterError."""
@@ -53,8 +67,10 @@ def rest_length(muscle: Muscle, target: str = "fiber") -> float:
                  + p.tendon_slack_length)
 
 
-def passive_force(muscle: Muscle, extension: ArrayLike, target: str = "fiber") -> np.ndarray:
-    """Passive force [N] of ``muscle`` at actuator extension(s) ``extension`` [m], ≥ 0.
+def passive_force(muscle: Muscle, extension: ArrayLike, target: str = "fiber",
+                  force_scale: float = 1.0) -> np.ndarray:
+    """Passive force [N] of ``muscle`` at actuator extension(s) ``extension`` [m], ≥ 0,
+    times ``force_scale`` S (a force-scaled design fits S·F_PE: :mod:`nseca.design.scale`).
 
     Fiber: ``F0·f_PE(l_m(Δl)/l_opt)·cos φ`` (Thelen's passive curve, the corrected Eq. 8,
     along the tendon at the actuator map; ``F0·f_PE((l_opt + Δl)/l_opt)`` without pennation).
@@ -62,7 +78,11 @@ def passive_force(muscle: Muscle, extension: ArrayLike, target: str = "fiber") -
     equilibrium at ``l_opt·cos φ0 + l_ts + Δl``. Vectorized over ``extension``.
     """
     validate_target(target)
-    dl = np.asarray(extension, dtype=float)
+    check_force_scale(force_scale)
+    return force_scale * _passive_force(muscle, np.asarray(extension, dtype=float), target)
+
+
+def _passive_force(muscle: Muscle, dl: np.ndarray, target: str) -> np.ndarray:
     p = muscle.params
     if target == "fiber":
         l_opt = float(p.optimal_fiber_length)

@@ -65,6 +65,8 @@ class Context:
     profile: Path | None = None
     seed: int = 0
     shared: dict[str, Any] = field(default_factory=dict)
+    #: the design's force scale S, or "auto" (:func:`nseca.design.scale.auto_force_scale`)
+    force_scale: float | str = 1.0
 
 
 @dataclass(frozen=True)

@@ -153,14 +153,15 @@ def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, work
 
 
 def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | None,
-                 seed: int):
+                 seed: int, force_scale: float | str = 1.0):
     """Everything a reproduction needs, checked before the first stage.
 
     The seed; the model file and the muscle in it (or the built-in library); the hardware
     profile file; for a muscle of a model nseca does not ship, the ``opensim`` package
     (the muscle's motion and its activation come from OpenSim: the fit range's sweep and
     Static Optimization). Raises the error of the first problem found; its field is the
-    argument's name (``muscle``, ``seed``, ``osim``, ``profile``). Returns the muscle,
+    argument's name (``muscle``, ``seed``, ``osim``, ``profile``, ``force_scale``: a
+    number in (0, 1000] or "auto"). Returns the muscle,
     which the stages then use (the model file is read, and its notes shown, once).
     """
     from nseca.muscle import find_muscle
@@ -168,6 +169,10 @@ def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | 
 
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
         raise ParameterError("seed", seed, f"an integer in [0, {SEED_MAX}]")
+    if force_scale != "auto":
+        from nseca.design.target import check_force_scale
+
+        check_force_scale(force_scale)
     m = find_muscle(muscle, osim)
     if profile is not None:
         from nseca.hardware import HardwareProfile
@@ -195,6 +200,7 @@ def reproduce(
     on_stage: Callable[[StageResult], None] | None = None,
     workers: int = 2,
     force: bool = False,
+    force_scale: float | str = 1.0,
 ) -> ReproduceResult:
     """Run every stage and write the report to ``out`` (replaced whole at the end).
 
@@ -207,32 +213,38 @@ def reproduce(
 
     The built-in stages run in ``workers`` processes (1 or 2: the machine nseca targets
     has two cores); custom ``stages`` always run in this process, in order.
+
+    ``force_scale``: the design's force scale S (the mechanism matches S·F_PE and every
+    experiment emulates the muscle S times as strong), or ``"auto"``: the largest S the
+    hardware matches to 3 % (:func:`nseca.design.scale.auto_force_scale`).
     """
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 2:
         raise ParameterError("workers", workers, "1 or 2")
-    resolved = check_inputs(muscle=muscle, osim=osim, profile=profile, seed=seed)
+    resolved = check_inputs(muscle=muscle, osim=osim, profile=profile, seed=seed,
+                            force_scale=force_scale)
     out = check_output(out, flag="out", kind="dir", force=force)
     with output_lock(out, flag="--out"):
         return _reproduce(out, muscle=muscle, osim=osim, profile=profile, seed=seed,
                           stages=stages, on_stage=on_stage, workers=workers,
-                          resolved=resolved)
+                          resolved=resolved, force_scale=force_scale)
 
 
 def _reproduce(out: Path, *, muscle: str, osim: str | Path | None,
                profile: str | Path | None, seed: int, stages: Sequence[Stage] | None,
                on_stage: Callable[[StageResult], None] | None,
-               workers: int, resolved: Any) -> ReproduceResult:
+               workers: int, resolved: Any, force_scale: float | str = 1.0
+               ) -> ReproduceResult:
     from nseca.report.stages import STAGES, paper_table
 
     builtin = stages is None
     stages = list(STAGES if stages is None else stages)
     ctx_args = {"muscle": muscle, "osim": Path(osim) if osim else None,
                 "profile": Path(profile) if profile else None, "seed": seed,
-                "shared": {"muscle": resolved}}
+                "shared": {"muscle": resolved}, "force_scale": force_scale}
     ctx = Context(**ctx_args)
     settings = {"muscle": muscle, "osim": str(osim) if osim else None,
                 "profile": str(profile) if profile else None, "seed": seed,
-                "workers": workers if builtin else 1}
+                "workers": workers if builtin else 1, "force_scale": force_scale}
     t0 = time.perf_counter()
     staged = StagedDirectory(out)
     tmp = staged.path

@@ -110,14 +110,21 @@ def _hardware(ctx: Context) -> Any:
 
 
 def _design(ctx: Context) -> Any:
-    """The muscle's optimized design on the run's hardware (computed once per worker; the
-    optimizer is deterministic per seed, so both workers get the same design)."""
+    """The muscle's optimized design on the run's hardware at the run's force scale
+    (computed once per worker; the optimizer is deterministic per seed, so both workers get
+    the same design)."""
     if "design_optimized" not in ctx.shared:
         from nseca.design import DesignBounds, optimize_design
+        from nseca.design.scale import auto_force_scale
 
         bounds = DesignBounds.realistic().for_hardware(_hardware(ctx))
-        ctx.shared["design_optimized"] = optimize_design(
-            _muscle(ctx), _fit_range(ctx), bounds=bounds, seed=ctx.seed)
+        if ctx.force_scale == "auto":
+            design = auto_force_scale(_muscle(ctx), _fit_range(ctx), bounds=bounds,
+                                      seed=ctx.seed)
+        else:
+            design = optimize_design(_muscle(ctx), _fit_range(ctx), bounds=bounds,
+                                     seed=ctx.seed, force_scale=float(ctx.force_scale))
+        ctx.shared["design_optimized"] = design
     return ctx.shared["design_optimized"]
 
 
@@ -157,6 +164,7 @@ def stage_design(ctx: Context, out: Path) -> StageOutput:
     stated = l9.paper_stated
     metrics = {
         "muscle": m.name,
+        "force_scale": best.force_scale,
         "fit_range_m": list(l9.fit_range.as_tuple()),
         "fit_range_source": fr.source,
         "l9_rmse_n": [g.metrics.rmse for g in l9.groups],
@@ -171,7 +179,9 @@ def stage_design(ctx: Context, out: Path) -> StageOutput:
         "tradeoff": trade.to_dict(),
     }
     notes = [
-        f"{m.name}'s fit range 0–{fr.hi * 1e3:.1f} mm ({fr.source}). Optimized design, used "
+        f"{m.name}'s fit range 0–{fr.hi * 1e3:.1f} mm ({fr.source}). Optimized design at "
+        f"force scale S = {best.force_scale:.4g} (the mechanism matches S·F_PE; every later "
+        f"stage emulates the muscle S times as strong), used "
         f"by every later stage: {_kab(best.mechanism)}, c = {best.mechanism.c:g} m, RMSE "
         f"{best.rmse:.3g} N, within the hardware (b ≤ the spring sensor's travel, peak tension "
         "≥ 180 N to render the rated 50 N within the safety limit).",
@@ -193,7 +203,8 @@ def _setup(ctx: Context):
 
         ctx.shared["setup"] = ExperimentSetup(
             profile=_hardware(ctx), mechanism=_design(ctx).mechanism, seed=ctx.seed,
-            muscle=_muscle(ctx), osim=None if ctx.osim is None else str(ctx.osim)).check()
+            muscle=_muscle(ctx), osim=None if ctx.osim is None else str(ctx.osim),
+            force_scale=_design(ctx).force_scale).check()
     return ctx.shared["setup"]
 
 
@@ -232,10 +243,11 @@ def _experiment(entry: Experiment) -> Callable[[Context, Path], StageOutput]:
 
 def _subject(ctx: Context) -> str:
     """What the run emulates on what: the muscle (and its model) and the design."""
-    m = _design(ctx).mechanism
+    d = _design(ctx)
+    m = d.mechanism
     where = f" of {Path(str(ctx.osim)).name}" if ctx.osim is not None else ""
-    return (f"{_muscle(ctx).name}{where} · mechanism k = {m.k:.6g} N/m, a = {m.a:.6g} m, "
-            f"b = {m.b:.6g} m, c = {m.c:.6g} m")
+    return (f"{_muscle(ctx).name}{where} at force scale {d.force_scale:.4g} · mechanism "
+            f"k = {m.k:.6g} N/m, a = {m.a:.6g} m, b = {m.b:.6g} m, c = {m.c:.6g} m")
 
 
 def _run_experiment(entry: Experiment, ctx: Context, setup: Any, out: Path) -> StageOutput:

@@ -12,14 +12,19 @@ x(t) the fiber length projected on a rigid tendon (l_fiber(t) − l_opt without 
 
 Choices, each reported in the JSON:
 
-* ``force_scale`` (default: 50 N / the profile's peak Hill force, up or down): the
+* ``force_scale`` (default: the design's S, :attr:`ExperimentSetup.force_scale`, lowered to
+  50 N / the profile's peak Hill force when that is less —
+  :meth:`ExperimentSetup.render_scale`; a muscle stronger than the rated force is rendered
+  weaker than its passive mechanism, and the JSON's ``scale_agrees_with_mechanism`` says
+  so; a force-scaled design, ``nseca design --force-scale``, raises S): the
   actuator was designed for a 50 N maximum output (paper §3.3, :data:`RATED_FORCE`), and
   every design nseca makes can render it within its safety limit
   (:meth:`nseca.design.DesignBounds.for_hardware`). BIClong's total fiber force along the
   default contraction is 82–144 N, which would put the spring 1 mm from its stop, beyond
-  the safety limit, where the pulley friction band is ± 22 % (paper fit extrapolated); a
-  muscle barely active in the motion (a triceps head while the elbow flexes: a few N) is
-  scaled up to the same 50 N, so every muscle's render uses the actuator's range alike.
+  the safety limit, where the pulley friction band is ± 22 % (paper fit extrapolated). A
+  muscle is never rendered stronger than its design's S (it was, up to 50 N, before issue
+  17): BICshort at S = 1 peaks at 19.6 N; to use more of the actuator's range, design it
+  at a larger S (``nseca design BICshort --force-scale auto``).
 * ``time_scale`` σ (default: the smallest that the motor can follow,
   :func:`nseca.emulation.feasibility.required_time_scale`, and at which the rendered force
   changes at most at :data:`~nseca.emulation.feasibility.TRACKING_FORCE_RATE` = 25 N/s):
@@ -84,6 +89,7 @@ from nseca.sim.experiments.setup import (
     PAPER_GAINS,
     ExperimentSetup,
     check_controller,
+    scale_report,
 )
 from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row, Variant
 from nseca.sim.runlog import RunLog
@@ -158,10 +164,11 @@ _PROFILES: dict[tuple, ActivationProfile] = {}
 
 def default_force_scale(muscle: VirtualMuscle, x: np.ndarray, v: np.ndarray,
                         a: np.ndarray) -> float:
-    """RATED_FORCE / the peak rendered force at scale 1, up or down (module docstring),
-    within the virtual muscle's (0, 1000]."""
+    """The protocol's scale: RATED_FORCE / the peak rendered force at scale 1, within the
+    virtual muscle's (0, 1000] (1000 when the profile renders no force); the run renders
+    the muscle at ``min(S, this)`` (:meth:`ExperimentSetup.render_scale`)."""
     peak = float(np.max(muscle.forces(x, v, a).total))
-    return min(1e3, RATED_FORCE / peak) if peak > 0 else 1.0
+    return min(1e3, RATED_FORCE / peak) if peak > 0 else 1e3
 
 
 @dataclass(frozen=True)
@@ -255,7 +262,8 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
     vp = (np.gradient(xp, tp) if prof.fiber_velocity is None else prof.fiber_velocity
           / cos_pennation(muscle.params, prof.fiber_length))
     ap = prof.activation
-    s_f = default_force_scale(base, xp, vp, ap) if force_scale is None else force_scale
+    s_f = (setup.render_scale(default_force_scale(base, xp, vp, ap)) if force_scale is None
+           else force_scale)
     safety = setup.safety()
     f_lim = safety.max_tension
     f_prof = np.asarray(VirtualMuscle(muscle, force_scale=s_f).forces(xp, vp, ap).total)
@@ -309,7 +317,8 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
                "force_scale": float(s_f), "time_scale": float(sigma)}
     summary = prof.summary()
     return ContractionResult(
-        controller=controller, metrics=metrics, muscle=vm.to_dict(),
+        controller=controller, metrics=metrics,
+        muscle={**vm.to_dict(), **scale_report(setup, s_f)},
         length_source=length_source, feasibility=feas.to_dict(),
         end_observer=None if observer is None else observer.to_dict(),
         profile={k: summary[k] for k in ("muscle", "coordinate_name", "source", "n_samples",

@@ -48,6 +48,25 @@ PRELOAD = 0.6
 T_START = 0.5
 RAMP_RATE = 20.0  # N/s: near the operating sliding speeds (the pulley damping adds a
 #: speed-dependent part that a slow ramp would miss)
+#: Fraction of the motor's cable speed the sliding ramp may ask for (:func:`sliding_rate`).
+RAMP_SPEED_USE = 0.6
+
+
+def sliding_rate(plant: Plant, model: ControllerModel, levels: tuple[float, ...] = LEVELS
+                 ) -> float:
+    """The sliding ramp's tension rate [N/s]: :data:`RAMP_RATE`, lowered where the spring
+    is so soft that the motor could not follow it. Ramping the tension at r N/s needs a
+    cable speed r/K(F) (K the mechanism's tangent stiffness, from the controller's model);
+    the rate keeps that within :data:`RAMP_SPEED_USE` of the motor's cable speed at every
+    level (group 7 needs 17 mm/s of 33 mm/s at 20 N/s; a soft force-scaled design, K
+    ≈ 0.4 N/mm at 2 N, would need 50 mm/s and never reach the top levels)."""
+    from nseca.hardware.limits import max_cable_speed
+
+    mech = model.mechanism
+    f = np.array([lv for lv in levels if lv < mech.peak_tension])
+    k = np.asarray(mech.tangent_stiffness(mech.xi_from_tension(f)), dtype=float)
+    v = np.array([max_cable_speed(plant.profile, float(x)) for x in f])
+    return float(min(RAMP_RATE, RAMP_SPEED_USE * float(np.min(v * k))))
 
 
 class PlantSetup(Protocol):
@@ -134,8 +153,10 @@ def run_sliding_ramp(setup: PlantSetup, model: ControllerModel, repeats: int = 3
                      rate: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Triangle of the spring-side tension (1 N → top → 1 N at ``rate`` N/s) with the
     uncompensated ``paper`` loop; per level of LEVELS, the trimmed mean (over repeats) of
-    the tension sensor while the pulley slides: (levels, loading T, unloading T) [N]."""
-    rate = RAMP_RATE if rate is None else rate
+    the tension sensor while the pulley slides: (levels, loading T, unloading T) [N].
+    ``rate`` defaults to :func:`sliding_rate` (20 N/s unless the spring is too soft)."""
+    plant = setup.plant()
+    rate = sliding_rate(plant, model) if rate is None else rate
     dt = setup.dt
     top = LEVELS[-1] + 1.0 + 0.2 * rate  # the loop lags the ramp by ≈ rate·0.1 s
     t_up = (top - 1.0) / rate
@@ -145,7 +166,6 @@ def run_sliding_ramp(setup: PlantSetup, model: ControllerModel, repeats: int = 3
     f = np.where(tau <= t_up, 1.0 + rate * tau, top - rate * (tau - t_up))
     f = np.clip(f, 1.0, top)
     table = build_table(model, f, isometric_length_reference(n), dt, feedforward=False)
-    plant = setup.plant()
     up, down = [], []
     for j in range(repeats):
         ctl = ForceController(model, table, PAPER_GAINS, dt=dt, observer=False,
@@ -159,7 +179,8 @@ def run_sliding_ramp(setup: PlantSetup, model: ControllerModel, repeats: int = 3
         u_j, d_j = [], []
         for level in LEVELS:
             near = np.abs(est - level) < 0.25
-            u_j.append(np.nanmean(ten[near & rising]))
+            sel = near & rising
+            u_j.append(np.nanmean(ten[sel]) if np.any(sel) else np.nan)
             sel = near & falling
             d_j.append(np.nanmean(ten[sel]) if np.any(sel) else np.nan)
         up.append(u_j)

@@ -11,9 +11,11 @@ staircase (each level reached by a ``ramp`` s cosine ramp and held ``hold`` s). 
 the tension sensor is averaged over the last ``window`` s of the hold and compared with
 the force–length curve along the tendon,
 s_F·F0·(a·f_l(l_j/l_opt) + f_PE(l_j/l_opt))·cos φ(l_j) (v = 0; cos φ = 1 without
-pennation). ``force_scale`` defaults to 50 N (the design maximum, paper §3.3) over the largest
-isometric force of the grid. The controller is told the end position (fixed, as in the
-paper's fixed-end tests); the length the Hill model sees is that position.
+pennation). ``force_scale`` defaults to the design's S (:attr:`ExperimentSetup.force_scale`),
+lowered to 50 N (the design maximum, paper §3.3) over the largest isometric force of the
+grid when that is less (:meth:`ExperimentSetup.render_scale`). The controller is told the
+end position (fixed, as in the paper's fixed-end tests); the length the Hill model sees is
+that position.
 JSON: ``rmse_n`` over all (length, activation) points, ``max_error_n``.
 """
 
@@ -33,7 +35,7 @@ from nseca.emulation.feasibility import check_trajectory
 from nseca.errors import ParameterError
 from nseca.sim.engine import simulate
 from nseca.sim.experiments.contraction import RATED_FORCE, emulation_controller
-from nseca.sim.experiments.setup import ExperimentSetup, check_controller
+from nseca.sim.experiments.setup import ExperimentSetup, check_controller, scale_report
 from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
 from nseca.sim.runlog import RunLog
 
@@ -138,7 +140,8 @@ def run_isometric(setup: ExperimentSetup | None = None, controller: str = "paper
                              f"{l_min / base.optimal_fiber_length:.4g}·l_opt")
     x = base.extension(ln * base.optimal_fiber_length)
     grid = np.asarray(base.isometric_force(x[:, None], av[None, :]))
-    s_f = min(1.0, RATED_FORCE / float(grid.max())) if force_scale is None else force_scale
+    s_f = (setup.render_scale(RATED_FORCE / float(grid.max())) if force_scale is None
+           else force_scale)
     vm = VirtualMuscle(setup.muscle, force_scale=s_f)
     ref = grid * s_f
     f_lim = setup.safety().max_tension
@@ -173,7 +176,8 @@ def run_isometric(setup: ExperimentSetup | None = None, controller: str = "paper
     e = meas - ref
     metrics = {"rmse_n": float(np.sqrt(np.mean(e**2))), "max_error_n": float(np.max(np.abs(e))),
                "force_scale": float(s_f), "peak_reference_n": float(ref.max())}
-    return IsometricResult(controller=controller, metrics=metrics, muscle=vm.to_dict(),
+    return IsometricResult(controller=controller, metrics=metrics,
+                           muscle={**vm.to_dict(), **scale_report(setup, s_f)},
                            lengths_norm=ln, activations=av, measured_n=meas, reference_n=ref,
                            logs=tuple(logs), faults=tuple(faults), wall_time_s=wall,
                            virtual_muscle=vm)

@@ -9,8 +9,10 @@ sensor. Compared with
 
 * the designed mechanism's frictionless curve F_c(Δl) (Eq. 9–14) → ``rmse_vs_mechanism_n``
   (the pulley friction and the sensor errors show here, as in the paper's Fig. 13), and
-* the muscle's passive curve F0·f_PE((l_opt + Δl)/l_opt) (Thelen; docs/conventions.md,
-  "Erratum: Eq. 8"; rest length l_opt as in the paper's Fig. 13) → ``rmse_vs_muscle_n``.
+* the muscle's passive curve S·F0·f_PE((l_opt + Δl)/l_opt) (Thelen; docs/conventions.md,
+  "Erratum: Eq. 8"; rest length l_opt as in the paper's Fig. 13; S the design's force scale,
+  :attr:`ExperimentSetup.force_scale`, 1 unless the design was force-scaled; along the
+  tendon for a pennated muscle) → ``rmse_vs_muscle_n``.
 """
 
 from __future__ import annotations
@@ -46,6 +48,8 @@ class PassiveResult:
     log: RunLog = field(repr=False)
     muscle: str = ""
     mechanism: dict[str, float] = field(default_factory=dict)
+    #: the design's force scale S of the muscle curve
+    force_scale: float = 1.0
 
     @property
     def logs(self) -> tuple[RunLog, ...]:
@@ -54,7 +58,7 @@ class PassiveResult:
     @property
     def metrics(self) -> dict[str, float]:
         return {"rmse_vs_mechanism_n": self.rmse_vs_mechanism_n,
-                "rmse_vs_muscle_n": self.rmse_vs_muscle_n}
+                "rmse_vs_muscle_n": self.rmse_vs_muscle_n, "force_scale": self.force_scale}
 
     def to_dict(self) -> dict[str, Any]:
         return {"experiment": "passive", **self.metrics, "muscle": self.muscle,
@@ -106,16 +110,17 @@ def run_passive(setup: ExperimentSetup | None = None, *, f_max: float = F_MAX,
     dl = np.clip(ext_a, 0.0, mech.stroke)
     f_mech = np.asarray(mech.tension_from_extension(dl), dtype=float)
     muscle = setup.muscle_model
-    f_mus = np.asarray(passive_force(muscle, dl, "fiber"), dtype=float)
+    s = setup.force_scale  # the design's S: the mechanism matches S·F_PE
+    f_mus = np.asarray(passive_force(muscle, dl, "fiber", s), dtype=float)
     grid = np.linspace(0.0, float(dl.max()), 200)
     design_rmse = float(np.sqrt(np.mean((np.asarray(mech.tension_from_extension(grid))
-                                         - passive_force(muscle, grid, "fiber")) ** 2)))
+                                         - passive_force(muscle, grid, "fiber", s)) ** 2)))
     return PassiveResult(
         applied_n=forces, extension_m=ext_a, measured_n=ten_a, mechanism_n=f_mech,
         muscle_n=f_mus,
         rmse_vs_mechanism_n=float(np.sqrt(np.mean((ten_a - f_mech) ** 2))),
         rmse_vs_muscle_n=float(np.sqrt(np.mean((ten_a - f_mus) ** 2))),
-        design_rmse_n=design_rmse, log=log, muscle=setup.muscle_name,
+        design_rmse_n=design_rmse, log=log, muscle=setup.muscle_name, force_scale=float(s),
         mechanism=mech.to_dict())
 
 
@@ -127,7 +132,8 @@ EXPERIMENT = Experiment(
         Metric("rmse_vs_mechanism_n", "N", "RMS of the tension sensor against the designed "
                "mechanism's frictionless curve at the measured displacement"),
         Metric("rmse_vs_muscle_n", "N", "RMS of the tension sensor against the muscle's "
-               "passive curve at the measured displacement"),
+               "passive curve (times the design's force scale S) at the measured displacement"),
+        Metric("force_scale", "", "the design's force scale S of the muscle's curve"),
     ),
     rows=(Row("rmse_vs_mechanism_n"), Row("rmse_vs_muscle_n")),
     notes=lambda runs: ["passive: motor held, controller-independent"])

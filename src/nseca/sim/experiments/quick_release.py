@@ -26,7 +26,9 @@ force, the isometric force before each release, and the ringing in the window
 steep rendered f_v the loop hunts around the plateau (≈ 15 Hz), so the plateau values are
 window means.
 
-Scales (reported): ``force_scale`` so the isometric force at l_opt is ``iso_force`` (20 N);
+Scales (reported): ``force_scale`` so the isometric force at l_opt is ``iso_force`` (20 N),
+or the design's S if that is less (:meth:`ExperimentSetup.render_scale`; the isometric
+force is then below 20 N);
 ``time_scale`` σ so the smallest fraction's Hill velocity (as a cable velocity, the fiber's
 over cos φ at rest) needs ≤ 80 % of the motor's no-load cable speed (BIClong's real
 v_max = 10·l_opt/s = 1.16 m/s is 35× what the motor reels; the emulated muscle is σ
@@ -50,7 +52,7 @@ from nseca.errors import DomainError, ParameterError
 from nseca.hardware.limits import max_cable_speed
 from nseca.sim.engine import simulate
 from nseca.sim.experiments.contraction import emulation_controller
-from nseca.sim.experiments.setup import ExperimentSetup, check_controller
+from nseca.sim.experiments.setup import ExperimentSetup, check_controller, scale_report
 from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
 from nseca.sim.runlog import RunLog
 
@@ -120,7 +122,7 @@ def run_quick_release(setup: ExperimentSetup | None = None, controller: str = "p
     if not (math.isfinite(iso_force) and 1.0 <= iso_force <= 0.9 * f_lim):
         raise ParameterError("iso_force", iso_force, f"in [1, {0.9 * f_lim:.4g}] N")
     base = VirtualMuscle(setup.muscle)
-    s_f = iso_force / float(base.isometric_force(0.0, 1.0))
+    s_f = setup.render_scale(iso_force / float(base.isometric_force(0.0, 1.0)))
     m = base.muscle
     v_n = float(np.max(np.abs(m.force_velocity_inverse(fr, 1.0))))
     # the cable velocity of that fiber velocity at rest (ẋ = v_m/cos φ; σ = 1)
@@ -203,7 +205,8 @@ def run_quick_release(setup: ExperimentSetup | None = None, controller: str = "p
                "isometric_force_n": f_iso, "force_scale": float(s_f),
                "time_scale": float(sigma)}
     return QuickReleaseResult(
-        controller=controller, metrics=metrics, muscle=vm.to_dict(), fractions=fr,
+        controller=controller, metrics=metrics,
+        muscle={**vm.to_dict(), **scale_report(setup, s_f)}, fractions=fr,
         isometric_n=np.array(iso_m), isometric_reference_n=np.array(iso_r), force_n=fm_a,
         velocity_m_s=np.array(vmeas), length_m=np.array(lm), reference_n=fref_a,
         hill_velocity_m_s=np.array(vh), logs=tuple(logs), faults=tuple(faults),

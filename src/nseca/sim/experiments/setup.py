@@ -81,6 +81,10 @@ class ExperimentSetup:
         the contraction's activation profile when none is passed to it (an
         :class:`~nseca.activation.ActivationProfile`; None: the muscle's own, from
         :func:`nseca.activation.profile_for` on ``osim``).
+    force_scale:
+        the design's force scale S (``design.force_scale``; 1: the muscle at full scale):
+        the mechanism matches S·F_PE and every experiment emulates the muscle S times as
+        strong (the passive reference S·F_PE; the virtual muscle at :meth:`render_scale`).
     """
 
     profile: HardwareProfile = field(default_factory=HardwareProfile.default)
@@ -92,6 +96,7 @@ class ExperimentSetup:
     muscle: str | Muscle = "BIClong"
     osim: str | None = None
     activation: Any = None
+    force_scale: float = 1.0
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
@@ -100,6 +105,17 @@ class ExperimentSetup:
         if not (math.isfinite(self.spring_rate_error) and -0.5 < self.spring_rate_error < 0.5):
             raise ParameterError("spring_rate_error", self.spring_rate_error, "in (−0.5, 0.5)",
                                  owner="ExperimentSetup")
+        from nseca.design.target import check_force_scale
+
+        check_force_scale(self.force_scale)
+
+    def render_scale(self, protocol_scale: float) -> float:
+        """The force scale an experiment renders the muscle at: the design's S, lowered
+        (never raised) to ``protocol_scale`` when the experiment's force level needs less
+        (the rated 50 N of the contraction and the isometric test, the quick release's
+        20 N): ``min(S, protocol_scale)``. Below S the virtual muscle is weaker than its
+        passive mechanism, and the experiment's JSON says so (:func:`scale_report`)."""
+        return float(min(self.force_scale, protocol_scale))
 
     @property
     def muscle_model(self) -> Muscle:
@@ -181,7 +197,8 @@ class ExperimentSetup:
                                   else self.true_friction.to_dict()),
                 "guide_rod_coulomb_n": self.profile.pulley.coulomb_friction,
                 "spring_rate_error": self.spring_rate_error, "seed": int(self.seed),
-                "muscle": self.muscle_name, "osim": self.osim}
+                "muscle": self.muscle_name, "osim": self.osim,
+                "force_scale": self.force_scale}
 
 
 def load_setup(profile: str | None = None, design: str | None = None, seed: int = 0,
@@ -192,14 +209,14 @@ def load_setup(profile: str | None = None, design: str | None = None, seed: int 
     field to change. The emulated muscle is the design's (``design.muscle``), read from the
     model ``osim`` when given (a user's ``.osim`` muscle), else from the built-in library."""
     prof = HardwareProfile.default() if profile is None else HardwareProfile.load(profile)
-    name = "BIClong"
+    name, scale = "BIClong", 1.0
     if design is None:
         mech = TriangularSpringMechanism.paper_group7()
     else:
         from nseca.design import load_design
 
         d = load_design(design)
-        mech, name = d.mechanism, d.muscle
+        mech, name, scale = d.mechanism, d.muscle, d.force_scale
     muscle: str | Muscle = name
     if osim is not None:
         from nseca.muscle import find_muscle
@@ -207,7 +224,7 @@ def load_setup(profile: str | None = None, design: str | None = None, seed: int 
         muscle = find_muscle(name, osim)
     setup = ExperimentSetup(profile=prof, mechanism=mech, seed=seed,
                             spring_rate_error=spring_rate_error, muscle=muscle,
-                            osim=None if osim is None else str(osim))
+                            osim=None if osim is None else str(osim), force_scale=scale)
     try:
         return setup.check()
     except ParameterError as exc:
@@ -223,6 +240,14 @@ def load_setup(profile: str | None = None, design: str | None = None, seed: int 
                 "with a smaller b, or a profile sized for the design: nseca design ... "
                 "--profile-out FILE)") from None
         raise
+
+
+def scale_report(setup: ExperimentSetup, rendered: float) -> dict[str, Any]:
+    """What an experiment's JSON says about its scale: the design's S, the scale rendered,
+    and whether the virtual muscle and the passive mechanism agree (rendered = S)."""
+    return {"design_force_scale": float(setup.force_scale),
+            "scale_agrees_with_mechanism": bool(math.isclose(rendered, setup.force_scale,
+                                                             rel_tol=1e-12))}
 
 
 def command_series(duration: float, dt: float, t_step: float, f0: float, f1: float
