@@ -117,7 +117,7 @@ def test_a_new_pennated_muscle_of_a_user_model_is_read_as_written(tmp_path):
 @pytest.mark.timeout(900)
 def test_reproduce_a_new_pennated_muscle_of_a_user_model(tmp_path):
     """Acceptance: every stage ok for a muscle nseca has never seen, and the report names
-    it and its design everywhere."""
+    it, its design and its force scale everywhere."""
     pytest.importorskip("opensim")
     from nseca.report.reproduce import reproduce
 
@@ -132,8 +132,13 @@ def test_reproduce_a_new_pennated_muscle_of_a_user_model(tmp_path):
     for stage in ("passive", "contraction", "isometric", "quick-release"):
         notes = " ".join(summary["stages"][stage]["notes"])
         assert "FLEXOR_X" in notes and f"k = {k:.6g}" in notes, stage
+    assert summary["stages"]["design"]["metrics"]["force_scale"] == design["force_scale"] == 1
+    assert "force scale S = 1" in " ".join(summary["stages"]["design"]["notes"])
     contraction = summary["stages"]["contraction"]["metrics"]["improved"]
-    assert contraction["rmse_n"] <= 0.03 * contraction["peak_reference_n"]
+    # rendered at min(S = 1, 50 N / the profile's peak): 22 N at its own scale; the RMSE
+    # within the actuator's accuracy, 3 % of the rated 50 N (docs/conventions.md)
+    assert contraction["force_scale"] <= 1.0
+    assert contraction["rmse_n"] <= 0.03 * RATED_FORCE
     csv = next((res.out / "figures").glob("fig15_contraction*.csv"), None) or next(
         (res.out / "figures").glob("contraction_improved*.csv"))
     assert csv.read_text().splitlines()[0].startswith("# FLEXOR_X of user_arm.osim")

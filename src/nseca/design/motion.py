@@ -460,18 +460,6 @@ class _TableModel:
                 self._mt[c["name"]] = {m: np.asarray(v, dtype=float)
                                        for m, v in c["mt_length"].items()}
 
-    def _motion(self, coordinate: str, key: tuple, angles: np.ndarray) -> np.ndarray:
-        """Every muscle's path lengths at ``angles`` (another motion than a crossed
-        coordinate's full range, as ``--all`` with ``--from``/``--to`` asks for every
-        muscle; cached, at most :data:`_MAX_MOTIONS` motions)."""
-        k = (coordinate, key)
-        if k not in self._motions:
-            if len(self._motions) >= _MAX_MOTIONS:
-                self._motions.clear()
-            self._motions[k] = self._path_lengths(coordinate, angles,
-                                                  list(range(len(self._muscles))))
-        return self._motions[k]
-
     def lengths(self, coordinate: str, angles: np.ndarray,
                 muscle: str) -> tuple[np.ndarray, np.ndarray, str]:
         grid = self._grid[coordinate]

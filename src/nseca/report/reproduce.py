@@ -81,24 +81,30 @@ def _lanes(names: Sequence[str], workers: int) -> list[list[str]]:
     return [lane for lane in (first, second) if lane]
 
 
-def _run_lane(names: list[str], ctx_args: dict[str, Any], outdir: Path,
-              queue: Any) -> list[StageResult]:
+#: The worker's queue of finished stages (set by :func:`_init_worker`).
+_STAGE_QUEUE: Any = None
+
+
+def _run_lane(names: list[str], ctx_args: dict[str, Any], outdir: Path) -> list[StageResult]:
     """Worker: run the named built-in stages, reporting each as it finishes."""
     from nseca.report.stages import STAGES
 
     by_name = {s.name: s for s in STAGES}
     return run_stages([by_name[n] for n in names], Context(**ctx_args), outdir,
-                      on_done=queue.put)
+                      on_done=_STAGE_QUEUE.put)
 
 
-def _init_worker() -> None:
+def _init_worker(stage_queue: Any) -> None:
     """Workers leave Ctrl-C to the parent, which stops them (no traceback from a child),
-    and show a warning as a one-line note, as the command itself does."""
+    report finished stages on ``stage_queue``, and show a warning as a one-line note, as
+    the command itself does."""
     import signal
 
     from nseca.io.notes import show_warnings_as_notes
 
+    global _STAGE_QUEUE
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _STAGE_QUEUE = stage_queue
     show_warnings_as_notes("reproduce")
 
 
@@ -111,23 +117,23 @@ def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, work
     import multiprocessing as mp
     import queue as queue_mod
     import signal
-    from multiprocessing.managers import SyncManager
 
     lanes = _lanes(names, workers)
     ctx = mp.get_context("spawn")
+    q = ctx.Queue()
     # Children inherit an ignored SIGINT through fork and exec (and Python then installs
     # no KeyboardInterrupt handler), so a Ctrl-C while they boot cannot interrupt them
-    # mid-import; the parent's own handler is back as soon as they are started.
+    # mid-import. The parent ignores it only while it launches them: starting a spawn pool
+    # does not wait for the children to boot (the queue reaches them through the
+    # initializer: no manager process to wait for), so that window is milliseconds and a
+    # Ctrl-C during a slow start-up (a fresh clone compiling its bytecode) is not lost.
     old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        manager = SyncManager(ctx=ctx)
-        manager.start(_init_worker)
-        pool = ctx.Pool(len(lanes), initializer=_init_worker)
+        pool = ctx.Pool(len(lanes), initializer=_init_worker, initargs=(q,))
     finally:
         signal.signal(signal.SIGINT, old)
     try:
-        q = manager.Queue()
-        jobs = [pool.apply_async(_run_lane, (lane, ctx_args, outdir, q)) for lane in lanes]
+        jobs = [pool.apply_async(_run_lane, (lane, ctx_args, outdir)) for lane in lanes]
         pending = len(names)
         while pending and not all(j.ready() for j in jobs):
             try:
@@ -147,7 +153,7 @@ def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, work
     finally:
         pool.terminate()
         pool.join()
-        manager.shutdown()
+        q.close()
     order = {n: i for i, n in enumerate(names)}
     return sorted(results, key=lambda r: order[r.name])
 
