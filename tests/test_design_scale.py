@@ -156,3 +156,20 @@ def test_the_contraction_renders_the_design_scale(scaled_setup):
     assert mu["rendered_max_isometric_force_n"] == pytest.approx(
         0.25 * get_muscle("BIClong").params.max_isometric_force)
     assert r.metrics["peak_reference_n"] < 0.25 * 150.0
+
+
+def test_a_fit_that_cannot_compensate_is_reported_not_used():
+    """A very stiff, short spring (what ``auto`` gives a muscle with a 2.7 mm range at
+    S = 26: k = 20 kN/m, b = 13.8 mm): the staircase's loading fit has no monotonic
+    forward map, so Eq. 21 cannot invert it; the friction experiment reports why and the
+    paper controller runs without compensation (after = before), instead of raising."""
+    from nseca.mechanism import TriangularSpringMechanism
+    from nseca.sim.experiments import run_experiment
+
+    setup = ExperimentSetup(mechanism=TriangularSpringMechanism(20000.0, 0.05, 0.0138, 0.01))
+    d = run_experiment("friction", setup, "paper").to_dict()
+    assert "Eq. 21 cannot invert" in d["compensation_problem"]
+    assert setup.identified_model("paper").friction is None
+    assert d["max_error_after_n"] == pytest.approx(d["max_error_before_n"], rel=0.05)
+    assert run_experiment("friction", ExperimentSetup(), "paper").to_dict()[
+        "compensation_problem"] is None

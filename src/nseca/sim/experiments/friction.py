@@ -97,6 +97,9 @@ class FrictionResult:
         return {"experiment": "friction", "controller": self.controller, **self.metrics,
                 "identification": self.identification.to_dict(),
                 "fit_rmse_n": self.identification.loading.rmse_n,
+                # why the loading fit cannot compensate (None: it does); the controller
+                # then runs without it (Identification.model_friction)
+                "compensation_problem": self.identification.loading.compensation_problem(),
                 "levels_n": lv,
                 "before": self.identification.before.to_dict(),
                 "after": self.after.to_dict(), "paper": PAPER}

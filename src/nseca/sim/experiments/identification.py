@@ -214,9 +214,14 @@ class Identification:
     def model_friction(self, controller: str) -> tuple[PulleyFriction | None,
                                                        PulleyFriction | None]:
         """(loading, unloading) friction a controller uses: ``paper`` — the staircase
-        loading fit (Eq. 21 as in the paper); ``improved`` — both sliding branches."""
+        loading fit (Eq. 21 as in the paper); ``improved`` — both sliding branches. A fit
+        that cannot compensate (:meth:`FrictionFit.compensation_problem
+        <nseca.identify.friction.FrictionFit.compensation_problem>`: on a very stiff, short
+        spring the staircase gives a loading fit whose forward map is not monotonic) is
+        not used: that controller then runs without that branch's compensation, and the
+        ``friction`` experiment reports the fit and why (``compensation_problem``)."""
         if controller == "paper":
-            return self.loading.friction, None
+            return self._safe(self.loading), None
         return self._safe(self.sliding_loading), self._safe(self.sliding_unloading)
 
     def to_dict(self) -> dict[str, Any]:
