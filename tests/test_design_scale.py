@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -158,16 +159,20 @@ def test_the_contraction_renders_the_design_scale(scaled_setup):
     assert r.metrics["peak_reference_n"] < 0.25 * 150.0
 
 
-def test_a_fit_that_cannot_compensate_is_reported_not_used():
+def test_a_fit_that_cannot_compensate_is_reported_not_used(tmp_path):
     """A very stiff, short spring (what ``auto`` gives a muscle with a 2.7 mm range at
     S = 26: k = 20 kN/m, b = 13.8 mm): the staircase's loading fit has no monotonic
     forward map, so Eq. 21 cannot invert it; the friction experiment reports why and the
     paper controller runs without compensation (after = before), instead of raising."""
     from nseca.mechanism import TriangularSpringMechanism
+    from nseca.report import fig_control
     from nseca.sim.experiments import run_experiment
 
     setup = ExperimentSetup(mechanism=TriangularSpringMechanism(20000.0, 0.05, 0.0138, 0.01))
-    d = run_experiment("friction", setup, "paper").to_dict()
+    r = run_experiment("friction", setup, "paper")
+    d = r.to_dict()
+    fig = fig_control.plot_friction(r, tmp_path)  # the report's figure draws the raw fit
+    assert all(Path(f).is_file() for f in fig.files.values())
     assert "Eq. 21 cannot invert" in d["compensation_problem"]
     assert setup.identified_model("paper").friction is None
     assert d["max_error_after_n"] == pytest.approx(d["max_error_before_n"], rel=0.05)

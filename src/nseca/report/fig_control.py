@@ -39,11 +39,14 @@ def plot_friction(result: Any, directory: str | Path, stem: str = "fig9_friction
     ax.legend(fontsize=8)
     ax.set_title("Fig. 9: friction compensation")
     fgrid = np.linspace(1.0, lv.max() * 1.05, 200)
-    fit = ident.loading.friction
-    bx.plot(ident.before.loading, ident.loading.k1_data(), "rs", label="measured k1 (Eq. 19)")
-    bx.plot(fgrid, fit.k1(fgrid), "r-",
-            label=f"fit u={ident.loading.u:.4g}, v={ident.loading.v:.4g}, "
-                  f"w={ident.loading.w:.4g}")
+    lf = ident.loading
+    if lf.compensation_problem() is None:
+        k1_fit, unused = np.asarray(lf.friction.k1(fgrid)), ""
+    else:  # Eq. 20 as fitted: Eq. 21 cannot invert it, the controller does not use it
+        k1_fit, unused = lf.u * fgrid**lf.v + lf.w, " (cannot compensate: not used)"
+    bx.plot(ident.before.loading, lf.k1_data(), "rs", label="measured k1 (Eq. 19)")
+    bx.plot(fgrid, k1_fit, "r-",
+            label=f"fit u={lf.u:.4g}, v={lf.v:.4g}, w={lf.w:.4g}{unused}")
     bx.plot(fgrid, PAPER["u"] * fgrid**PAPER["v"] + PAPER["w"], "k:", label="paper's fit")
     bx.set_xlabel("end tension F_c1 [N]")
     bx.set_ylabel("k1")
@@ -53,7 +56,7 @@ def plot_friction(result: Any, directory: str | Path, stem: str = "fig9_friction
             "after_loading_n": result.after.loading,
             "before_unloading_n": ident.before.unloading,
             "after_unloading_n": result.after.unloading, "k1_measured": ident.loading.k1_data(),
-            "fit_f_n": fgrid, "fit_k1": np.asarray(fit.k1(fgrid))}
+            "fit_f_n": fgrid, "fit_k1": k1_fit}
     return save_figure(fig, directory, stem, data=data,
                        caption="Tension command vs tension sensor before and after the "
                                "Eq. 21 compensation; fitted friction coefficient.")
