@@ -28,7 +28,7 @@ from nseca.errors import ParameterError
 from nseca.muscle import Muscle, get_muscle, load_osim
 from nseca.muscle import actuator_map as amap
 from nseca.muscle import kernels as mk
-from test_muscle_opensim import _slider_model
+from test_muscle_opensim import _slider_model, copy_curve_properties
 
 H = HILL_CONSTANTS.index
 PENNATED = ("TRIlong", "TRIlat", "TRImed")
@@ -222,12 +222,7 @@ def strong_slider(opensim_arm, tmp_path_factory):
     model, _ = opensim_arm
     tri = osim.Thelen2003Muscle.safeDownCast(model.getMuscles().get("TRIlong"))
     src = osim.Thelen2003Muscle("PENN05", *STRONG)
-    for prop in ("max_contraction_velocity", "activation_time_constant",
-                 "deactivation_time_constant", "FmaxTendonStrain", "FmaxMuscleStrain",
-                 "KshapeActive", "KshapePassive", "Af", "Flen", "fv_linear_extrap_threshold",
-                 "maximum_pennation_angle", "minimum_activation"):
-        src.updPropertyByName(prop).assign(tri.getPropertyByName(prop))
-    src.setMinControl(tri.getMinControl())
+    copy_curve_properties(src, tri)
     slider = _slider_model(src)
     path = tmp_path_factory.mktemp("penn05") / "penn05.osim"
     slider[0].printToXML(str(path))
@@ -249,6 +244,15 @@ def _along_tendon(mus, state):
             "fv": mus.getForceVelocityMultiplier(state),
             "p": mus.getFiberLengthAlongTendon(state),
             "v_m": mus.getFiberVelocity(state), "xdot": mus.getFiberVelocityAlongTendon(state)}
+
+
+def _equilibrated(model, state, mus, activation):
+    """:func:`_along_tendon` after OpenSim equilibrates the posed ``state`` at
+    ``activation``."""
+    mus.setActivation(state, activation)
+    model.equilibrateMuscles(state)
+    model.realizeDynamics(state)
+    return _along_tendon(mus, state)
 
 
 def _compare_equilibria(m, rows, activations):
@@ -302,10 +306,7 @@ def test_arm26_pennated_muscles_match_opensim(opensim_arm, ours, name):
                 elbow.setValue(state, math.radians(deg))
                 shoulder.setSpeedValue(state, 0.0)
                 elbow.setSpeedValue(state, 0.0)
-                mus.setActivation(state, a)
-                model.equilibrateMuscles(state)
-                model.realizeDynamics(state)
-                rows.append(_along_tendon(mus, state))
+                rows.append(_equilibrated(model, state, mus, a))
                 acts.append(a)
     err = _compare_equilibria(ours[name], rows, acts)
     assert err["phi"][0] > 0.12, err  # pennated throughout
@@ -330,10 +331,7 @@ def test_strongly_pennated_muscle_matches_opensim(strong_slider):
             f = (a * m.active_force_length(ln) + m.passive_force_length(ln)) * cos
             coord.setValue(state, lm * cos + lts * (1.0 + m.tendon_strain_from_force(f)))
             coord.setSpeedValue(state, 0.0)
-            mus.setActivation(state, a)
-            model.equilibrateMuscles(state)
-            model.realizeDynamics(state)
-            rows.append(_along_tendon(mus, state))
+            rows.append(_equilibrated(model, state, mus, a))
             acts.append(a)
     err = _compare_equilibria(m, rows, acts)
     assert err["lm_norm"][0] < 0.6 and err["lm_norm"][1] > 1.4, err

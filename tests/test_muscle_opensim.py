@@ -53,6 +53,21 @@ def _fixed_copy(tmp: Path) -> Path:
 # tests/test_emulation_pennation.py)
 
 
+#: A Thelen2003Muscle's properties beyond F0, l_opt, l_ts and φ0 (its curves, dynamics
+#: and limits).
+CURVE_PROPERTIES = ("max_contraction_velocity", "activation_time_constant",
+                    "deactivation_time_constant", "FmaxTendonStrain", "FmaxMuscleStrain",
+                    "KshapeActive", "KshapePassive", "Af", "Flen", "fv_linear_extrap_threshold",
+                    "maximum_pennation_angle", "minimum_activation")
+
+
+def copy_curve_properties(dst, src) -> None:
+    """Give OpenSim muscle ``dst`` the :data:`CURVE_PROPERTIES` and min_control of ``src``."""
+    for prop in CURVE_PROPERTIES:
+        dst.updPropertyByName(prop).assign(src.getPropertyByName(prop))
+    dst.setMinControl(src.getMinControl())
+
+
 def _slider_model(src):
     """A model whose only muscle copies ``src`` (an OpenSim Thelen2003Muscle), path length = q."""
     model = osim.Model()
@@ -65,12 +80,7 @@ def _slider_model(src):
     mus = osim.Thelen2003Muscle("m", src.getMaxIsometricForce(), src.getOptimalFiberLength(),
                                 src.getTendonSlackLength(),
                                 src.getPennationAngleAtOptimalFiberLength())
-    for prop in ("max_contraction_velocity", "activation_time_constant",
-                 "deactivation_time_constant", "FmaxTendonStrain", "FmaxMuscleStrain",
-                 "KshapeActive", "KshapePassive", "Af", "Flen", "fv_linear_extrap_threshold",
-                 "maximum_pennation_angle", "minimum_activation"):
-        mus.updPropertyByName(prop).assign(src.getPropertyByName(prop))
-    mus.setMinControl(src.getMinControl())
+    copy_curve_properties(mus, src)
     mus.addNewPathPoint("origin", model.getGround(), osim.Vec3(0))
     mus.addNewPathPoint("insertion", body, osim.Vec3(0))
     model.addForce(mus)

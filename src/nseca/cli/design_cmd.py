@@ -12,6 +12,7 @@ import argparse
 import contextlib
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -213,11 +214,13 @@ def _check_motion_flags(ns: argparse.Namespace) -> None:
 
 @dataclass(frozen=True)
 class DesignInputs:
-    """What the designs are computed from, every part checked: the muscles by name, each
-    one's fit range (with ``--all``: computed per muscle by :func:`_model_rows`), the
-    design bounds, and the muscles of other types the model has."""
+    """What the designs are computed from, every part checked: the muscles by name, the
+    rule giving a muscle its fit range and (one muscle) that range (with ``--all`` the rule
+    runs per muscle in :func:`_model_rows`), the design bounds, and the muscles of other
+    types the model has."""
 
     muscles: dict[str, Any]
+    fit_range: Callable[[Any], Any]
     ranges: dict[str, Any]
     bounds: Any
     skipped: tuple[tuple[str, str], ...] = ()
@@ -359,11 +362,7 @@ class _Job:
     bounds: Any
 
     def __call__(self, muscle, fr):
-        from nseca.design import check_reachable
-
-        if self.args.method == "optimize":
-            check_reachable(fr, self.bounds)
-        return _result_for(muscle, self.args, fr, self.bounds)
+        return _result_for(muscle, self.args, fr, self.bounds)  # optimize checks the range
 
 
 def _write_outputs(name: str, muscle, result, args: DesignOptions, out_path: Path | None,
@@ -466,9 +465,9 @@ def _inputs(opts: DesignOptions) -> DesignInputs:
         _sizes(opts.sizes)
     _check_outputs(opts)
     muscles, skipped = _muscles(opts)
-    if opts.all:
-        return DesignInputs(muscles, {}, bounds, tuple(skipped))
     fit_range = _range_for(opts, user_range)
+    if opts.all:
+        return DesignInputs(muscles, fit_range, {}, bounds, tuple(skipped))
     ranges = {n: fit_range(m) for n, m in muscles.items()}
     if opts.method == "optimize":  # detect an unreachable range before any work
         for n, fr in ranges.items():
@@ -476,21 +475,18 @@ def _inputs(opts: DesignOptions) -> DesignInputs:
                 check_reachable(fr, bounds)
             except DomainError as exc:
                 raise DomainError(f"{n}: {exc}") from None
-    return DesignInputs(muscles, ranges, bounds)
+    return DesignInputs(muscles, fit_range, ranges, bounds)
 
 
 def _model_rows(opts: DesignOptions, inputs: DesignInputs) -> list:
     """One :class:`~nseca.design.batch.DesignRow` per muscle of the model (a progress bar
     on a terminal, not with ``--json``)."""
-    from nseca.design import parse_range
     from nseca.design.batch import default_workers, design_rows
-
-    user_range = parse_range(opts.fit_range) if opts.fit_range is not None else None
 
     def bar(it, total):
         return progress(it, total=total, desc="designing", quiet=opts.json)
 
-    return design_rows(inputs.muscles, _Job(opts, inputs.bounds), _range_for(opts, user_range),
+    return design_rows(inputs.muscles, _Job(opts, inputs.bounds), inputs.fit_range,
                        skipped=inputs.skipped, workers=default_workers(), progress=bar)
 
 

@@ -49,7 +49,7 @@ from nseca.design.bounds import DesignBounds
 from nseca.design.metrics import DEFAULT_POINTS, check_points, evaluate_fit
 from nseca.design.ranges import FitRange, default_fit_range
 from nseca.design.result import DesignResult
-from nseca.design.target import passive_force, validate_target
+from nseca.design.target import check_force_scale, passive_force, validate_target
 from nseca.errors import DomainError, ParameterError
 from nseca.mechanism import TriangularSpringMechanism
 from nseca.muscle import Muscle
@@ -552,23 +552,17 @@ def optimize_design(muscle: Muscle, fit_range: FitRange | None = None, target: s
     check_starts(n_starts, seed)
     check_points(n_points)
     validate_target(target)
-    if not (isinstance(force_scale, float) and force_scale == 1.0):
-        from nseca.design.target import check_force_scale
-
-        force_scale = check_force_scale(force_scale)
-    scaled = force_scale != 1.0
+    force_scale = check_force_scale(force_scale)
     b = default_bounds() if bounds is None else bounds
     fr = default_fit_range(muscle, target) if fit_range is None else fit_range
     check_reachable(fr, b)
     dl = fr.grid(n_points)
-    tf = passive_force(muscle, dl, target)
-    if scaled:
-        tf = force_scale * tf
+    tf = passive_force(muscle, dl, target, force_scale)
     mech, active = fit_mechanism(dl, tf, b, seed=seed, n_starts=n_starts)
-    extra = {"force_scale": force_scale} if scaled else {}
     return DesignResult.from_fit(mech, evaluate_fit(mech, dl, tf), muscle=muscle.params.name,
                                  method="optimize", target=target, fit_range=fr,
-                                 active_constraints=active, bounds=b, seed=seed, **extra)
+                                 active_constraints=active, bounds=b, seed=seed,
+                                 force_scale=force_scale)
 
 
 def design_all(muscles: dict | Iterable, fit_range: FitRange | None = None,

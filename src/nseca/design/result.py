@@ -301,12 +301,11 @@ def load_design(path: str | os.PathLike[str]) -> DesignResult:
                                        if allow_inf else "")
             raise FileFormatError(path, f"design.{key}", f"{value!r} is not allowed: must be "
                                                          f"{allowed}")
-    scale = d.get("force_scale", 1.0)
     try:
-        check_force_scale(scale, "design.force_scale")
+        scale = check_force_scale(d.get("force_scale", 1.0), "design.force_scale")
     except ParameterError as exc:
         raise FileFormatError(path, "design.force_scale",
-                              f"{scale!r} is not allowed: must be {exc.allowed}") from None
+                              f"{exc.value!r} is not allowed: must be {exc.allowed}") from None
     r2 = d.get("r_squared", math.nan)
     if not (math.isnan(r2) or r2 <= 1.0):
         raise FileFormatError(path, "design.r_squared",
@@ -354,4 +353,4 @@ def load_design(path: str | os.PathLike[str]) -> DesignResult:
                         covers_range=d.get("covers_range", bool(np.isfinite(d["rmse"]))),
                         active_constraints=tuple(d.get("active_constraints", ())),
                         bounds=bounds, seed=d.get("seed"), notes=tuple(d.get("notes", ())),
-                        force_scale=float(scale))
+                        force_scale=scale)

@@ -21,6 +21,7 @@ down to three significant digits and designed once more at that scale.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -109,10 +110,4 @@ def auto_force_scale(muscle: Muscle, fit_range: FitRange, target: str = "fiber",
             f"matches S·F_PE to RMSE ≤ {100 * accuracy:g} % of the scaled peak "
             f"({100 * relative_rmse(result, peak):.3g} % here) within the bounds "
             f"(search from S_max = {s_max:.4g}, {len(tried)} designs)")
-    return _with_note(result, note)
-
-
-def _with_note(result: DesignResult, note: str) -> DesignResult:
-    from dataclasses import replace
-
-    return replace(result, notes=(*result.notes, note))
+    return dataclasses.replace(result, notes=(*result.notes, note))
