@@ -23,7 +23,22 @@ Per control tick (sensor sample only — the tension sensor is never read):
      sliding state (+1 loading, −1 unloading, 0 stuck) is kept in the state (``sliding``).
 2. **Force loop**: a PID on F_ref − F̂ gives the passive displacement reference
    Δl_ref = Δl_ff + PID (Δl_ff = 0 in ``paper``; the inverse mechanism with the
-   friction band in ``improved``, see :mod:`nseca.control.reference`).
+   friction band in ``improved``, see :mod:`nseca.control.reference`). Its integrator
+   back-calculates at the fixed output limits and, with ``ForceGains.tracking_margin``
+   m > 0, also tracks what the inner loop realizes (*tracking anti-windup*): with the
+   realized passive displacement Δl_real = Δl_mt,ref − r·θ_m/k_gear (Eq. 18 on the
+   encoder, the controller's nominal r and k_gear), a Δl_ref outside
+   [Δl_real − m, Δl_real + m] back-calculates the integral by
+   (T_s/T_t)·(clip(Δl_ref) − Δl_ref) (:func:`nseca.control.pid.pid_track`). The window,
+   not Δl_real itself: a moving reference always leads the position loop a little (its
+   normal tracking lag, the encoder's quantization), and tracking that lag would change
+   the unsaturated loop; with m above it the loop is untouched until the motor falls
+   behind — at its current, voltage/speed limit, or blocked. The encoder, not a model of
+   the inner loop, so that every one of those limits is seen. With T_t = T_i (the
+   default for a PI) the integral of a saturated rising step settles near
+   Δl_real + m − T_t·(dΔl_real/dt): the P term still drives the motor at its limit, the
+   integral holds no more than m of excess to unwind. m = 0: off (the loop of before,
+   bit for bit); no integral (k_i = 0): off.
 3. **Eq. 18**: θ_ref = k_gear·(Δl_mt,ref − Δl_ref)/r, with Δl_mt,ref the total-displacement
    reference the Hill model provides (per tick, in the table).
 4. **Inner loops** (Fig. 7b): the motor position PID over the driver's current loop
@@ -52,12 +67,14 @@ from nseca.control.pid import (
     CMD,
     PID_PARAMS,
     PID_STATE,
+    PP,
     CompiledController,
     M,
     output_layout,
     pid_params,
     pid_reset,
     pid_set_gains,
+    pid_track,
     pid_update,
     table_row,
 )
@@ -82,13 +99,14 @@ _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 #: The force controller's parameters: the controller's mechanism k [N/m], a, b, c [m],
 #: cable stiffness k_c [N/m], gear ratio, wheel radius r [m]; the observer on (1/0), its
 #: correction gain α, the friction tables' largest spring-side tension [N], the sliding
-#: detection threshold [m] and the fusion gain; then its blocks: the force PID, the
+#: detection threshold [m], the fusion gain and the force PID's tracking margin m [m]
+#: (0: no tracking anti-windup); then its blocks: the force PID, the
 #: position PID, the safety supervisor, and the end tension on the loading and the
 #: unloading branch at BRANCH_POINTS spring-side tensions
 #: (:meth:`~nseca.control.model.ControllerModel.branch_table`).
 FORCE_PARAMS = Layout("ForceParams", [
     "k", "a", "b", "c", "cable_stiffness", "gear_ratio", "wheel_radius",
-    "observer", "alpha", "grid_max", "slide_detect", "fusion",
+    "observer", "alpha", "grid_max", "slide_detect", "fusion", "tracking_margin",
     ("force_pid", PID_PARAMS), ("position_pid", PID_PARAMS), ("safety", SAFETY_PARAMS),
     ("t_load", BRANCH_POINTS), ("t_unload", BRANCH_POINTS)])
 #: Its state: the two PIDs, the tension estimate T̂ [N] and the observer's spring state ξ̂
@@ -246,6 +264,12 @@ def force_kernel(t, k, meas, state, params, table, out):
         state[S.i_cmd] = out[CMD.current]
         return
     dl_ref = pid_update(state, S.force_pid, params, C.force_pid, f_ref, est, dl_ff)
+    margin = params[C.tracking_margin]
+    if margin > 0.0 and theta == theta and params[C.force_pid + PP.ki] > 0.0:
+        # tracking anti-windup (module docstring, step 2): Δl_real from the encoder
+        dl_real = x_ref - params[C.wheel_radius] * theta / params[C.gear_ratio]
+        pid_track(state, S.force_pid, params, C.force_pid, dl_real - margin,
+                  dl_real + margin)
     theta_ref = params[C.gear_ratio] * (x_ref - dl_ref) / params[C.wheel_radius]
     i = position_loop_step(state, S.position_pid, params, C.position_pid, theta_ref, theta, i_ff)
     out[CMD.current] = i
@@ -290,7 +314,13 @@ class ForceGains:
     reference without the D term fighting the reference speed) instead of the measurement;
     ``fusion_time`` [s]: while the pulley sticks, the observer's estimate relaxes with
     this time constant towards the tension Δl_mt,ref implies (step 4 of the observer;
-    0: off — for a Δl_mt,ref that is an independent end estimate, not a plan).
+    0: off — for a Δl_mt,ref that is an independent end estimate, not a plan);
+    ``tracking_margin`` [m]: the force PID's tracking anti-windup window m around the
+    realized passive displacement (module docstring, step 2; 0: off; it should exceed
+    the position loop's normal lag, e.g. 1e-3 m); ``tracking_time`` [s]: the force PID's
+    back-calculation time T_t, at its fixed output limits and in that window (0: the
+    default of :func:`nseca.control.pid.pid_params`, √(T_i·T_d), or T_i for a PI; else
+    ≥ the control period).
     """
 
     kp: float = 2.0e-4
@@ -302,6 +332,8 @@ class ForceGains:
     filter_time: float = 0.0
     pos_derivative_on_error: bool = False
     fusion_time: float = 0.0
+    tracking_margin: float = 0.0
+    tracking_time: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.pos_derivative_on_error, bool):
@@ -366,7 +398,7 @@ class ForceController(CompiledController):
         fmax, t_load, t_unload = model.branch_table(BRANCH_POINTS)
         dl_max = mech.stroke + mech.peak_tension / model.cable_stiffness
         fpid = pid_params(gains.kp, gains.ki, gains.kd, dt=dt, output_limits=(-0.005, dl_max),
-                          owner="ForceController")
+                          tracking_time=gains.tracking_time or None, owner="ForceController")
         ppid = pid_params(gains.pos_kp, gains.pos_ki, gains.pos_kd, dt=dt,
                           output_limits=(-model.current_limit, model.current_limit),
                           derivative_on="error" if gains.pos_derivative_on_error
@@ -378,6 +410,7 @@ class ForceController(CompiledController):
             "alpha": dt / (gains.filter_time + dt) if gains.filter_time > 0 else 0.0,
             "grid_max": fmax, "slide_detect": SLIDE_DETECT,
             "fusion": dt / (gains.fusion_time + dt) if gains.fusion_time > 0 else 0.0,
+            "tracking_margin": gains.tracking_margin,
             "force_pid": fpid, "position_pid": ppid,
             "safety": self.safety.params(dt, model.gear_ratio, model.wheel_radius,
                                          model.current_limit),

@@ -110,6 +110,21 @@ def pid_update(s, s0, p, p0, r, y, ff):
 
 
 @nb.njit(**_JIT)
+def pid_track(s, s0, p, p0, lo, hi):
+    """Tracking anti-windup against an outer saturation: if the last clamped output u
+    (``s[s0:]``, after :func:`pid_update`) lies outside [``lo``, ``hi``] — the range a
+    downstream loop actually realizes — back-calculate the integral by
+    (T_s/T_t)·(clip(u, lo, hi) − u), with the PID's own tracking time T_t. Returns
+    clip(u, lo, hi) − u (0 inside the range, which leaves the state untouched)."""
+    u = s[s0 + PS.output]
+    w = min(max(u, lo), hi)
+    du = w - u
+    if du != 0.0:
+        s[s0 + PS.integral] += p[p0 + PP.dt] / p[p0 + PP.tracking_time] * du
+    return du
+
+
+@nb.njit(**_JIT)
 def pid_reset(s, s0, p, p0, r, y, u0):
     """Bumpless start: clear the state and set I so the next output (same r, y, no
     derivative) equals ``u0`` (clamped to the limits)."""
