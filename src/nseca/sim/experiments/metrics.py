@@ -1,17 +1,28 @@
 """Metrics of the force experiments (SI units: s, N), vectorized over the log.
 
-Definitions (all times measured from the command instant ``t_cmd``):
+Definitions (all times measured from the command instant ``t_cmd``; a step f0 → f1
+rising or falling, "past" meaning beyond f1 in the step's direction, so T ≥ f1 for a
+rising and T ≤ f1 for a falling step). They apply to the record as given: the step
+experiment passes the raw tension-sensor record (the paper's Fig. 11 is a raw record).
 
 * **rise time** — 10 % → 90 % of the step f0 → f1 (first crossings);
-* **time to target** — first time the tension reaches the command's 2 % band
-  (|T − f1| ≤ 0.02·f1), the paper's "reaches 20 N";
+* **first reach** — the first sample at which the tension reaches the command (T ≥ f1
+  rising, T ≤ f1 falling), NaN if it never does: the paper's "reaches 20 N". On a raw
+  record it is the first sample the noise carries past f1; a response that creeps up to
+  the command without overshoot reaches it late (or never, if it settles just below), so
+  read it beside the time to target;
+* **time to target** — first time the tension enters the command's 2 % band
+  (|T − f1| ≤ 0.02·|f1|);
 * **settling time** — the first sample from which the tension stays inside that band
   to the end of the run (NaN if it is outside at the last sample);
-* **overshoot** — max(0, max T − f1) after the command [N] (the paper's 0.166 N);
+* **overshoot** — the largest excursion past f1 after the command, ≥ 0 [N] (rising:
+  max(0, max T − f1), the paper's 0.166 N);
+* **peak** — the extreme tension after the command in the step's direction (rising: the
+  largest, falling: the smallest) [N];
 * **steady-state error** — mean of T − f1 over the last ``tail`` seconds [N];
-* **overshoot vs final** — max(0, max T − T_final)/(T_final − f0) [%], T_final that mean:
-  the classical overshoot of the response itself (used when the controller's model is
-  deliberately wrong and it settles off the command).
+* **overshoot vs final** — the largest excursion past T_final over |T_final − f0| [%],
+  T_final that mean: the classical overshoot of the response itself (used when the
+  controller's model is deliberately wrong and it settles off the command).
 """
 
 from __future__ import annotations
@@ -20,10 +31,13 @@ import math
 
 import numpy as np
 
+from nseca.errors import ParameterError
+
 BAND = 0.02
-#: Samples of the centred moving average applied to the tension-sensor record before the
-#: metrics (±5 ms at 1 kHz, zero phase): the BSLS-1's noise (σ ≈ 0.03 N) would otherwise
-#: inflate peak values such as the overshoot by ≈ 3.5σ over a 2 s record.
+#: Samples of the centred moving average :func:`smooth` (±5 ms at 1 kHz, zero phase): the
+#: BSLS-1's noise (σ ≈ 0.03 N) inflates peak values such as the overshoot by ≈ 3.5σ over a
+#: 2 s record. The step experiment's metrics are raw (it reports the smoothed overshoot
+#: beside them); the sine's tracking metrics and the tuning use the smoothed record.
 SMOOTH_SAMPLES = 11
 
 
@@ -53,15 +67,25 @@ def _first(mask: np.ndarray) -> int | None:
 def step_metrics(t: np.ndarray, tension: np.ndarray, t_cmd: float, f0: float, f1: float,
                  band: float = BAND, tail: float = 0.3) -> dict[str, float]:
     """Step-response metrics (module docstring) of ``tension`` [N] sampled at ``t`` [s]."""
+    if not (math.isfinite(f0) and math.isfinite(f1) and f1 != f0):
+        raise ParameterError("f1", f1, f"finite and ≠ f0 = {f0} N (a step)",
+                             owner="step_metrics")
     t = np.asarray(t, dtype=float)
     y = np.asarray(tension, dtype=float)
     after = t >= t_cmd - 1e-12
     ta, ya = t[after] - t_cmd, y[after]
+    if ya.size == 0:
+        raise ParameterError("t_cmd", t_cmd, f"≤ the last sample time {t[-1]} s",
+                             owner="step_metrics")
     step = f1 - f0
+    sign = 1.0 if step > 0 else -1.0
+    past = sign * (ya - f1)  # > 0: beyond the command in the step's direction
     nan = math.nan
-    k10 = _first(ya >= f0 + 0.1 * step)
-    k90 = _first(ya >= f0 + 0.9 * step)
+    k10 = _first(sign * (ya - f0) >= 0.1 * abs(step))
+    k90 = _first(sign * (ya - f0) >= 0.9 * abs(step))
     rise = ta[k90] - ta[k10] if k10 is not None and k90 is not None else nan
+    kf = _first(past >= 0.0)
+    first_reach = ta[kf] if kf is not None else nan
     tol = band * abs(f1)
     inside = np.abs(ya - f1) <= tol
     kin = _first(inside)
@@ -75,12 +99,14 @@ def step_metrics(t: np.ndarray, tension: np.ndarray, t_cmd: float, f0: float, f1
         settle = float(ta[outside[-1] + 1])
     sel = ta >= ta[-1] - tail
     final = float(np.nanmean(ya[sel]))
+    peak = float(np.nanmax(ya) if sign > 0 else np.nanmin(ya))
     return {"rise_time_s": float(rise), "time_to_target_s": float(reach),
+            "first_reach_s": float(first_reach),
             "settling_time_s": float(settle),
-            "overshoot_n": float(max(0.0, np.nanmax(ya) - f1)),
-            "steady_state_error_n": float(np.nanmean(ya[sel]) - f1),
-            "peak_n": float(np.nanmax(ya)),
-            "overshoot_vs_final_pct": float(100 * max(0.0, np.nanmax(ya) - final)
+            "overshoot_n": float(max(0.0, np.nanmax(past))),
+            "steady_state_error_n": float(final - f1),
+            "peak_n": peak,
+            "overshoot_vs_final_pct": float(100 * max(0.0, sign * (peak - final))
                                             / abs(final - f0))}
 
 
@@ -101,16 +127,8 @@ def tracking_metrics(t: np.ndarray, reference: np.ndarray, tension: np.ndarray,
     e = y[sel] - r[sel]
     dt = float(t[1] - t[0])
     rs, ys = r[sel], y[sel]
-    n = rs.size
     lags = np.arange(-round(max_lag / dt), round(max_lag / dt) + 1)
-
-    def coefficient(lag: int) -> float:
-        a, b = (rs[:n - lag], ys[lag:]) if lag >= 0 else (rs[-lag:], ys[:n + lag])
-        a, b = a - a.mean(), b - b.mean()
-        den = math.sqrt(float(np.dot(a, a) * np.dot(b, b)))
-        return float(np.dot(a, b)) / den if den > 0 else -math.inf
-
-    c = np.array([coefficient(int(L)) for L in lags])
+    c = _lag_coefficients(rs, ys, lags)
     j = int(np.argmax(c))
     frac = 0.0
     if 0 < j < c.size - 1 and np.all(np.isfinite(c[j - 1:j + 2])):
@@ -119,3 +137,30 @@ def tracking_metrics(t: np.ndarray, reference: np.ndarray, tension: np.ndarray,
     return {"peak_error_n": float(np.nanmax(np.abs(e))),
             "rms_error_n": float(np.sqrt(np.nanmean(e**2))),
             "phase_lag_s": float((lags[j] + frac) * dt)}
+
+
+def _lag_coefficients(rs: np.ndarray, ys: np.ndarray, lags: np.ndarray) -> np.ndarray:
+    """Correlation coefficient of rs[i] and ys[i + L] over their overlap, per lag L (means
+    removed per overlap): sums over each overlap from prefix sums, the cross sums Σ r·y
+    from one FFT correlation — the same numbers as a loop over lags, to rounding."""
+    from scipy.signal import correlate
+
+    n = rs.size
+    full = correlate(ys, rs, mode="full", method="fft")  # index n − 1 + L: Σ r[i]·y[i + L]
+    cr = np.concatenate([[0.0], np.cumsum(rs)])
+    cy = np.concatenate([[0.0], np.cumsum(ys)])
+    cr2 = np.concatenate([[0.0], np.cumsum(rs * rs)])
+    cy2 = np.concatenate([[0.0], np.cumsum(ys * ys)])
+    out = np.full(lags.size, -math.inf)
+    for j, lag in enumerate(int(x) for x in lags):
+        m = n - abs(lag)
+        if m < 2:
+            continue
+        (a0, a1), (b0, b1) = ((0, m), (lag, n)) if lag >= 0 else ((-lag, n), (0, m))
+        sa, sb = cr[a1] - cr[a0], cy[b1] - cy[b0]
+        saa, sbb = cr2[a1] - cr2[a0], cy2[b1] - cy2[b0]
+        cov = full[n - 1 + lag] - sa * sb / m
+        den = (saa - sa * sa / m) * (sbb - sb * sb / m)
+        if den > 0:
+            out[j] = cov / math.sqrt(den)
+    return out

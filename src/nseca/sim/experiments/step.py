@@ -2,9 +2,14 @@
 
 Preload 0.6 N; 20 N commanded at 0.17 s; the tension sensor (BSLS-1) records the
 response. Metrics (:func:`nseca.sim.experiments.metrics.step_metrics`, measured from the
-command): rise time, time to target, settling time (2 % band), overshoot, steady-state
-error — each also as a ratio to the physical bound (minimum step time of the hardware
-profile, :func:`nseca.actuator.limits.min_step_time` with the true plant's friction).
+command, on the raw tension-sensor record — no smoothing, like the paper's Fig. 11): rise
+time, time to target (first entry into the 2 % band), first reach (first sample at or past
+the command: the paper's "reaches 20 N", 0.65 s), settling time (2 % band), overshoot,
+steady-state error; the times also as ratios to the physical bound (minimum step time of
+the hardware profile, :func:`nseca.actuator.limits.min_step_time` with the true plant's
+friction). Beside the raw overshoot, ``overshoot_smoothed_n`` is the overshoot of the
+record smoothed by :func:`~nseca.sim.experiments.metrics.smooth` (±5 ms), without most of
+the sensor noise's ≈ 3.5σ.
 """
 
 from __future__ import annotations
@@ -25,7 +30,8 @@ from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
 from nseca.sim.runlog import RunLog
 
 F0, F1, T_CMD, DURATION = 0.6, 20.0, 0.17, 2.5
-PAPER = {"time_to_target_s": 0.82 - 0.17, "settling_time_s": 0.7, "overshoot_n": 0.166}
+PAPER = {"time_to_target_s": 0.82 - 0.17, "first_reach_s": 0.82 - 0.17,
+         "settling_time_s": 0.7, "overshoot_n": 0.166}
 
 
 @dataclass(frozen=True)
@@ -48,6 +54,7 @@ class StepResult:
                 "min_step_time_s": self.min_step_time_s,
                 "settling_ratio_to_bound": m["settling_time_s"] / self.min_step_time_s,
                 "time_to_target_ratio_to_bound": m["time_to_target_s"] / self.min_step_time_s,
+                "first_reach_ratio_to_bound": m["first_reach_s"] / self.min_step_time_s,
                 "overshoot_pct_of_step": 100 * m["overshoot_n"] / (F1 - F0),
                 "f0_n": F0, "f1_n": F1, "t_command_s": T_CMD, "fault": self.fault,
                 "paper": PAPER, "metric_source": "tension sensor (BSLS-1), not in the loop"}
@@ -65,7 +72,9 @@ def run_step(setup: ExperimentSetup | None = None, controller: str = "paper", *,
     log = simulate(setup.plant(), ctl, duration, initial_tension=f0,
                    seed=int(setup.seed if seed is None else seed),
                    meta={"experiment": "step", "config": controller})
-    m = step_metrics(log.t, smooth(log["meas_tension"]), t_cmd, f0, f1)
+    raw = log["meas_tension"]
+    m = step_metrics(log.t, raw, t_cmd, f0, f1)
+    m["overshoot_smoothed_n"] = step_metrics(log.t, smooth(raw), t_cmd, f0, f1)["overshoot_n"]
     bound = min_step_time(setup.profile, setup.mechanism, f0, f1,
                           friction=setup.true_friction,
                           coulomb=setup.profile.pulley.coulomb_friction).min_step_time
@@ -87,19 +96,25 @@ EXPERIMENT = Experiment(
     name="step", title="Force step response", runner=run_step, result=StepResult,
     paper=PaperRef("§5.2", figure="Fig. 11"),
     metrics=(
-        Metric("rise_time_s", "s", "10 % → 90 % of the step (tension sensor, smoothed)"),
+        Metric("rise_time_s", "s", "10 % → 90 % of the step (tension sensor, raw)"),
         Metric("time_to_target_s", "s", "from the command to the first entry into the 2 % "
-               "band: the paper's \"reaches 20 N\""),
+               "band"),
+        Metric("first_reach_s", "s", "from the command to the first sample at or past the "
+               "command (T ≥ 20 N): the paper's \"reaches 20 N\" (0.65 s)"),
         Metric("settling_time_s", "s", "from the command until the tension stays in the "
-               "2 % band"),
-        Metric("overshoot_n", "N", "the largest tension above the command"),
+               "2 % band (raw record)"),
+        Metric("overshoot_n", "N", "the largest tension above the command (raw record, "
+               "sensor noise included)"),
         Metric("steady_state_error_n", "N", "mean tension minus the command over the last "
                "0.3 s"),
         Metric("peak_n", "N", "the largest tension after the command"),
         Metric("overshoot_vs_final_pct", "%", "the overshoot over the response's own final "
                "value, in % of the step to it"),
+        Metric("overshoot_smoothed_n", "N", "the overshoot of the record smoothed over "
+               "±5 ms (most of the sensor noise removed)"),
     ),
     rows=(Row("time_to_target_s", PAPER["time_to_target_s"], MIN_STEP_TIME),
+          Row("first_reach_s", PAPER["first_reach_s"], MIN_STEP_TIME),
           Row("settling_time_s", PAPER["settling_time_s"], MIN_STEP_TIME),
           Row("rise_time_s", None, MIN_STEP_TIME),
           Row("overshoot_n", PAPER["overshoot_n"]),
