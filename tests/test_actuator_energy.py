@@ -121,7 +121,9 @@ def test_fast_excursion_to_slack_and_back_closes_the_balance():
     # The end snaps 20 mm inward in 10 ms (C² quintic, peak 3.75 m/s) from 30 N: the cable
     # goes slack (spring springs back), then 0.4 s later it is pulled out again. Energy
     # mostly comes from the load here, so the balance is judged against the flow
-    # (input + work by the load): 0.1 % at the default step, converging as h shrinks.
+    # (input + work by the load): 0.15 % at the default step (0.10 % with nseca's first
+    # plant; the twin's spring is 15 % stiffer, its snap-back faster), converging as h
+    # shrinks.
     def s(x):
         u = np.clip(x, 0.0, 1.0)
         return u**3 * (10 - 15 * u + 6 * u * u)
@@ -145,6 +147,6 @@ def test_fast_excursion_to_slack_and_back_closes_the_balance():
         eb = log.energy_balance()
         assert eb["flow"] == abs(eb["input"]) + abs(eb["output"])
         assert eb["input"] < 0.01 * eb["flow"]  # the load drove this run
-        assert abs(eb["relative_to_flow"]) < 1e-3
+        assert abs(eb["relative_to_flow"]) < 1.5e-3
         res.append(abs(eb["residual"]))
     assert res[1] < res[0] / 4  # converges (≥ 2nd order observed through the kinks)

@@ -62,7 +62,7 @@ def test_pulley_friction_opposes_sliding_and_matches_eq21_while_loading():
     # quasi-static loading (spring compressing at a steady 1 mm/s, ≫ the regularization
     # speed δ/(2c_p) ≈ 2e-5 m/s): the force balance gives
     # F = F_c(ξ) + ΔT(F) + F_rod/C + c_p·v/C, i.e. Eq. 19–21 plus rod friction and damping.
-    fr_paper = PulleyFriction.paper()
+    fr_paper = plant.friction  # the true friction: β × the paper fit
     v = 1e-3
     for f_end in (1.0, 5.0, 20.0, 40.0):
         lo, hi = 0.0, m.b

@@ -16,7 +16,6 @@ from nseca.actuator import (
 from nseca.actuator import kernels as kn
 from nseca.control.position import MotorPositionController, gains_for_bandwidth
 from nseca.errors import ParameterError
-from nseca.mechanism import PulleyFriction
 from nseca.sim.engine import simulate
 
 FRICTIONLESS = HardwareProfile.default().replace(**{"pulley.coulomb_friction": 0.0})
@@ -64,7 +63,7 @@ def test_slow_pull_with_friction_follows_eq21_loading_branch():
     xi = log["xi"]
     f = log["tension"]
     cs = m.cos_alpha(np.clip(xi, 0, m.b)) + m.cos_beta(np.clip(xi, 0, m.b))
-    fr = PulleyFriction.paper()
+    fr = plant.friction  # the true friction: β × the paper fit
     sel = (f > 3.0) & (log["t"] > 1.0)
     c_p = plant.profile.pulley.damping
     f_rod = plant.profile.pulley.coulomb_friction

@@ -82,6 +82,10 @@ PLANT_INPUTS = Layout("PlantInputs", [
     # and whether it is on (1/0)
     "pulley_damping", "rod_friction", "friction_smoothing", "stop_stiffness",
     "fric_u", "fric_v", "fric_w", "friction_on", "k1_max",
+    # Bowden sheath between the wheel and the pulleys (capstan, docs/twin.md): the
+    # wheel-side tension is T·(1 + sheath_in) winding in, T·(1 − sheath_out) paying out,
+    # sheath_in = e^(μΣθ) − 1, sheath_out = 1 − e^(−μΣθ)
+    "sheath_in", "sheath_out",
     # load: LOAD_KINEMATIC/LOAD_DYNAMIC, mass [kg], spring [N/m], damper [N·s/m], rest [m]
     "load_kind", "load_mass", "load_stiffness", "load_damping", "load_rest",
 ])
@@ -94,8 +98,9 @@ LOAD_DYNAMIC = 1  # end is a mass (with spring, damper and external force)
 # --- sensors ---------------------------------------------------------------------------
 SENSOR_PARAMS = Layout("SensorParams", [
     # KSF50 displacement sensor: stroke [m], bow (linearity) error, ADC step, noise [m],
-    # offset of b − ξ on its track [m]
+    # offset of b − ξ on its track [m], its gain 1 + g and zero error δ [m] (docs/twin.md)
     "spring_stroke", "spring_bow", "spring_lsb", "spring_noise", "spring_offset",
+    "spring_gain", "spring_zero",
     # encoder counts per motor revolution (0: exact)
     "encoder_cpr",
     # current measurement: range [A], ADC step, noise [A]
@@ -256,8 +261,10 @@ def rhs(y, p, iref, x_end, v_end, f_ext, dy, enabled=1.0):
         dy[Y.drv_int] = -p[P.ki_i] / p[P.resistance] * y[Y.drv_int]
     # motor + reducer + wheel (Eq. 17, 23): torque k_t·i winds the cable in (−θ)
     tau_load = tension * p[P.rn]
-    tau_fric, tau_gear, _s = motor_friction(om, om * p[P.inv_weps], tau_load, p[P.viscous],
-                                            p[P.coulomb], p[P.gear_loss], ALGEBRAIC)
+    tau_fric, tau_gear, s = motor_friction(om, om * p[P.inv_weps], tau_load, p[P.viscous],
+                                           p[P.coulomb], p[P.gear_loss], ALGEBRAIC)
+    # sheath capstan friction on the load torque, opposing the motion (ω > 0 pays out)
+    tau_gear += tau_load * s * (p[P.sheath_out] if om > 0.0 else p[P.sheath_in])
     dy[Y.theta] = om
     dy[Y.omega] = (-p[P.torque_constant] * i + tau_load - tau_fric - tau_gear) * p[P.inv_j]
     # pulley (quasi-static)
@@ -366,7 +373,9 @@ def sense(t, clean, sp, noise, meas):
     :data:`SENSOR_NOISE` row of standard-normal draws (KSF50, current, BSLS-1). Fills the
     :data:`~nseca.interface.MEASUREMENT` ``meas`` (``clean`` may be its own sensor slots):
 
-    * KSF50: wiper = offset + (b − ξ) + bow error + noise, clipped to [0, stroke]
+    * KSF50: wiper = offset + δ + (1 + g)·(b − ξ) + bow error + noise (δ, g: the
+      reading's zero and gain errors, ``path.sensor_offset``, ``sensor_gain_error``),
+      clipped to [0, stroke]
       (a potentiometer saturates at its track ends), 2^bits ADC levels, minus offset.
     * encoder: floor to whole counts (no noise, no range limit).
     * current: + noise, clipped to ±range, ADC levels.
@@ -376,7 +385,8 @@ def sense(t, clean, sp, noise, meas):
     meas[M.t] = t
     if sp[S.spring_on] > 0.5:
         stroke = sp[S.spring_stroke]
-        w = sp[S.spring_offset] + clean[CH.spring_deflection]
+        w = sp[S.spring_offset] + sp[S.spring_zero] \
+            + sp[S.spring_gain] * clean[CH.spring_deflection]
         w += sp[S.spring_bow] * stroke * math.sin(math.pi * min(max(w, 0.0), stroke) / stroke)
         w += sp[S.spring_noise] * noise[NZ.spring]
         w = min(max(w, 0.0), stroke)

@@ -40,6 +40,14 @@ Model (equations in :mod:`nseca.actuator.kernels`, SI units):
   δ/(2c_p) (speed at the breakaway force; ≈ 0.014 mm/s at 7 N of friction); below
   breakaway the pulley creeps at ≈ (δ/F_f)²·g/c_p (≈ 0). It adds no stiffness:
   |dξ'/dg| ≤ 1/c_p.
+* **The twin's cable path** (``profile.path``, docs/twin.md): of the loss Eq. 19–21
+  measure, only the share β is pulley friction (the fit's u, w scaled by β); the rest is
+  non-dissipative — the true spring rate (1 + e)·k of the design and the KSF50's gain and
+  zero errors (the reading (1 + g)·(b − ξ) + δ). An optional Bowden sheath between the
+  winding wheel and the pulleys adds capstan friction on the motor side: the wheel-side
+  tension is T·e^(μΣθ) winding in and T·e^(−μΣθ) paying out, i.e. a load-dependent
+  friction torque T·r/k_gear·(e^(μΣθ) − 1 or 1 − e^(−μΣθ))·σ(ω) (booked with the
+  reducer's loss).
 * **End stop** at ξ = 0 (spring fully compressed): force k_stop·max(−ξ, 0).
 * **Load** (:mod:`nseca.actuator.loads`): kinematic (fixed, prescribed trajectory) or a
   mass with spring, damper and external force.
@@ -55,6 +63,7 @@ The plant is stepped tick by tick, and put behind the
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -122,9 +131,12 @@ class Plant:
     mechanism:
         :class:`~nseca.mechanism.TriangularSpringMechanism` (default: L9 group 7).
     friction:
-        The true pulley friction fit (Eq. 19–20), default
-        :meth:`PulleyFriction.paper`; ``None`` switches it off. The guide rod's Coulomb
-        friction is ``profile.pulley.coulomb_friction`` (set it to 0 for none).
+        The reference pulley friction fit (Eq. 19–20), default
+        :meth:`PulleyFriction.paper`; ``None`` switches it off. The true pulley friction
+        is ``profile.path.dissipative_share`` (β) times it (:attr:`friction`), the true
+        spring rate ``(1 + profile.path.spring_rate_error)·k`` (:attr:`mechanism`; the
+        given mechanism is :attr:`design`). The guide rod's Coulomb friction is
+        ``profile.pulley.coulomb_friction`` (set it to 0 for none).
     load:
         :class:`~nseca.actuator.loads.Load` at the cable end (default: fixed at 0).
     """
@@ -148,7 +160,14 @@ class Plant:
             friction = PulleyFriction.paper()
         if friction is not None and not isinstance(friction, PulleyFriction):
             raise ParameterError("friction", friction, "a PulleyFriction or None", owner="Plant")
-        self.friction = friction
+        #: what the plant was built from: the design and the reference friction fit
+        self.design = self.mechanism
+        self.reference_friction = friction
+        path = self.profile.path
+        # the true plant (docs/twin.md): spring rate (1 + e)·k, friction β × the fit
+        self.mechanism = dataclasses.replace(self.design,
+                                             k=self.design.k * (1.0 + path.spring_rate_error))
+        self.friction = None if friction is None else friction.scaled(path.dissipative_share)
         self.load = FixedEnd() if load is None else load
         if not isinstance(self.load, Load):
             raise ParameterError("load", load, "a Load (FixedEnd, PrescribedEnd, "
@@ -189,6 +208,8 @@ class Plant:
             "fric_u": 0.0 if f is None else f.u, "fric_v": 0.0 if f is None else f.v,
             "fric_w": 0.0 if f is None else f.w, "friction_on": f is not None,
             "k1_max": 0.0 if f is None else f.k1_max,
+            "sheath_in": math.expm1(pr.path.sheath_friction * pr.path.sheath_angle),
+            "sheath_out": -math.expm1(-pr.path.sheath_friction * pr.path.sheath_angle),
             "load_kind": kn.LOAD_DYNAMIC if self.load.dynamic else kn.LOAD_KINEMATIC,
             "load_mass": mass, "load_stiffness": stiffness, "load_damping": damping,
             "load_rest": rest,
@@ -203,7 +224,8 @@ class Plant:
         return kn.SENSOR_PARAMS.pack({
             "spring_stroke": ks.stroke, "spring_bow": ks.linearity,
             "spring_lsb": ks.stroke / (2**ks.adc_bits - 1), "spring_noise": ks.noise,
-            "spring_offset": ks.offset,
+            "spring_offset": ks.offset, "spring_gain": 1.0 + pr.path.sensor_gain_error,
+            "spring_zero": pr.path.sensor_offset,
             "encoder_cpr": pr.encoder.counts_per_rev,
             "current_range": cs.range, "current_lsb": 2.0 * cs.range / (2**cs.adc_bits - 1),
             "current_noise": cs.noise,
@@ -230,15 +252,16 @@ class Plant:
             "current_sensor.noise": 0.0, "current_sensor.adc_bits": 32,
             "current_sensor.range": 1000.0, "current_sensor.delay": 0,
             "tension_sensor.precision": 0.0, "tension_sensor.adc_bits": 32,
-            "tension_sensor.delay": 0, "tension_sensor.range": 1e5})
-        new = Plant(pr, self.mechanism, self.friction, self.load)
+            "tension_sensor.delay": 0, "tension_sensor.range": 1e5,
+            "path.sensor_gain_error": 0.0, "path.sensor_offset": 0.0})
+        new = Plant(pr, self.design, self.reference_friction, self.load)
         for name in ("encoder_cpr", "spring_lsb", "current_lsb", "tension_lsb"):
             new.sensor_params[kn.SENSOR_PARAMS.offset(name)] = 0.0
         return new
 
     def with_load(self, load: Load) -> Plant:
         """The same plant with another load."""
-        return Plant(self.profile, self.mechanism, self.friction, load)
+        return Plant(self.profile, self.design, self.reference_friction, load)
 
     # -- states ---------------------------------------------------------------------------
 
@@ -326,7 +349,7 @@ class Plant:
         kpi, kii = p[P.kp_i], p[P.ki_i]
         em: list[complex] = []
         for f in (0.0, f_peak):
-            cf = (p[P.coulomb] + (1 / p[P.efficiency] - 1) * f * p[P.rn]) \
+            cf = (p[P.coulomb] + (p[P.gear_loss] + p[P.sheath_in]) * f * p[P.rn]) \
                 / p[P.friction_speed] + p[P.viscous]
             closed = np.array([[-(r_ + kpi) / l_, kii / l_, kt / l_],
                                [-1.0, 0.0, 0.0],
@@ -342,7 +365,8 @@ class Plant:
             PlantMode("pulley relaxation (spring, cable, stop)/c_p",
                       float(max(pulley.max(), stop))),
             PlantMode("motor friction regularization",
-                      (p[P.coulomb] + (1 / p[P.efficiency] - 1) * f_peak * p[P.wheel_radius]
+                      (p[P.coulomb] + (p[P.gear_loss] + p[P.sheath_in]) * f_peak
+                       * p[P.wheel_radius]
                        / p[P.gear_ratio]) / (p[P.friction_speed] * p[P.inertia])
                       + p[P.viscous] / p[P.inertia]),
         ]
@@ -418,4 +442,7 @@ class Plant:
     def to_dict(self) -> dict[str, Any]:
         return {"profile": self.profile.to_dict(), "mechanism": self.mechanism.to_dict(),
                 "friction": None if self.friction is None else self.friction.to_dict(),
+                "design": self.design.to_dict(),
+                "reference_friction": (None if self.reference_friction is None
+                                       else self.reference_friction.to_dict()),
                 "load": self.load.to_dict()}

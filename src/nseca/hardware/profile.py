@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from nseca.errors import FileFormatError, ParameterError
 from nseca.io.atomic import atomic_write
 
@@ -315,6 +317,86 @@ class RigParams(_Group):
                                "highest cable-end position (see end_travel_min)")
 
 
+@dataclass(frozen=True)
+class CablePathParams(_Group):
+    """What the cable path does to the paper's Eq. 19–21 loss: a dissipative share (pulley
+    friction that reverses with sliding), a non-dissipative share (spring rate, KSF50 gain
+    and zero) and an optional Bowden sheath (docs/twin.md; calibrated by ``nseca
+    calibrate``). The controller never reads this group: it is the true plant's."""
+
+    dissipative_share: float = _f(
+        0.15, "1", 0.0, 1.0,
+        "β: the true pulley friction is β × the Eq. 20 fit (u, w scaled; it reverses "
+        "with the pulley's motion); calibrated to the paper's Fig. 9, 11, 12 "
+        "(docs/twin.md): a ±17 % stick band (β = 1) would make the paper's 1.5 N sine "
+        "impossible with loading-only compensation")
+    spring_rate_error: float = _f(
+        0.147, "1", -0.5, 1.0,
+        "e: the true spring rate is (1 + e)·k of the design (spring-rate or geometry "
+        "error, non-dissipative: the same on both branches); calibrated to the paper's "
+        "Fig. 9 error before compensation with β (docs/twin.md)")
+    sensor_gain_error: float = _f(
+        0.0, "1", -0.5, 0.5,
+        "g: the KSF50 reads (1 + g)·(b − ξ) + δ; 0: ratiometric potentiometer, not "
+        "separable from the spring-rate error by the paper's targets")
+    sensor_offset: float = _f(
+        0.0, "m", -0.01, 0.01,
+        "δ: zero error of the KSF50 reading (mounting); a positive δ reads the spring "
+        "more compressed, the signature of the paper's k1 < 0 below 2.3 N")
+    sheath_friction: float = _f(
+        0.0, "1", 0.0, 1.0,
+        "μ of a Bowden sheath between the winding wheel and the pulleys (capstan: the "
+        "wheel-side tension is T·e^(±μ·Σθ), + winding in, − paying out); 0: no sheath, "
+        "as on the paper's rig")
+    sheath_angle: float = _f(
+        0.0, "rad", 0.0, 100.0,
+        "Σθ: the sheath's total bend angle (capstan friction T_out = T_in·e^(−μ·Σθ))")
+
+
+@dataclass(frozen=True)
+class ToleranceParams(_Group):
+    """Datasheet tolerances the true plant is drawn within (uniform ±, seeded:
+    :meth:`HardwareProfile.drawn`). A controller gets the nominal values (or identified
+    ones), never the drawn plant's."""
+
+    torque_constant: float = _f(
+        0.10, "1", 0.0, 0.5, "k_t (= k_b): ±10 %, the usual BLDC datasheet tolerance")
+    resistance: float = _f(
+        0.10, "1", 0.0, 0.5, "terminal resistance: ±10 % at 25 °C (copper warms 0.4 %/K)")
+    rotor_inertia: float = _f(
+        0.10, "1", 0.0, 0.5, "rotor inertia: ±10 % (datasheets give a typical value)")
+    motor_friction: float = _f(
+        0.30, "1", 0.0, 1.0,
+        "motor + gearhead Coulomb and viscous friction: ±30 % (no-load current scatters "
+        "widely between units, and with grease temperature)")
+    efficiency: float = _f(
+        0.05, "1", 0.0, 0.5, "reducer efficiency η: ±5 % (relative) of the catalogue value")
+    spring_rate: float = _f(
+        0.05, "1", 0.0, 0.5, "compression spring rate: ±5 % (EN 13906 grade 1)")
+    cable_stiffness: float = _f(
+        0.20, "1", 0.0, 0.9,
+        "cable + terminations stiffness: ±20 % (braid construction stretch, knot length)")
+    sensor_gain: float = _f(
+        0.005, "1", 0.0, 0.1, "KSF50 reading gain: ±0.5 % (ADC reference, track ends)")
+    sensor_offset: float = _f(
+        2.0e-4, "m", 0.0, 0.01, "KSF50 zero: ±0.2 mm (mounting, zeroed by hand)")
+
+
+@dataclass(frozen=True)
+class PaperControllerParams(_Group):
+    """The force PI of the paper's controller (Fig. 7a) as tuned on the paper's rig, which
+    the paper does not state: calibrated with the twin (``nseca calibrate``) to its step
+    and sine results (Fig. 11–12). The ``paper`` configuration of the experiments uses
+    them; its position loop and anti-windup are nseca's (:data:`PAPER_GAINS
+    <nseca.sim.experiments.gains.PAPER_GAINS>`)."""
+
+    kp: float = _f(2.0e-4, "m/N", 0.0, 1.0,
+                   "proportional gain (force error → passive displacement); calibrated to "
+                   "the paper's step (Fig. 11) and sine (Fig. 12), docs/twin.md")
+    ki: float = _f(1.2e-2, "m/(N·s)", 0.0, 100.0,
+                   "integral gain; calibrated with kp (docs/twin.md)")
+
+
 def _build_group(gname: str, build: Any, source: str | None = None) -> Any:
     """``build()`` a group; a range error is re-raised naming ``group.field`` (the key a
     user writes in ``replace`` or in the TOML file): a ParameterError, or with a
@@ -342,6 +424,9 @@ _GROUPS: dict[str, type] = {
     "tension_sensor": TensionSensorParams,
     "mcu": ControlRateParams,
     "rig": RigParams,
+    "path": CablePathParams,
+    "tolerance": ToleranceParams,
+    "paper_controller": PaperControllerParams,
 }
 
 
@@ -351,7 +436,9 @@ class HardwareProfile:
 
     Groups (each a frozen, validated dataclass): ``motor``, ``reducer``, ``wheel``,
     ``driver``, ``cable``, ``pulley``, ``spring_sensor`` (KSF50), ``encoder``,
-    ``current_sensor``, ``tension_sensor`` (BSLS-1), ``mcu``, ``rig``. SI units.
+    ``current_sensor``, ``tension_sensor`` (BSLS-1), ``mcu``, ``rig``; ``path`` (the
+    true cable path's loss split and sheath) and ``tolerance`` (what the true plant is
+    drawn within). SI units.
     """
 
     motor: MotorParams = field(default_factory=MotorParams)
@@ -366,6 +453,12 @@ class HardwareProfile:
     tension_sensor: TensionSensorParams = field(default_factory=TensionSensorParams)
     mcu: ControlRateParams = field(default_factory=ControlRateParams)
     rig: RigParams = field(default_factory=RigParams)
+    path: CablePathParams = field(default_factory=CablePathParams)
+    tolerance: ToleranceParams = field(default_factory=ToleranceParams)
+    paper_controller: PaperControllerParams = field(default_factory=PaperControllerParams)
+    #: the record of ``nseca calibrate`` (``{"source", "provenance", "parameters":
+    #: {key: {"value", "low", "high", "note"}}, "residuals": [...], ...}``) or None
+    calibration: dict[str, Any] | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         for name, cls in _GROUPS.items():
@@ -381,8 +474,56 @@ class HardwareProfile:
 
     @classmethod
     def default(cls) -> HardwareProfile:
-        """The paper's parts with the documented choices (module docstring)."""
+        """The paper's parts with the documented choices (module docstring): the
+        paper-calibrated twin (docs/twin.md)."""
         return cls()
+
+    @classmethod
+    def variant(cls, name: str) -> HardwareProfile:
+        """A named profile of :data:`VARIANTS`: ``"twin"`` (the default) or
+        ``"dissipative"`` (all of Eq. 19–21's loss as pulley friction, β = 1, and the
+        controller's spring 5 % too stiff: nseca's plant before the calibration)."""
+        if name not in VARIANTS:
+            raise ParameterError("profile", name, f"one of {', '.join(VARIANTS)} or a TOML file",
+                                 owner="HardwareProfile")
+        return cls().replace(**VARIANTS[name])
+
+    @classmethod
+    def resolve(cls, spec: str | os.PathLike[str] | None) -> HardwareProfile:
+        """What a ``--profile`` names: None → :meth:`default`, a name of :data:`VARIANTS`
+        → :meth:`variant`, else a TOML file (:meth:`load`)."""
+        if spec is None:
+            return cls.default()
+        if isinstance(spec, str) and spec in VARIANTS:
+            return cls.variant(spec)
+        return cls.load(spec)
+
+    def drawn(self, seed: int) -> HardwareProfile:
+        """The true plant's profile: every toleranced value (:class:`ToleranceParams`)
+        drawn uniformly within ± its tolerance around this (nominal) profile, from
+        ``seed`` (the same seed gives the same plant). The spring rate, KSF50 gain and
+        zero are drawn around the ``path`` values; the tolerances themselves are kept."""
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ParameterError("plant_seed", seed, "an integer ≥ 0", owner="HardwareProfile")
+        tol = self.tolerance
+        rng = np.random.default_rng([int(seed), 0x7E1A])
+        d = {name: float(rng.uniform(-1.0, 1.0)) for name in _DRAWN}
+        m, pth = self.motor, self.path
+        rel = {"motor.torque_constant": m.torque_constant * (1 + tol.torque_constant * d["kt"]),
+               "motor.resistance": m.resistance * (1 + tol.resistance * d["r"]),
+               "motor.rotor_inertia": m.rotor_inertia * (1 + tol.rotor_inertia * d["j"]),
+               "motor.coulomb_friction": m.coulomb_friction
+               * (1 + tol.motor_friction * d["tc"]),
+               "motor.viscous_friction": m.viscous_friction
+               * (1 + tol.motor_friction * d["b"]),
+               "reducer.efficiency": min(1.0, self.reducer.efficiency
+                                         * (1 + tol.efficiency * d["eta"])),
+               "cable.stiffness": self.cable.stiffness * (1 + tol.cable_stiffness * d["kc"]),
+               "path.spring_rate_error": (1 + pth.spring_rate_error)
+               * (1 + tol.spring_rate * d["k"]) - 1,
+               "path.sensor_gain_error": pth.sensor_gain_error + tol.sensor_gain * d["g"],
+               "path.sensor_offset": pth.sensor_offset + tol.sensor_offset * d["z"]}
+        return self.replace(**rel)
 
     def replace(self, **changes: Any) -> HardwareProfile:
         """A copy with values changed, keys ``"group.field"`` (or ``group=`` objects):
@@ -419,6 +560,13 @@ class HardwareProfile:
         """
         if not isinstance(d, dict):
             raise FileFormatError(source, "<root>", "expected a table of groups")
+        d = dict(d)
+        calibration = d.pop("calibration", None)
+        if calibration is not None and not (
+                isinstance(calibration, dict)
+                and isinstance(calibration.get("parameters", {}), dict)):
+            raise FileFormatError(source, "calibration",
+                                  "expected a table with a 'parameters' table")
         groups: dict[str, Any] = {}
         for gname, table in d.items():
             if gname not in _GROUPS:
@@ -439,7 +587,7 @@ class HardwareProfile:
             groups[gname] = _build_group(gname, lambda c=_GROUPS[gname], kw=kwargs: c(**kw),
                                          source)
         try:
-            return cls(**groups)
+            return cls(**groups, calibration=calibration)
         except ParameterError as exc:  # a rule across fields (rig travel)
             raise FileFormatError(source, str(exc.field),
                                   f"{exc.value!r} is not allowed: must be {exc.allowed}") from None
@@ -465,6 +613,7 @@ class HardwareProfile:
     def to_toml(self) -> str:
         """The TOML text of :meth:`save` (floats in repr precision: lossless)."""
         lines = ["# nseca hardware profile (SI units). Each value: unit — reason.", ""]
+        fitted = (self.calibration or {}).get("parameters", {})
         for gname in _GROUPS:
             group = getattr(self, gname)
             lines.append(f"[{gname}]")
@@ -473,8 +622,14 @@ class HardwareProfile:
                 v = getattr(group, f.name)
                 text = str(int(v)) if f.metadata["integer"] else repr(float(v))
                 lines.append(f"# [{f.metadata['unit']}] {f.metadata['reason']}")
+                cal = fitted.get(f"{gname}.{f.name}")
+                if isinstance(cal, dict):
+                    lines.append(f"# {self.calibration.get('provenance', 'calibrated')}: "
+                                 f"95 % interval [{cal.get('low')}, {cal.get('high')}]")
                 lines.append(f"{f.name} = {text}")
             lines.append("")
+        if self.calibration is not None:
+            lines.extend(_toml_table("calibration", self.calibration))
         return "\n".join(lines)
 
     def describe(self) -> list[dict[str, Any]]:
@@ -517,3 +672,61 @@ class HardwareProfile:
                          / m.torque_constant)
                    / (m.torque_constant + m.resistance * m.viscous_friction
                       / m.torque_constant))
+
+
+#: The draws of :meth:`HardwareProfile.drawn`, in order (a fixed order keeps a seed's
+#: plant the same when fields are added elsewhere).
+_DRAWN = ("kt", "r", "j", "tc", "b", "eta", "kc", "k", "g", "z")
+
+#: Named profiles (:meth:`HardwareProfile.variant`): changes to the default.
+VARIANTS: dict[str, dict[str, float]] = {
+    "twin": {},
+    "dissipative": {"path.dissipative_share": 1.0,
+                    "path.spring_rate_error": 1.0 / 1.05 - 1.0,
+                    "path.sensor_offset": 0.0, "path.sensor_gain_error": 0.0},
+}
+
+
+def _toml_value(v: Any) -> str:
+    """A TOML scalar or inline array/table (strings JSON-quoted, non-finite floats as
+    TOML's nan/inf)."""
+    import json
+
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("nan" if v != v else
+                                                  ("inf" if v > 0 else "-inf"))
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{json.dumps(str(k))} = {_toml_value(x)}"
+                               for k, x in v.items()) + "}"
+    if v is None:
+        return '""'
+    return _toml_value(float(v))
+
+
+def _toml_table(name: str, d: dict[str, Any]) -> list[str]:
+    """``[name]`` with d's values; nested tables as ``[name."key"]`` sections."""
+    import json
+
+    lines = [f"[{name}]"]
+    subs = []
+    for k, v in d.items():
+        key = json.dumps(str(k))
+        if isinstance(v, dict) and v and all(isinstance(x, dict) for x in v.values()):
+            subs.append((f"{name}.{key}", v))
+        else:
+            lines.append(f"{key} = {_toml_value(v)}")
+    lines.append("")
+    for sub, table in subs:
+        for k, v in table.items():
+            lines.append(f"[{sub}.{json.dumps(str(k))}]")
+            lines.extend(f"{json.dumps(str(kk))} = {_toml_value(vv)}" for kk, vv in v.items())
+            lines.append("")
+    return lines

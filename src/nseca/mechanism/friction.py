@@ -95,6 +95,16 @@ class PulleyFriction:
         """The paper's fit (§5.2, Fig. 10): u = −0.4077, v = −0.603, w = 0.247."""
         return cls(u=-0.4077, v=-0.603, w=0.247)
 
+    def scaled(self, share: float) -> PulleyFriction:
+        """The fit with its loss scaled by ``share`` ∈ [0, 1]: k1 → share·k1 (u, w scaled,
+        v kept): the dissipative share β of the loss (docs/twin.md). ``share`` = 1 returns
+        ``self``."""
+        if not (math.isfinite(share) and 0.0 <= share <= 1.0):
+            raise ParameterError("share", share, "in [0, 1]", owner=_OWNER)
+        if share == 1.0:
+            return self
+        return PulleyFriction(self.u * share, self.v, self.w * share, self.k1_max)
+
     def to_dict(self) -> dict[str, float]:
         """``{"u", "v", "w", "k1_max"}``."""
         return {"u": self.u, "v": self.v, "w": self.w, "k1_max": self.k1_max}
