@@ -164,6 +164,12 @@ def _fit(c: np.ndarray, m: np.ndarray, sign: float, branch: str,
     def resid(x: np.ndarray) -> np.ndarray:
         return model(x) - c
 
+    def jac(x: np.ndarray) -> np.ndarray:
+        # d/du, d/dv, d/dw of m·(1 − s·(u·m^v + w)) − c, in closed form
+        u, v, _w = x
+        mv = m * np.power(m, v)
+        return np.column_stack([-sign * mv, -sign * u * mv * np.log(m), -sign * m])
+
     best = None
     # Tensions within TENSION_RANGE and |v| <= 5 keep every term finite; errstate and the
     # filter keep a trial step of the optimizer from leaking numpy warnings regardless.
@@ -171,7 +177,7 @@ def _fit(c: np.ndarray, m: np.ndarray, sign: float, branch: str,
         warnings.simplefilter("ignore", RuntimeWarning)
         for start in (x0, (x0[0], -1.0, x0[2]), (-x0[0], 0.5, 0.0), (0.0, -0.5, 0.1)):
             try:
-                r = least_squares(resid, np.asarray(start, dtype=float), method="trf",
+                r = least_squares(resid, np.asarray(start, dtype=float), jac=jac, method="trf",
                                   bounds=([-1e3, -5.0, -10.0], [1e3, 5.0, 10.0]),
                                   x_scale="jac", xtol=1e-14, ftol=1e-14, gtol=1e-14,
                                   max_nfev=5000)

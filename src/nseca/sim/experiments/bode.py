@@ -90,8 +90,8 @@ def run_bode(setup: ExperimentSetup | None = None, controller: str = "paper", *,
     setup = ExperimentSetup() if setup is None else setup
     check_controller(controller)
     model = setup.identified_model(controller) if model is None else model
-    rate = max_tension_rate(setup.profile, setup.mechanism, BIAS, setup.true_friction,
-                            setup.profile.pulley.coulomb_friction)
+    prof, mech, fric, rod = setup.bound_inputs()
+    rate = max_tension_rate(prof, mech, BIAS, fric, rod)
     plant = setup.plant()
     gains, phases, amps, logs = [], [], [], []
     for f in frequencies:

@@ -25,7 +25,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from nseca.actuator import Plant
-from nseca.control.force import ForceController
+from nseca.control.force import ForceController, ForceGains
 from nseca.control.model import ControllerModel
 from nseca.control.reference import build_table, isometric_length_reference
 from nseca.control.safety import SafetyLimits
@@ -37,7 +37,6 @@ from nseca.identify.friction import (
 )
 from nseca.mechanism import PulleyFriction
 from nseca.sim.engine import simulate
-from nseca.sim.experiments.gains import PAPER_GAINS
 from nseca.sim.runlog import RunLog
 
 LEVELS = tuple(float(x) for x in range(2, 27, 2))
@@ -50,6 +49,8 @@ RAMP_RATE = 20.0  # N/s: near the operating sliding speeds (the pulley damping a
 #: speed-dependent part that a slow ramp would miss)
 #: Fraction of the motor's cable speed the sliding ramp may ask for (:func:`sliding_rate`).
 RAMP_SPEED_USE = 0.6
+#: Seconds the sliding ramp holds 1 N at its end (the loop's lag behind the ramp).
+RAMP_TAIL = 0.5
 
 
 def sliding_rate(plant: Plant, model: ControllerModel, levels: tuple[float, ...] = LEVELS
@@ -86,6 +87,9 @@ class PlantSetup(Protocol):
     def nominal_model(self) -> ControllerModel: ...
 
     def safety(self, **changes: Any) -> SafetyLimits: ...
+
+    @property
+    def paper_gains(self) -> ForceGains: ...
 
 
 def staircase(levels: tuple[float, ...] = LEVELS, hold: float = HOLD, dt: float = 1e-3,
@@ -158,9 +162,10 @@ def run_sliding_ramp(setup: PlantSetup, model: ControllerModel, repeats: int = 3
     plant = setup.plant()
     rate = sliding_rate(plant, model) if rate is None else rate
     dt = setup.dt
-    top = LEVELS[-1] + 1.0 + 0.2 * rate  # the loop lags the ramp by ≈ rate·0.1 s
+    top = LEVELS[-1] + 1.0 + 0.3 * rate  # the loop lags the ramp by ≈ rate·0.1 s
     t_up = (top - 1.0) / rate
-    n = round((T_START + 2 * t_up) / dt) + 1
+    # after the ramp down, 1 N is held for RAMP_TAIL so the lagging loop passes 2 N
+    n = round((T_START + 2 * t_up + RAMP_TAIL) / dt) + 1
     t = np.arange(n) * dt
     tau = np.clip(t - T_START, 0.0, None)
     f = np.where(tau <= t_up, 1.0 + rate * tau, top - rate * (tau - t_up))
@@ -168,7 +173,7 @@ def run_sliding_ramp(setup: PlantSetup, model: ControllerModel, repeats: int = 3
     table = build_table(model, f, isometric_length_reference(n), dt, feedforward=False)
     up, down = [], []
     for j in range(repeats):
-        ctl = ForceController(model, table, PAPER_GAINS, dt=dt, observer=False,
+        ctl = ForceController(model, table, setup.paper_gains, dt=dt, observer=False,
                               safety=setup.safety(), name="paper-uncompensated")
         log = simulate(plant, ctl, float(t[-1]), initial_tension=1.0,
                        seed=int(setup.seed) + 100 + j)
@@ -230,19 +235,26 @@ class Identification:
                 "sliding_unloading": self.sliding_unloading.to_dict()}
 
 
+def uncompensated(setup: PlantSetup, model: ControllerModel) -> Any:
+    """``make(force_per_tick)`` of the ``paper`` loop with no friction model (the
+    identification's controller): Eq. 9–12 on the nominal ``model``, no Eq. 21."""
+
+    def make(force: np.ndarray) -> ForceController:
+        table = build_table(model, force, isometric_length_reference(force.size), setup.dt,
+                            feedforward=False)
+        return ForceController(model, table, setup.paper_gains, dt=setup.dt,
+                               observer=False, safety=setup.safety(),
+                               name="paper-uncompensated")
+
+    return make
+
+
 def identify(setup: PlantSetup, repeats: int = REPEATS) -> Identification:
     """Identify the friction on the setup's plant, uncached (module docstring): the
     staircase with ``repeats`` repeats, then the sliding ramp. Use
     :data:`IDENTIFICATIONS` to compute it once per setup."""
     model = setup.nominal_model()
-
-    def make(force: np.ndarray) -> ForceController:
-        table = build_table(model, force, isometric_length_reference(force.size), setup.dt,
-                            feedforward=False)
-        return ForceController(model, table, PAPER_GAINS, dt=setup.dt, observer=False,
-                               safety=setup.safety(), name="paper-uncompensated")
-
-    data = run_staircase(setup, make, repeats)
+    data = run_staircase(setup, uncompensated(setup, model), repeats)
     lv = np.array(LEVELS)
     lv_r, up, down = run_sliding_ramp(setup, model)
     ok = np.isfinite(down)

@@ -52,9 +52,9 @@ class LimitsResult:
 def run_limits(setup: ExperimentSetup | None = None) -> LimitsResult:
     """The ``limits`` experiment (module docstring)."""
     setup = ExperimentSetup() if setup is None else setup
-    lim = physical_limits(setup.profile, setup.mechanism, friction=setup.true_friction,
-                          coulomb=setup.profile.pulley.coulomb_friction, f0=STEP_F0, f1=STEP_F1)
-    free = physical_limits(setup.profile, setup.mechanism, f0=STEP_F0, f1=STEP_F1)
+    prof, mech, fric, rod = setup.bound_inputs()
+    lim = physical_limits(prof, mech, friction=fric, coulomb=rod, f0=STEP_F0, f1=STEP_F1)
+    free = physical_limits(prof, mech, f0=STEP_F0, f1=STEP_F1)
     return LimitsResult(
         max_motor_speed_rad_s=lim.max_motor_speed, max_cable_speed_m_s=lim.max_cable_speed,
         max_tension_rate_n_s=lim.max_tension_rate_f1,

@@ -1,15 +1,18 @@
-"""The shared "imperfect plant" of the paper's force experiments (issue 5).
+"""The shared "imperfect plant" of the paper's force experiments (issue 5, docs/twin.md).
 
-* **True plant**: the hardware profile (default: the paper's parts), the designed
-  mechanism (default: L9 group 7), the paper's friction fit **plus** the guide rod's
-  Coulomb friction ``profile.pulley.coulomb_friction`` (0.3 N by default) that no
+* **True plant**: the hardware profile (default: the paper-calibrated twin) *drawn*
+  within its datasheet tolerances (:meth:`HardwareProfile.drawn
+  <nseca.hardware.HardwareProfile.drawn>`, seeded by ``plant_seed``: k_t, R, J, motor
+  friction, η, spring rate, cable stiffness, KSF50 gain and zero), the designed
+  mechanism with the twin's spring-rate error, β × the paper's friction fit **plus** the
+  guide rod's Coulomb friction ``profile.pulley.coulomb_friction`` (0.3 N) that no
   controller models, and the profile's sensors (noise, quantization, KSF50 bow).
-* **Controller's model** (:class:`~nseca.control.model.ControllerModel`): the mechanism
-  with its spring rate off by ``spring_rate_error`` (+5 %), the profile's nominal motor
-  constants, and the friction known **only** through the ``friction`` experiment's
-  identification on this plant (tension sensor as the reference, as in the paper):
-  :meth:`ExperimentSetup.identified_model`. The loading-branch fit is the paper's
-  (u, v, w); the ``improved`` controller also uses the unloading-branch fit.
+* **Controller's model** (:class:`~nseca.control.model.ControllerModel`): the *nominal*
+  profile and the design (never the drawn plant's values; ``spring_rate_error`` adds an
+  error of its own, default 0), and the friction known **only** through the ``friction``
+  experiment's identification on this plant (tension sensor as the reference, as in the
+  paper): :meth:`ExperimentSetup.identified_model`. The loading-branch fit is the
+  paper's (u, v, w); the ``improved`` controller also uses the unloading-branch fit.
 * **Controllers**: ``paper`` — Fig. 7 exactly (Eq. 21 estimate, PID → passive
   displacement, Eq. 18, position loop), no feedforward; ``improved`` — the stick-band
   observer, inverse-mechanism and current feedforward, time-optimal-ish reference shaping,
@@ -45,6 +48,10 @@ from nseca.sim.experiments.gains import (
 from nseca.sim.experiments.identification import IDENTIFICATIONS
 
 CONTROLLERS = ("paper", "improved")
+#: The paper controller's tracking anti-windup window [m] (ForceGains.tracking_margin):
+#: 1 mm of cable, ≈ 6× the position loop's lag at full cable speed (33 mm/s × 5 ms), so
+#: it acts only when the motor cannot follow (docs/twin.md).
+PAPER_TRACKING_MARGIN = 1.0e-3
 
 
 def check_controller(name: str) -> str:
@@ -66,7 +73,8 @@ class ExperimentSetup:
     true_friction:
         the true pulley friction fit (default: the paper's).
     spring_rate_error:
-        the controller's relative spring-rate error (default +5 %).
+        the controller's own relative spring-rate error on top of the nominal design
+        (default 0; the true spring's error is the profile's ``path.spring_rate_error``).
     seed:
         base seed of the sensor noise.
     muscle:
@@ -85,18 +93,23 @@ class ExperimentSetup:
         the design's force scale S (``design.force_scale``; 1: the muscle at full scale):
         the mechanism matches S·F_PE and every experiment emulates the muscle S times as
         strong (the passive reference S·F_PE; the virtual muscle at :meth:`render_scale`).
+    plant_seed:
+        the draw of the true plant within the profile's tolerances (None: the nominal
+        profile itself is the plant — the controller then still gets only nominal
+        values, but they are right).
     """
 
     profile: HardwareProfile = field(default_factory=HardwareProfile.default)
     mechanism: TriangularSpringMechanism = field(
         default_factory=TriangularSpringMechanism.paper_group7)
     true_friction: PulleyFriction | None = field(default_factory=PulleyFriction.paper)
-    spring_rate_error: float = 0.05
+    spring_rate_error: float = 0.0
     seed: int = 0
     muscle: str | Muscle = "BIClong"
     osim: str | None = None
     activation: Any = None
     force_scale: float = 1.0
+    plant_seed: int | None = 0
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
@@ -104,6 +117,11 @@ class ExperimentSetup:
             raise ParameterError("seed", self.seed, "an integer ≥ 0", owner="ExperimentSetup")
         if not (math.isfinite(self.spring_rate_error) and -0.5 < self.spring_rate_error < 0.5):
             raise ParameterError("spring_rate_error", self.spring_rate_error, "in (−0.5, 0.5)",
+                                 owner="ExperimentSetup")
+        if self.plant_seed is not None and (
+                isinstance(self.plant_seed, bool)
+                or not isinstance(self.plant_seed, (int, np.integer)) or self.plant_seed < 0):
+            raise ParameterError("plant_seed", self.plant_seed, "an integer ≥ 0 or None",
                                  owner="ExperimentSetup")
         from nseca.design.target import check_force_scale
 
@@ -140,7 +158,7 @@ class ExperimentSetup:
         h.update(repr(sorted(self.mechanism.to_dict().items())).encode())
         h.update(repr(None if self.true_friction is None else self.true_friction.to_dict())
                  .encode())
-        h.update(repr((self.spring_rate_error, int(self.seed))).encode())
+        h.update(repr((self.spring_rate_error, int(self.seed), self.plant_seed)).encode())
         return h.hexdigest()[:16]
 
     def check(self) -> ExperimentSetup:
@@ -151,9 +169,31 @@ class ExperimentSetup:
         self.plant()
         return self
 
+    @property
+    def true_profile(self) -> HardwareProfile:
+        """The true plant's profile: the nominal one drawn within its tolerances
+        (``plant_seed``), or the nominal one (``plant_seed`` None)."""
+        if self.plant_seed is None:
+            return self.profile
+        return self.profile.drawn(int(self.plant_seed))
+
     def plant(self, load: Load | None = None) -> Plant:
         """The true (imperfect) plant with ``load`` (default: the cable end fixed at 0)."""
-        return Plant(self.profile, self.mechanism, self.true_friction, load)
+        return Plant(self.true_profile, self.mechanism, self.true_friction, load)
+
+    def bound_inputs(self) -> tuple[HardwareProfile, TriangularSpringMechanism,
+                                    PulleyFriction | None, float]:
+        """(profile, mechanism, pulley friction, guide-rod friction [N]) of the true plant:
+        what its physical bounds (:mod:`nseca.actuator.limits`) are computed from."""
+        p = self.plant()
+        return p.profile, p.mechanism, p.friction, p.profile.pulley.coulomb_friction
+
+    @property
+    def paper_gains(self) -> ForceGains:
+        """The ``paper`` configuration's gains: :data:`PAPER_GAINS` with the force PI of
+        the profile's ``paper_controller`` (the paper rig's calibrated tuning)."""
+        pc = self.profile.paper_controller
+        return PAPER_GAINS.replace(kp=pc.kp, ki=pc.ki, tracking_margin=PAPER_TRACKING_MARGIN)
 
     def nominal_model(self) -> ControllerModel:
         """The controller's model before identification: k off, no friction."""
@@ -186,7 +226,7 @@ class ExperimentSetup:
             f = shape_reference(model, f, self.dt, speed_fraction=SPEED_FRACTION,
                                 accel_fraction=ACCEL_FRACTION)
         table = build_table(model, f, x, self.dt, feedforward=improved)
-        g = gains if gains is not None else (IMPROVED_GAINS if improved else PAPER_GAINS)
+        g = gains if gains is not None else (IMPROVED_GAINS if improved else self.paper_gains)
         return ForceController(model, table, g, dt=self.dt, observer=improved,
                                safety=self.safety() if safety is None else safety,
                                name=config)
@@ -198,17 +238,18 @@ class ExperimentSetup:
                 "guide_rod_coulomb_n": self.profile.pulley.coulomb_friction,
                 "spring_rate_error": self.spring_rate_error, "seed": int(self.seed),
                 "muscle": self.muscle_name, "osim": self.osim,
-                "force_scale": self.force_scale}
+                "force_scale": self.force_scale, "plant_seed": self.plant_seed,
+                "true_profile": self.true_profile.to_dict()}
 
 
 def load_setup(profile: str | None = None, design: str | None = None, seed: int = 0,
-               spring_rate_error: float = 0.05, osim: str | None = None) -> ExperimentSetup:
+               spring_rate_error: float = 0.0, osim: str | None = None) -> ExperimentSetup:
     """An :class:`ExperimentSetup` from optional profile (TOML) and design files, checked
     (:meth:`ExperimentSetup.check`) before it is returned: a design the profile's spring
     sensor cannot read is a :class:`~nseca.errors.FileFormatError` naming the file and the
     field to change. The emulated muscle is the design's (``design.muscle``), read from the
     model ``osim`` when given (a user's ``.osim`` muscle), else from the built-in library."""
-    prof = HardwareProfile.default() if profile is None else HardwareProfile.load(profile)
+    prof = HardwareProfile.resolve(profile)
     name, scale = "BIClong", 1.0
     if design is None:
         mech = TriangularSpringMechanism.paper_group7()

@@ -83,8 +83,8 @@ def run_sine(setup: ExperimentSetup | None = None, controller: str = "paper", *,
     m = tracking_metrics(log.t, f, y, t_from=PERIOD)
     whole = tracking_metrics(log.t, f, y, t_from=0.0)
     rate = float(AMPLITUDE * np.pi / PERIOD)
-    bound = max_tension_rate(setup.profile, setup.mechanism, PRELOAD + AMPLITUDE / 2,
-                             setup.true_friction, setup.profile.pulley.coulomb_friction)
+    prof, mech, fric, rod = setup.bound_inputs()
+    bound = max_tension_rate(prof, mech, PRELOAD + AMPLITUDE / 2, fric, rod)
     return SineResult(controller=controller, metrics=m, whole_run=whole,
                       max_command_rate_n_s=rate, tension_rate_bound_n_s=bound, log=log,
                       fault=fault_summary(log))

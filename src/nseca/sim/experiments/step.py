@@ -60,12 +60,12 @@ class StepResult:
                 "paper": PAPER, "metric_source": "tension sensor (BSLS-1), not in the loop"}
 
 
-def run_step(setup: ExperimentSetup | None = None, controller: str = "paper", *,
-             model: ControllerModel | None = None, f0: float = F0, f1: float = F1,
-             t_cmd: float = T_CMD, duration: float = DURATION, seed: int | None = None,
-             **controller_options: Any) -> StepResult:
-    """The ``step`` experiment (module docstring)."""
-    setup = ExperimentSetup() if setup is None else setup
+def step_response(setup: ExperimentSetup, controller: str = "paper", *,
+                  model: ControllerModel | None = None, f0: float = F0, f1: float = F1,
+                  t_cmd: float = T_CMD, duration: float = DURATION, seed: int | None = None,
+                  **controller_options: Any) -> tuple[RunLog, dict[str, float]]:
+    """The step's log and its metrics (raw tension sensor; the smoothed overshoot beside),
+    without the physical bound: what :func:`run_step` and the calibration run."""
     check_controller(controller)
     _t, f = command_series(duration, setup.dt, t_cmd, f0, f1)
     ctl = setup.controller(controller, f, model=model, **controller_options)
@@ -75,9 +75,19 @@ def run_step(setup: ExperimentSetup | None = None, controller: str = "paper", *,
     raw = log["meas_tension"]
     m = step_metrics(log.t, raw, t_cmd, f0, f1)
     m["overshoot_smoothed_n"] = step_metrics(log.t, smooth(raw), t_cmd, f0, f1)["overshoot_n"]
-    bound = min_step_time(setup.profile, setup.mechanism, f0, f1,
-                          friction=setup.true_friction,
-                          coulomb=setup.profile.pulley.coulomb_friction).min_step_time
+    return log, m
+
+
+def run_step(setup: ExperimentSetup | None = None, controller: str = "paper", *,
+             model: ControllerModel | None = None, f0: float = F0, f1: float = F1,
+             t_cmd: float = T_CMD, duration: float = DURATION, seed: int | None = None,
+             **controller_options: Any) -> StepResult:
+    """The ``step`` experiment (module docstring)."""
+    setup = ExperimentSetup() if setup is None else setup
+    log, m = step_response(setup, controller, model=model, f0=f0, f1=f1, t_cmd=t_cmd,
+                           duration=duration, seed=seed, **controller_options)
+    prof, mech, fric, rod = setup.bound_inputs()
+    bound = min_step_time(prof, mech, f0, f1, friction=fric, coulomb=rod).min_step_time
     return StepResult(controller=controller, metrics=m, min_step_time_s=bound, log=log,
                       fault=fault_summary(log))
 
