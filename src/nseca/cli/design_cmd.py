@@ -266,8 +266,7 @@ def _bounds(args: DesignOptions):
 def _hardware(args: DesignOptions):
     from nseca.hardware import HardwareProfile
 
-    return HardwareProfile.default() if args.profile is None else HardwareProfile.load(
-        args.profile)
+    return HardwareProfile.resolve(args.profile)
 
 
 def _write_profile(result, args: DesignOptions) -> dict:

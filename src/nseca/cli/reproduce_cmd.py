@@ -31,7 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--muscle", default="BIClong", help="muscle name (default BIClong)")
     p.add_argument("--osim", metavar="FILE", help="read the muscle from this OpenSim model "
                    "(an .osim file, or arm26 for the built-in one)")
-    p.add_argument("--profile", metavar="FILE", help="hardware profile TOML (default: paper's)")
+    p.add_argument("--profile", metavar="FILE", help="hardware profile: a TOML file, 'twin' "
+                   "(the default: the paper-calibrated twin, docs/twin.md) or 'dissipative'")
     add_seed(p)
     add_force_scale(p)
     p.add_argument("--workers", type=int, default=2, choices=(1, 2),

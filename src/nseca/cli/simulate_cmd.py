@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
 
     for opt, path in (("--write-profile", args.write_profile), ("--csv", args.csv)):
         _check_output_path(opt, path, args.force)  # before any work: a bad path fails fast
-    prof = HardwareProfile.load(args.profile) if args.profile else HardwareProfile.default()
+    prof = HardwareProfile.resolve(args.profile)
     if args.write_profile:
         prof.save(args.write_profile)
         if args.json:

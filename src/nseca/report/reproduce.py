@@ -183,7 +183,7 @@ def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | 
     if profile is not None:
         from nseca.hardware import HardwareProfile
 
-        HardwareProfile.load(profile)
+        HardwareProfile.resolve(profile)
     if osim is not None and str(osim) not in BUILTIN_MODELS:
         from nseca.activation.opensim_so import opensim_available
 
