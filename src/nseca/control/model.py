@@ -14,7 +14,9 @@ Friction as the controller models it — two branches and a stick band:
   F_c = F_c1·(1 − k1(F_c1)), inverted by Eq. 21 (:meth:`PulleyFriction.compensate`);
 * **unloading** (spring extending, tension falling): friction reverses (it is dissipative),
   F_c = F_c1·(1 + k1u(F_c1)) with its own fit k1u = u'·F_c1^v' + w' (clipped to
-  [0, k1_max] like Eq. 20); without an unloading fit the mirror image k1u = k1 is used;
+  [−k1_max, k1_max]: signed, since the identified branch also carries the loss's
+  non-dissipative share, docs/twin.md); without an unloading fit the mirror image
+  k1u = k1 is used;
 * between them, the pulley sticks: any end tension in the band
   [T_unload(F_c), T_load(F_c)] is consistent with the spring-side tension F_c.
 
@@ -42,8 +44,15 @@ if TYPE_CHECKING:  # the control layer reads a profile's nominal values, nothing
 
 
 def _unload_forward(fric: PulleyFriction, t: np.ndarray) -> np.ndarray:
-    """F_c = T·(1 + k1_eff(T)) [N]: spring-side tension on the unloading branch."""
-    return t * (1.0 + np.asarray(fric.effective_k1(t), dtype=float))
+    """F_c = T·(1 + k1u(T)) [N]: spring-side tension on the unloading branch, k1u the fit
+    clipped to [−k1_max, k1_max] — signed, unlike the loading branch's Eq. 20: the
+    identified branch carries the non-dissipative share of the loss too (a spring rate
+    or sensor error of the controller's model, docs/twin.md), which puts the end tension
+    above the spring-inferred one on both branches; pure friction would give k1u ≥ 0."""
+    t = np.asarray(t, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k1 = np.clip(np.asarray(fric.k1(t), dtype=float), -fric.k1_max, fric.k1_max)
+    return np.where(t > 0, t * (1.0 + np.nan_to_num(k1, nan=0.0)), 0.0)
 
 
 @dataclass(frozen=True)
@@ -171,7 +180,11 @@ class ControllerModel:
     def unload_spring_side(self, end_tension: Any) -> np.ndarray:
         """F_c while unloading: T·(1 + k1u(T))."""
         t = np.asarray(end_tension, dtype=float)
-        return t.copy() if self.unloading is None else _unload_forward(self.unloading, t)
+        if self.unloading is None:
+            return t.copy()
+        if self.unloading_friction is None:  # the mirror of the loading fit, clipped alike
+            return t * (1.0 + np.asarray(self.unloading.effective_k1(t), dtype=float))
+        return _unload_forward(self.unloading, t)
 
     def end_tension_loading(self, spring_tension: Any) -> np.ndarray:
         """Eq. 21: F_c1 from F_c on the loading branch (exact inverse)."""
@@ -184,8 +197,14 @@ class ControllerModel:
         f = np.asarray(spring_tension, dtype=float)
         if self.unloading is None:
             return f.copy()
-        tg = np.linspace(0.0, float(np.max(f, initial=1.0)) + 1.0, 8193)
-        return np.interp(f, _unload_forward(self.unloading, tg), tg)
+        fr = self.unloading
+        top = float(np.max(f, initial=1.0)) / (1.0 - fr.k1_max) + 1.0
+        tg = np.linspace(0.0, top, 8193)
+        if self.unloading_friction is None:  # the mirror of the loading fit, clipped alike
+            fwd = tg * (1.0 + np.asarray(fr.effective_k1(tg), dtype=float))
+        else:
+            fwd = np.maximum.accumulate(_unload_forward(fr, tg))  # monotone for interp
+        return np.interp(f, fwd, tg)
 
     def branch_table(self, n: int = BRANCH_POINTS) -> tuple[float, np.ndarray, np.ndarray]:
         """(F_c_max, T_load(F_c), T_unload(F_c)) on ``n`` uniform points of F_c in
