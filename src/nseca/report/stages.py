@@ -5,7 +5,9 @@ leaves in ``ctx.shared`` what later stages need: the muscle, the designs, the se
 its physical limits. A stage whose inputs are missing (an earlier stage failed) falls
 back to the built-in defaults and says so in its notes.
 
-After the muscle and the design, there is one stage per entry of the experiment registry
+After the muscle and the design comes the calibration of the twin (its record and the
+twin beside the ``dissipative`` variant: :mod:`nseca.report.calibration_stage`), then one
+stage per entry of the experiment registry
 (:data:`nseca.sim.experiments.REGISTRY`): its title, paper reference, runs, table rows,
 variants and notes all come from the entry, its figures from the report's figure
 registry (:mod:`nseca.report.experiment_figures`).
@@ -17,6 +19,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from nseca.report.calibration_stage import PAPER_REF as CALIBRATION_REF
+from nseca.report.calibration_stage import TITLE as CALIBRATION_TITLE
 from nseca.report.pipeline import Context, Stage, StageOutput, StageResult
 from nseca.sim.experiments.registry import REGISTRY
 from nseca.sim.experiments.spec import Experiment
@@ -294,17 +298,27 @@ def _captioned(fig: Any, controller: str) -> Any:
     return replace(fig, caption=f"{who}{fig.caption}")
 
 
+def stage_calibration(ctx: Context, out: Path) -> StageOutput:
+    """§5.2, Fig. 9–12: the twin's calibration record and the twin beside the dissipative
+    variant, on the run's setup (:func:`nseca.report.calibration_stage.stage_calibration`)."""
+    from nseca.report.calibration_stage import stage_calibration as run
+
+    return run(_setup(ctx), out, subject=_subject(ctx))
+
+
 def _experiment_stage(entry: Experiment) -> Stage:
     return Stage(entry.name, entry.title, entry.paper.ref, _experiment(entry))
 
 
-#: The stages of ``nseca reproduce``: the muscle and the design, then every registered
-#: experiment in the registry's (the paper's) order.
+#: The stages of ``nseca reproduce``: the muscle and the design, the calibration of the
+#: twin (:mod:`nseca.report.calibration_stage`), then every registered experiment in the
+#: registry's (the paper's) order.
 STAGES: tuple[Stage, ...] = (
     Stage("muscle", "Hill muscle model: force composition", "§2, Eq. 1–8, Fig. 2",
           stage_muscle),
     Stage("design", "Spring mechanism design: L9 test and optimizer",
           "§3.2–3.3, Eq. 9–16, Table 1, Fig. 6, Fig. 13", stage_design),
+    Stage("calibration", CALIBRATION_TITLE, CALIBRATION_REF, stage_calibration),
     *(_experiment_stage(e) for e in REGISTRY),
 )
 
