@@ -18,10 +18,13 @@ from nseca.cli.args import add_force, add_seed
 from nseca.cli.common import print_json
 from nseca.errors import ParameterError
 from nseca.sim.experiments import REGISTRY
+from nseca.sim.experiments.registry import PROTOCOLS
 from nseca.sim.experiments.setup import CONTROLLERS
 
 #: The names ``nseca experiment`` takes: every registered experiment, and ``table``.
 NAMES = (*REGISTRY.names, "table")
+#: ... and the rig protocols (``identify-rig``).
+CHOICES = (*NAMES, *PROTOCOLS.names)
 
 FLAGS = {"seed": "--seed", "controller": "--controller", "activation": "--activation",
          "osim": "--osim", "muscle": "--design"}
@@ -44,10 +47,12 @@ def _description() -> str:
 
 
 def _epilog() -> str:
-    width = max(len(n) for n in NAMES)
+    width = max(len(n) for n in CHOICES)
     lines = [f"  {e.name:{width}}  {e.title}\n  {'':{width}}  {e.paper.ref}" for e in REGISTRY]
     lines.append(f"  {'table':{width}}  the paper's numbers beside both controllers' (the "
                  "force experiments)")
+    lines += [f"  {e.name:{width}}  {e.title}\n  {'':{width}}  {e.paper.ref}; --plot DIR "
+              "writes its logs (RunLog CSV) for 'nseca identify rig'" for e in PROTOCOLS]
     return "experiments:\n" + "\n".join(lines)
 
 
@@ -60,7 +65,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "experiment", help="run an experiment of the paper on the simulated plant",
         description=_description(), epilog=_epilog(),
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("name", choices=NAMES, help="experiment (listed below)")
+    p.add_argument("name", choices=CHOICES, help="experiment (listed below)")
     p.add_argument("--controller", choices=CONTROLLERS, default="paper",
                    help="controller configuration (default: paper)")
     p.add_argument("--profile", metavar="FILE", help="hardware profile (TOML)")
@@ -106,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
     from nseca.sim.experiments.setup import load_setup
     from nseca.sim.experiments.table import comparison_table, rows_for
 
-    entry = None if args.name == "table" else REGISTRY[args.name]
+    entry = (None if args.name == "table" else
+             PROTOCOLS[args.name] if args.name in PROTOCOLS else REGISTRY[args.name])
     if args.plot is not None:
         if entry is None:
             raise ParameterError("--plot", args.plot, "omitted with 'table' (it has no figure)")
@@ -134,7 +140,14 @@ def run(args: argparse.Namespace) -> int:
     rows = []
     if any(r.controllers for r in entry.rows):  # not the limits: their rows are the bounds
         rows = rows_for(entry, {args.controller: result}, setup, run_limits(setup))
-    if args.plot:
+    protocol = args.name in PROTOCOLS
+    if args.plot and protocol:
+        from nseca.sim.experiments.identify_rig import write_rig_logs
+
+        with output_directory(args.plot) as tmp:
+            paths = write_rig_logs(result, tmp)
+        print(f"wrote {Path(args.plot)}/: {', '.join(p.name for p in paths)}", file=sys.stderr)
+    elif args.plot:
         from nseca.report.experiment_figures import write_experiment_figure
 
         with output_directory(args.plot) as tmp:
@@ -146,6 +159,8 @@ def run(args: argparse.Namespace) -> int:
         if rows:
             d["table"] = [r.to_dict() for r in rows]
         print_json(d)
+    elif protocol:
+        print(result.format())
     else:
         _print_text(args.name, result, rows)
     return 0

@@ -24,6 +24,7 @@ from nseca.sim.experiments import (
     bode,
     contraction,
     friction,
+    identify_rig,
     isometric,
     limits,
     passive,
@@ -81,6 +82,12 @@ class Registry:
 REGISTRY = Registry((limits.EXPERIMENT, friction.EXPERIMENT, step.EXPERIMENT, sine.EXPERIMENT,
                      bode.EXPERIMENT, passive.EXPERIMENT, contraction.EXPERIMENT,
                      isometric.EXPERIMENT, quick_release.EXPERIMENT))
+
+
+#: Rig protocols: what a user runs on the real rig to learn its constants, not one of the
+#: paper's figures. ``nseca experiment NAME`` runs them; the report, the comparison table
+#: and ``nseca reproduce`` (which read :data:`REGISTRY`) do not.
+PROTOCOLS = Registry((identify_rig.PROTOCOL,))
 
 
 def run_experiment(name: str, setup: Any = None, controller: str = "paper", **kw: Any) -> Any:
