@@ -5,11 +5,11 @@ values of the datasheet and the design (paper §4.1, Eq. 14, 17–23; §5.2, Eq.
 Only what a rig logs is read: ``t``, the current command (``i_ref`` when logged, else
 ``cmd_current``), the encoder ``meas_motor_angle``, the KSF50 ``meas_spring_deflection``,
 the BSLS-1 ``meas_tension`` and the driver's ``meas_motor_current`` (optional; the
-simulated plant's true states in a simulated log are never read); ``meta["phase"]`` says which phase a log is, and a
-staircase log's ``meta["windows"]`` lists its held levels ``[t_begin, t_end, branch,
-level]``. Several logs of one phase are pooled. Samples with a NaN are dropped (and the
-derivatives whose window holds one). r and k_gear (the wheel radius and the reducer
-ratio) are taken as known; everything else comes from the data.
+simulated plant's true states in a simulated log are never read); ``meta["phase"]`` says
+which phase a log is, and a staircase log's ``meta["windows"]`` lists its held levels
+``[t_begin, t_end, branch, level]``. Several logs of one phase are pooled. Samples with
+a NaN are dropped (and the derivatives whose window holds one). r and k_gear (the wheel
+radius and the reducer ratio) are taken as known; everything else comes from the data.
 
 1. **Motor and reducer** (phases ``free-run`` and ``taut-ramps``). Eq. 17 + 23 with the
    plant's friction (:mod:`nseca.motor_kernels`), J·ω̇ = −k_t·i + F·r/k_gear − b·ω −
@@ -23,15 +23,17 @@ ratio) are taken as known; everything else comes from the data.
    with ω and ω̇ from a Savitzky–Golay fit to the encoder angle, F the BSLS-1 reading
    (0 on the slack cable) and i the driver's measured current, smoothed by the same
    filter (the command when no measurement is logged: the driver's current loop lags a
-   changing back-EMF by ≈ k_t·ω̇/(R·ω_c), which the command would put into J/k_t). Winding in (σ = −1) the slope dI/dF is A + G =
-   r/(k_gear·η·k_t); paying out (σ = +1) A − G = (r/k_gear)(2 − 1/η)/k_t: the two
-   directions give k_t = (r/k_gear)/A and η = A/(A + G) separately. Fitted by bounded
-   linear least squares (:func:`scipy.optimize.lsq_linear`) on the samples where the
-   motor turns (|ω| ≥ 3·ω_ε, so that the regularization of the sign hardly matters) and
+   changing back-EMF by ≈ k_t·ω̇/(R·ω_c), which the command would put into J/k_t).
+   Winding in (σ = −1) the slope dI/dF is A + G = r/(k_gear·η·k_t); paying out
+   (σ = +1) A − G = (r/k_gear)(2 − 1/η)/k_t: the two directions give k_t = (r/k_gear)/A and
+   η = A/(A + G) separately. Fitted by bounded linear least squares
+   (:func:`scipy.optimize.lsq_linear`) on the samples where the motor turns
+   (|ω| ≥ 3·ω_ε, so that the regularization of the sign hardly matters) and
    away from current steps (the filters' windows); standard errors cluster-robust over
-   0.2 s blocks (the samples of a block are not independent). The efficiencies per direction are reported with the fitted k_t:
-   η_in = A/(A + G) (driving the load) and the back-driven η_out = (A − G)/A; with one
-   k_t for both directions the plant's model ties them, η_out = 2 − 1/η_in.
+   0.2 s blocks (the samples of a block are not independent). The efficiencies per
+   direction are reported with the fitted k_t: η_in = A/(A + G) (driving the load) and
+   the back-driven η_out = (A − G)/A; with one k_t for both directions the plant's model
+   ties them, η_out = 2 − 1/η_in.
 2. **Cable stiffness** (phase ``stick``). While the pulley sticks, ξ is constant, so the
    cable stretch of Eq. 18, e = Δl_mt − Δl(ξ) − (r/k_gear)·θ_m (end fixed), changes with
    θ_m alone and T = k_c·e: k_c = −(dT/dθ_m)/(r/k_gear), by least squares with one
