@@ -27,6 +27,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--targets", default="paper", metavar="paper|FILE",
                    help="target set: 'paper' (shipped) or a TOML file of [[target]] tables "
                    "(name, value, scale, kind, source)")
+    p.add_argument("--logs", nargs="+", metavar="LOG.csv",
+                   help="calibrate to a rig's logs instead (the identify-rig protocol's "
+                   "RunLog CSV files: nseca experiment identify-rig --plot DIR): the motor "
+                   "constants, cable stiffness and the loss split β / spring-rate error "
+                   "they identify, with ± 1.96 standard-error intervals")
     p.add_argument("--profile", metavar="FILE", help="starting profile (TOML, or 'twin', "
                    "'dissipative'); default the paper-calibrated twin")
     p.add_argument("--design", metavar="FILE", help="design file (mechanism); default group 7")
@@ -51,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
 
     out = None if args.out is None else check_output(args.out, flag="--out", kind="file",
                                                      force=args.force)
+    if args.logs:
+        return _run_logs(args, out)
     targets = load_targets(args.targets)
     setup = load_setup(args.profile, args.design, seed=args.seed)
     keys = tuple(args.param) if args.param else DEFAULT_PARAMETERS
@@ -76,4 +83,33 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {r['name']}: model {r['model']:.4g}, target {r['kind']} "
                   f"{r['target']:.4g}, residual {r['residual']:+.3g}")
         print(f"χ² = {cal.chi2:.4g} after {cal.evaluations} evaluations")
+    return 0
+
+
+def _run_logs(args: argparse.Namespace, out) -> int:
+    """``--logs``: the rig's identification as a calibrated profile."""
+    from nseca.calibrate.rig import rig_record
+    from nseca.cli.identify_cmd import identify_rig_files
+    from nseca.errors import ParameterError
+    from nseca.sim.experiments.setup import load_setup
+
+    if args.param:
+        raise ParameterError("--param", args.param[0], "not given with --logs (the logs "
+                             "identify what they identify)")
+    if args.targets != "paper":
+        raise ParameterError("--targets", args.targets, "not given with --logs")
+    setup = load_setup(args.profile, args.design, seed=args.seed)
+    ident = identify_rig_files(list(args.logs), setup.profile, setup.mechanism)
+    changes, record = rig_record(ident, list(args.logs))
+    if out is not None:
+        prof = dataclasses.replace(setup.profile.replace(**changes), calibration=record)
+        prof.save(out)
+        record["profile_file"] = str(out)
+    if args.json:
+        print_json(record)
+    else:
+        for key, p in record["parameters"].items():
+            print(f"{key} = {p['value']:.6g}  (95 % interval {p['low']:.6g} … {p['high']:.6g})")
+        for key, why in record["not_identifiable"].items():
+            print(f"{key}: not identifiable from these logs: {why}")
     return 0

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import re
+from typing import Any
 
 from nseca.cli.common import print_json
 from nseca.errors import FileFormatError, ParameterError
@@ -107,17 +108,31 @@ def _reference(text: str):
         raise ParameterError("--reference", text, exc.allowed) from None
 
 
+def identify_rig_files(files: list[str], profile: Any, mech: Any, ref: Any = None) -> Any:
+    """:func:`nseca.identify.rig.identify_rig` on RunLog CSV files; a problem with one log
+    is a :class:`~nseca.errors.FileFormatError` naming its file."""
+    from nseca.identify.rig import identify_rig
+    from nseca.sim.runlog import RunLog
+
+    logs = [RunLog.from_csv(f) for f in files]
+    try:
+        return identify_rig(logs, profile, mech, reference_friction=ref)
+    except ParameterError as exc:
+        m = re.match(r"logs\[(\d+)\](.*)", str(exc.field))
+        if m is None:
+            raise
+        raise FileFormatError(files[int(m.group(1))], m.group(2).strip(" .") or "<log>",
+                              f"{exc.value!r} is not allowed: must be {exc.allowed}") from None
+
+
 def _run_rig(args: argparse.Namespace) -> int:
     """Read the logs, fit, print. A file that is not a RunLog, or a log without a known
     phase or a needed column, is an error naming the file (exit 2); a quantity the logs
     cannot determine is reported (exit 0)."""
     from nseca.hardware import HardwareProfile
-    from nseca.identify.rig import identify_rig
     from nseca.mechanism import TriangularSpringMechanism
-    from nseca.sim.runlog import RunLog
 
-    profile = (HardwareProfile.default() if args.profile is None
-               else HardwareProfile.load(args.profile))
+    profile = HardwareProfile.resolve(args.profile)
     if args.design is None:
         mech = TriangularSpringMechanism.paper_group7()
     else:
@@ -125,18 +140,10 @@ def _run_rig(args: argparse.Namespace) -> int:
 
         mech = load_design(args.design).mechanism
     ref = None if args.reference is None else _reference(args.reference)
-    logs = [RunLog.from_csv(f) for f in args.file]
-    try:
-        ident = identify_rig(logs, profile, mech, reference_friction=ref)
-    except ParameterError as exc:
-        m = re.match(r"logs\[(\d+)\](.*)", str(exc.field))
-        if m is None:
-            raise
-        raise FileFormatError(args.file[int(m.group(1))], m.group(2).strip(" .") or "<log>",
-                              f"{exc.value!r} is not allowed: must be {exc.allowed}") from None
+    ident = identify_rig_files(args.file, profile, mech, ref)
     if args.json:
         print_json({**ident.to_dict(), "files": list(args.file)})
     else:
-        print(f"rig identification from {len(logs)} log(s) ({', '.join(ident.phases)}):")
+        print(f"rig identification from {len(args.file)} log(s) ({', '.join(ident.phases)}):")
         print(ident.format())
     return 0

@@ -274,9 +274,11 @@ def _reproduce(out: Path, *, muscle: str, osim: str | Path | None,
             title=f"nseca {__version__} — reproduction of the NSECA paper ({muscle})",
             header_notes=[
                 "Every number below was computed by this run on the simulated, imperfect "
-                "plant (true friction = the paper's fit plus unmodelled Coulomb friction, "
-                "noisy quantized sensors, controller model off the truth). See summary.json "
-                "for every metric and each figure's CSV for its data.",
+                "plant: the paper-calibrated twin (docs/twin.md; pulley friction = β × the "
+                "paper's fit, the rest of its loss non-dissipative, plus unmodelled "
+                "guide-rod friction), drawn within its datasheet tolerances, noisy quantized "
+                "sensors; the controllers know only nominal and identified values. See "
+                "summary.json for every metric and each figure's CSV for its data.",
             ],
         )
         with atomic_write(tmp / "index.html") as fh:

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -52,6 +52,14 @@ CONTROLLERS = ("paper", "improved")
 #: 1 mm of cable, ≈ 6× the position loop's lag at full cable speed (33 mm/s × 5 ms), so
 #: it acts only when the motor cannot follow (docs/twin.md).
 PAPER_TRACKING_MARGIN = 1.0e-3
+
+
+#: RigIdentification quantity → ControllerModel field (the improved controller's model).
+_RIG_MODEL_FIELDS = {"torque_constant": "torque_constant", "inertia": "inertia",
+                     "coulomb_friction": "motor_coulomb", "viscous_friction": "motor_viscous",
+                     "efficiency": "gear_efficiency", "cable_stiffness": "cable_stiffness"}
+#: The rig identifications of this process, by setup key (one protocol run per plant).
+_RIG_CACHE: dict[str, Any] = {}
 
 
 def check_controller(name: str) -> str:
@@ -201,12 +209,32 @@ class ExperimentSetup:
                                             spring_rate_error=self.spring_rate_error)
 
     def identified_model(self, controller: str = "paper") -> ControllerModel:
-        """The controller's model with the friction identified on this plant, computed
-        once per setup (:data:`~nseca.sim.experiments.identification.IDENTIFICATIONS`):
-        the staircase loading fit for ``paper``, both sliding branches for ``improved``."""
+        """The controller's model with what was identified on this plant, computed once
+        per setup (:data:`~nseca.sim.experiments.identification.IDENTIFICATIONS`): the
+        staircase loading fit for ``paper`` (the paper's nominal motor), both sliding
+        branches and the rig's motor and cable constants for ``improved``
+        (:meth:`rig_identification`: k_t, J, motor friction, η, k_c; nominal where the
+        rig's logs cannot identify one)."""
         check_controller(controller)
         ident = IDENTIFICATIONS.get(self)
-        return self.nominal_model().with_friction(*ident.model_friction(controller))
+        model = self.nominal_model().with_friction(*ident.model_friction(controller))
+        if controller == "paper":
+            return model
+        rig = self.rig_identification().values()
+        changes = {field_: rig[name] for name, field_ in _RIG_MODEL_FIELDS.items()
+                   if math.isfinite(rig.get(name, math.nan)) and rig[name] > 0}
+        return replace(model, **changes, notes=(*model.notes, "motor and cable constants "
+                       f"identified on the rig: {', '.join(sorted(changes)) or 'none'}"))
+
+    def rig_identification(self) -> Any:
+        """The ``identify-rig`` protocol's identification on this setup's plant
+        (:class:`~nseca.identify.rig.RigIdentification`), computed once per setup."""
+        key = self.key
+        if key not in _RIG_CACHE:
+            from nseca.sim.experiments.identify_rig import run_identify_rig
+
+            _RIG_CACHE[key] = run_identify_rig(self).identification
+        return _RIG_CACHE[key]
 
     def safety(self, **changes: Any) -> SafetyLimits:
         return SafetyLimits.for_profile(self.profile, self.mechanism, **changes)
