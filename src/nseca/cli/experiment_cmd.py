@@ -40,9 +40,11 @@ def _description() -> str:
     muscle = [e for e in REGISTRY if e.virtual_muscle]
     text = (f"Run one of the paper's experiments (the force experiments {_named(force)}; the "
             f"virtual muscle's {_named(muscle)}; 'table' runs the force experiments for both "
-            "controllers) on the imperfect plant: paper friction plus unmodelled Coulomb "
-            "friction, noisy quantized sensors, the controller's spring rate 5 % off and its "
-            "friction identified on the plant.")
+            "controllers) on the imperfect plant: the paper-calibrated twin (docs/twin.md; "
+            "--profile dissipative: all of the paper's loss as pulley friction) drawn within "
+            "its datasheet tolerances, unmodelled guide-rod friction, noisy quantized "
+            "sensors; the controllers get the nominal values and the friction identified "
+            "on the plant, never the plant's own.")
     return textwrap.fill(text, 79)
 
 
@@ -68,7 +70,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("name", choices=CHOICES, help="experiment (listed below)")
     p.add_argument("--controller", choices=CONTROLLERS, default="paper",
                    help="controller configuration (default: paper)")
-    p.add_argument("--profile", metavar="FILE", help="hardware profile (TOML)")
+    p.add_argument("--profile", metavar="FILE", help="hardware profile: a TOML file, "
+                   "'twin' (the default, docs/twin.md) or 'dissipative'")
     p.add_argument("--design", metavar="FILE", help="design file (mechanism, muscle)")
     p.add_argument("--osim", metavar="MODEL",
                    help="the model the design's muscle comes from (.osim file or a built-in "

@@ -724,10 +724,8 @@ def plant_truth(plant: Plant, nominal: Nominal) -> dict[str, float]:
 
 def _nominal_and_plant(setup_or_plant: Any, nominal: Nominal | None
                        ) -> tuple[Plant, Nominal, int]:
-    if setup_or_plant is None:
-        from nseca.sim.experiments.setup import ExperimentSetup
-
-        setup_or_plant = ExperimentSetup()
+    # (no default setup here: the setup module imports this one for its rig
+    # identification, ExperimentSetup.rig_identification)
     if isinstance(setup_or_plant, Plant):
         plant, seed = setup_or_plant, 0
         nom = nominal or Nominal(plant.profile, plant.mechanism)
