@@ -80,13 +80,13 @@ def test_calibrate_recovers_a_spring_rate_error_it_was_not_told():
     rig = ExperimentSetup(profile=HardwareProfile.default().replace(
         **{"path.spring_rate_error": truth}), plant_seed=None)
     names = ("friction.max_error_before_n", "friction.k1_rms_to_eq20")
-    measured = evaluate(rig, names)
+    measured = evaluate(rig, names, 10)  # as the calibration records its residuals
     ts = TargetSet(tuple(Target(n, measured[n], s) for n, s in zip(names, (0.05, 0.005),
                                                                     strict=True)),
                    "a synthetic rig", "<test>")
     start = dataclasses.replace(rig, profile=rig.profile.replace(
         **{"path.spring_rate_error": 0.2}))
-    cal = calibrate(start, ts, ("path.spring_rate_error",), max_nfev=30)
+    cal = calibrate(start, ts, ("path.spring_rate_error",), repeats=10, max_nfev=20)
     (p,) = cal.parameters
     assert abs(p.value - truth) < 0.01
     assert p.low <= truth <= p.high and p.low < p.value < p.high

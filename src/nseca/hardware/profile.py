@@ -325,24 +325,25 @@ class CablePathParams(_Group):
     calibrate``). The controller never reads this group: it is the true plant's."""
 
     dissipative_share: float = _f(
-        0.15, "1", 0.0, 1.0,
+        0.138, "1", 0.0, 1.0,
         "β: the true pulley friction is β × the Eq. 20 fit (u, w scaled; it reverses "
-        "with the pulley's motion); calibrated to the paper's Fig. 9, 11, 12 "
-        "(docs/twin.md): a ±17 % stick band (β = 1) would make the paper's 1.5 N sine "
-        "impossible with loading-only compensation")
+        "with the pulley's motion); calibrated to the paper's Fig. 9–12 (docs/twin.md; "
+        "95 % interval 0.070–0.168): a ±17 % stick band (β = 1) would make the paper's "
+        "1.5 N sine impossible with loading-only compensation")
     spring_rate_error: float = _f(
-        0.147, "1", -0.5, 1.0,
+        0.14, "1", -0.5, 1.0,
         "e: the true spring rate is (1 + e)·k of the design (spring-rate or geometry "
         "error, non-dissipative: the same on both branches); calibrated to the paper's "
-        "Fig. 9 error before compensation with β (docs/twin.md)")
+        "Fig. 9–12 with β (docs/twin.md; 95 % interval 0.119–0.166)")
     sensor_gain_error: float = _f(
         0.0, "1", -0.5, 0.5,
         "g: the KSF50 reads (1 + g)·(b − ξ) + δ; 0: ratiometric potentiometer, not "
         "separable from the spring-rate error by the paper's targets")
     sensor_offset: float = _f(
-        0.0, "m", -0.01, 0.01,
+        1.39e-4, "m", -0.01, 0.01,
         "δ: zero error of the KSF50 reading (mounting); a positive δ reads the spring "
-        "more compressed, the signature of the paper's k1 < 0 below 2.3 N")
+        "more compressed, the signature of the paper's k1 < 0 below 2.3 N; calibrated "
+        "(docs/twin.md; 95 % interval 0.03–0.22 mm)")
     sheath_friction: float = _f(
         0.0, "1", 0.0, 1.0,
         "μ of a Bowden sheath between the winding wheel and the pulleys (capstan: the "
@@ -390,11 +391,13 @@ class PaperControllerParams(_Group):
     them; its position loop and anti-windup are nseca's (:data:`PAPER_GAINS
     <nseca.sim.experiments.gains.PAPER_GAINS>`)."""
 
-    kp: float = _f(2.0e-4, "m/N", 0.0, 1.0,
+    kp: float = _f(5.3e-4, "m/N", 0.0, 1.0,
                    "proportional gain (force error → passive displacement); calibrated to "
-                   "the paper's step (Fig. 11) and sine (Fig. 12), docs/twin.md")
-    ki: float = _f(1.2e-2, "m/(N·s)", 0.0, 100.0,
-                   "integral gain; calibrated with kp (docs/twin.md)")
+                   "the paper's step (Fig. 11) and sine (Fig. 12), docs/twin.md; 95 % "
+                   "interval 5.1e-4–5.6e-4")
+    ki: float = _f(9.35e-3, "m/(N·s)", 0.0, 100.0,
+                   "integral gain; calibrated with kp (docs/twin.md; 95 % interval "
+                   "8.5e-3–1.14e-2)")
 
 
 def _build_group(gname: str, build: Any, source: str | None = None) -> Any:
@@ -475,8 +478,9 @@ class HardwareProfile:
     @classmethod
     def default(cls) -> HardwareProfile:
         """The paper's parts with the documented choices (module docstring): the
-        paper-calibrated twin (docs/twin.md)."""
-        return cls()
+        paper-calibrated twin (docs/twin.md), carrying its calibration record
+        (:data:`TWIN_RECORD`, written by ``scripts/calibrate_twin.py``)."""
+        return cls(calibration=twin_record())
 
     @classmethod
     def variant(cls, name: str) -> HardwareProfile:
@@ -730,3 +734,23 @@ def _toml_table(name: str, d: dict[str, Any]) -> list[str]:
             lines.extend(f"{json.dumps(str(kk))} = {_toml_value(vv)}" for kk, vv in v.items())
             lines.append("")
     return lines
+
+
+#: The shipped calibration record of the default profile (package data).
+TWIN_RECORD = "twin.json"
+
+
+def twin_record() -> dict[str, Any] | None:
+    """The default twin's calibration record (a fresh copy), or None if not shipped."""
+    import copy
+    import json
+    from importlib import resources
+
+    global _TWIN
+    if _TWIN is None:
+        ref = resources.files("nseca.data.calibration").joinpath(TWIN_RECORD)
+        _TWIN = json.loads(ref.read_text(encoding="utf-8")) if ref.is_file() else {}
+    return copy.deepcopy(_TWIN) or None
+
+
+_TWIN: dict[str, Any] | None = None
