@@ -160,21 +160,37 @@ def test_the_contraction_renders_the_design_scale(scaled_setup):
 
 
 def test_a_fit_that_cannot_compensate_is_reported_not_used(tmp_path):
-    """A very stiff, short spring (what ``auto`` gives a muscle with a 2.7 mm range at
-    S = 26: k = 20 kN/m, b = 13.8 mm): the staircase's loading fit has no monotonic
-    forward map, so Eq. 21 cannot invert it; the friction experiment reports why and the
-    paper controller runs without compensation (after = before), instead of raising."""
-    from nseca.mechanism import TriangularSpringMechanism
+    """A staircase loading fit whose forward map is not monotonic (a very stiff, short
+    spring gave one on nseca's first plant: what ``auto`` gives a muscle with a 2.7 mm
+    range) cannot be inverted by Eq. 21: the friction experiment reports why, the paper
+    controller runs without compensation (after = before) and the report's figure draws
+    the raw fit, instead of raising. The fit is constructed (u = 5, v = 0.5, w = −2: the
+    forward slope 3 − 1.5·u·F^v is negative where 0 < k1 < 0.9) and put in the setup's
+    identification, so every later stage sees it as if the staircase had produced it."""
+    import dataclasses
+
+    from nseca.identify.friction import FrictionFit
     from nseca.report import fig_control
     from nseca.sim.experiments import run_experiment
+    from nseca.sim.experiments.identification import IDENTIFICATIONS, REPEATS
 
-    setup = ExperimentSetup(mechanism=TriangularSpringMechanism(20000.0, 0.05, 0.0138, 0.01))
-    r = run_experiment("friction", setup, "paper")
-    d = r.to_dict()
-    fig = fig_control.plot_friction(r, tmp_path)  # the report's figure draws the raw fit
-    assert all(Path(f).is_file() for f in fig.files.values())
-    assert "Eq. 21 cannot invert" in d["compensation_problem"]
-    assert setup.identified_model("paper").friction is None
-    assert d["max_error_after_n"] == pytest.approx(d["max_error_before_n"], rel=0.05)
-    assert run_experiment("friction", ExperimentSetup(), "paper").to_dict()[
-        "compensation_problem"] is None
+    setup = ExperimentSetup(seed=11)
+    ident = IDENTIFICATIONS.get(setup)
+    good = ident.loading
+    bad = FrictionFit(u=5.0, v=0.5, w=-2.0, branch="loading", rmse_n=good.rmse_n,
+                      max_residual_n=good.max_residual_n, n_points=good.n_points,
+                      command=good.command, measured=good.measured)
+    assert "Eq. 21 cannot invert" in bad.compensation_problem()
+    IDENTIFICATIONS._items[(setup.key, REPEATS)] = dataclasses.replace(ident, loading=bad)
+    try:
+        r = run_experiment("friction", setup, "paper")
+        d = r.to_dict()
+        fig = fig_control.plot_friction(r, tmp_path)  # the figure draws the raw fit
+        assert all(Path(f).is_file() for f in fig.files.values())
+        assert "Eq. 21 cannot invert" in d["compensation_problem"]
+        assert setup.identified_model("paper").friction is None
+        assert d["max_error_after_n"] == pytest.approx(d["max_error_before_n"], rel=0.05)
+    finally:
+        IDENTIFICATIONS._items[(setup.key, REPEATS)] = ident
+    assert run_experiment("friction", setup, "paper").to_dict()["compensation_problem"] \
+        is None

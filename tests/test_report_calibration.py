@@ -131,8 +131,9 @@ def test_a_profile_edited_after_its_calibration_says_so(tmp_path, monkeypatch):
 
 
 def test_an_uncalibrated_profile_says_so_and_still_compares_the_plants(tmp_path):
-    # the real runs: the default profile carries no record
-    setup = ExperimentSetup()
+    # the real runs on a profile without a record (the default carries the twin's)
+    setup = ExperimentSetup(profile=dataclasses.replace(HardwareProfile.default(),
+                                                        calibration=None))
     assert setup.profile.calibration is None
     out = cs.stage_calibration(setup, tmp_path)
     m = out.metrics

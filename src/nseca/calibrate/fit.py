@@ -208,7 +208,13 @@ def calibrate(setup: Any, targets: TargetSet,
     docstring), starting from the profile's current values."""
     params = check_parameters(keys)
     obj = _Objective(setup, targets, params, repeats, progress)
-    z0 = np.array([p.to_z(float(_get(setup.profile, p.key))) for p in params])
+    start = {p.key: float(_get(setup.profile, p.key)) for p in params}
+    for p in params:  # the search starts at the profile's value: inside the bounds
+        if not p.lo <= start[p.key] <= p.hi:
+            raise ParameterError(p.key, start[p.key], f"in [{p.lo:g}, {p.hi:g}] to be "
+                                 "calibrated (the profile's value is the search's start)",
+                                 owner="calibrate")
+    z0 = np.array([p.to_z(start[p.key]) for p in params])
     allfree = np.ones(len(params), dtype=bool)
     zbest = _simplex(obj, z0, max_nfev * len(params))
     zbest = _simplex(obj, zbest, max_nfev * len(params))  # restart: NM stalls on rough χ²

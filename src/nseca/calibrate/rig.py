@@ -13,6 +13,7 @@ and is listed with the reason.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 #: RigIdentification quantity → the profile key it calibrates.
@@ -39,10 +40,19 @@ def rig_record(ident: Any, files: list[str]) -> tuple[dict[str, float], dict[str
         if est.value is None:
             missing[key] = str(est.reason)
             continue
-        lo, hi = est.interval if est.interval is not None else (est.value, est.value)
-        changes[key] = float(est.value)
-        params[key] = {"value": float(est.value), "low": float(lo), "high": float(hi),
-                       "note": f"identified from {est.data}" if est.data else ""}
+        lo, hi = est.interval if est.interval is not None else (math.nan, math.nan)
+        value, note = float(est.value), f"identified from {est.data}" if est.data else ""
+        if est.interval is None:
+            note += "; no standard error: no interval"
+        allowed = _allowed(key)
+        if not allowed[0] <= value <= allowed[1]:
+            clipped = min(max(value, allowed[0]), allowed[1])
+            note += (f"; identified {value:.6g} is outside the profile's range "
+                     f"[{allowed[0]:g}, {allowed[1]:g}]: written as {clipped:g}")
+            value = clipped
+        changes[key] = value
+        params[key] = {"value": value, "low": float(lo), "high": float(hi),
+                       "note": note.lstrip("; ")}
     source = f"rig logs ({len(files)} files: {', '.join(files)})"
     record = {"source": source, "targets_file": "", "provenance": f"calibrated to {source}",
               "parameters": params, "not_identifiable": missing,
@@ -50,3 +60,14 @@ def rig_record(ident: Any, files: list[str]) -> tuple[dict[str, float], dict[str
                             for k, v in ident.fits.items()],
               "phases": list(ident.phases)}
     return changes, record
+
+
+def _allowed(key: str) -> tuple[float, float]:
+    """The closed range a profile field accepts (an open lower end as its value)."""
+    import dataclasses
+
+    from nseca.hardware.profile import _GROUPS
+
+    group, _, name = key.partition(".")
+    (f,) = [f for f in dataclasses.fields(_GROUPS[group]) if f.name == name]
+    return float(f.metadata["lo"]), float(f.metadata["hi"])

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from nseca.errors import ConvergenceError, ParameterError
 from nseca.identify.friction import fit_friction
 from nseca.mechanism import PulleyFriction
 from nseca.sim.experiments.identification import LEVELS, run_staircase, uncompensated
@@ -45,10 +46,13 @@ def evaluate(setup: Any, names: tuple[str, ...] | list[str], repeats: int = 1
     model = setup.nominal_model()
     data = run_staircase(setup, uncompensated(setup, model), repeats, keep_logs=0)
     lv = np.array(LEVELS)
-    fit = fit_friction(lv, data.loading)
+    ok = np.isfinite(data.loading) & (data.loading >= 1e-3)
     try:
-        mdl = model.with_friction(fit.friction)
-    except Exception:  # a fit Eq. 21 cannot invert: the paper controller runs without it
+        mdl = model.with_friction(fit_friction(lv[ok], data.loading[ok]).friction)
+    except (ParameterError, ConvergenceError):
+        # too few levels to fit, or a fit Eq. 21 cannot invert (a trial the safety
+        # supervisor stopped, a spring the motor cannot load): the paper controller runs
+        # without compensation, and the metrics say how far that is from the targets
         mdl = model
     out: dict[str, float] = {}
     if "friction" in need:

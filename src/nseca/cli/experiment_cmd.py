@@ -42,7 +42,8 @@ def _description() -> str:
             f"virtual muscle's {_named(muscle)}; 'table' runs the force experiments for both "
             "controllers) on the imperfect plant: the paper-calibrated twin (docs/twin.md; "
             "--profile dissipative: all of the paper's loss as pulley friction) drawn within "
-            "its datasheet tolerances, unmodelled guide-rod friction, noisy quantized "
+            "its datasheet tolerances (k_t ±10 %, spring rate ±5 %, ...), unmodelled "
+            "guide-rod friction, noisy quantized "
             "sensors; the controllers get the nominal values and the friction identified "
             "on the plant, never the plant's own.")
     return textwrap.fill(text, 79)

@@ -211,7 +211,10 @@ class ControllerModel:
         [0, F_c_max] (the kernel's interpolation tables)."""
         fmax = self.max_spring_tension
         grid = np.linspace(0.0, fmax, n)
-        return fmax, self.end_tension_loading(grid), self.end_tension_unloading(grid)
+        t_load = self.end_tension_loading(grid)
+        # the band cannot invert: the unloading edge stays at or below the loading one
+        # (two separate fits, one clipped at k1 ≥ 0 and one signed, could cross)
+        return fmax, t_load, np.minimum(self.end_tension_unloading(grid), t_load)
 
     def extension_for_spring_tension(self, spring_tension: Any) -> np.ndarray:
         """Δl(ξ(F_c)) [m] (Eq. 14 through the inverse of Eq. 13), F_c clipped to the range."""

@@ -490,7 +490,8 @@ class HardwareProfile:
         if name not in VARIANTS:
             raise ParameterError("profile", name, f"one of {', '.join(VARIANTS)} or a TOML file",
                                  owner="HardwareProfile")
-        return cls().replace(**VARIANTS[name])
+        base = cls.default()
+        return base if not VARIANTS[name] else base.replace(**VARIANTS[name])
 
     @classmethod
     def resolve(cls, spec: str | os.PathLike[str] | None) -> HardwareProfile:

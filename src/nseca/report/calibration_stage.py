@@ -212,7 +212,7 @@ def run_profile(setup: Any, repeats: int) -> dict[str, dict[str, float]]:
     out: dict[str, dict[str, float]] = {}
     for ctl in CONTROLLERS:
         fr = run_friction(setup, ctl, repeats=repeats)
-        model = setup.nominal_model().with_friction(*fr.identification.model_friction(ctl))
+        model = setup.model_for(ctl, fr.identification)
         st = run_step(setup, ctl, model=model).metrics
         sn = run_sine(setup, ctl, model=model).metrics
         out[ctl] = {

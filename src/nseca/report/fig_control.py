@@ -44,7 +44,12 @@ def plot_friction(result: Any, directory: str | Path, stem: str = "fig9_friction
         k1_fit, unused = np.asarray(lf.friction.k1(fgrid)), ""
     else:  # Eq. 20 as fitted: Eq. 21 cannot invert it, the controller does not use it
         k1_fit, unused = lf.u * fgrid**lf.v + lf.w, " (cannot compensate: not used)"
-    bx.plot(ident.before.loading, lf.k1_data(), "rs", label="measured k1 (Eq. 19)")
+    before = np.asarray(ident.before.loading, dtype=float)
+    # per level (NaN where the identification dropped it: not a measurable tension)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k1_levels = np.where(np.isfinite(before) & (before >= 1e-3), (before - lv) / before,
+                             np.nan)
+    bx.plot(before, k1_levels, "rs", label="measured k1 (Eq. 19)")
     bx.plot(fgrid, k1_fit, "r-",
             label=f"fit u={lf.u:.4g}, v={lf.v:.4g}, w={lf.w:.4g}{unused}")
     bx.plot(fgrid, PAPER["u"] * fgrid**PAPER["v"] + PAPER["w"], "k:", label="paper's fit")
@@ -55,7 +60,7 @@ def plot_friction(result: Any, directory: str | Path, stem: str = "fig9_friction
     data = {"level_n": lv, "before_loading_n": ident.before.loading,
             "after_loading_n": result.after.loading,
             "before_unloading_n": ident.before.unloading,
-            "after_unloading_n": result.after.unloading, "k1_measured": ident.loading.k1_data(),
+            "after_unloading_n": result.after.unloading, "k1_measured": k1_levels,
             "fit_f_n": fgrid, "fit_k1": k1_fit}
     return save_figure(fig, directory, stem, data=data,
                        caption="Tension command vs tension sensor before and after the "

@@ -90,8 +90,10 @@ def run_bode(setup: ExperimentSetup | None = None, controller: str = "paper", *,
     setup = ExperimentSetup() if setup is None else setup
     check_controller(controller)
     model = setup.identified_model(controller) if model is None else model
-    prof, mech, fric, rod = setup.bound_inputs()
-    rate = max_tension_rate(prof, mech, BIAS, fric, rod)
+    # the sweep's amplitudes are planned with the nominal values (a user's plan), not the
+    # drawn plant's
+    rate = max_tension_rate(setup.profile, setup.mechanism, BIAS, setup.true_friction,
+                            setup.profile.pulley.coulomb_friction)
     plant = setup.plant()
     gains, phases, amps, logs = [], [], [], []
     for f in frequencies:

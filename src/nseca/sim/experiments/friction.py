@@ -116,8 +116,7 @@ def run_friction(setup: ExperimentSetup | None = None, controller: str = "paper"
     # the model from this identification (``setup.identified_model`` would identify
     # again with the default repeats when ``repeats`` differs, and compensate with a fit
     # other than the one reported)
-    mdl = (setup.nominal_model().with_friction(*ident.model_friction(controller))
-           if model is None else model)
+    mdl = setup.model_for(controller, ident) if model is None else model
     after = run_staircase(setup, lambda f: setup.controller(controller, f, model=mdl), repeats)
     lv = np.array(LEVELS)
     before_l = np.abs(ident.before.loading - lv)

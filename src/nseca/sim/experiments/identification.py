@@ -53,7 +53,7 @@ RAMP_SPEED_USE = 0.6
 RAMP_TAIL = 0.5
 
 
-def sliding_rate(plant: Plant, model: ControllerModel, levels: tuple[float, ...] = LEVELS
+def sliding_rate(profile: Any, model: ControllerModel, levels: tuple[float, ...] = LEVELS
                  ) -> float:
     """The sliding ramp's tension rate [N/s]: :data:`RAMP_RATE`, lowered where the spring
     is so soft that the motor could not follow it. Ramping the tension at r N/s needs a
@@ -66,7 +66,7 @@ def sliding_rate(plant: Plant, model: ControllerModel, levels: tuple[float, ...]
     mech = model.mechanism
     f = np.array([lv for lv in levels if lv < mech.peak_tension])
     k = np.asarray(mech.tangent_stiffness(mech.xi_from_tension(f)), dtype=float)
-    v = np.array([max_cable_speed(plant.profile, float(x)) for x in f])
+    v = np.array([max_cable_speed(profile, float(x)) for x in f])
     return float(min(RAMP_RATE, RAMP_SPEED_USE * float(np.min(v * k))))
 
 
@@ -75,6 +75,7 @@ class PlantSetup(Protocol):
     (:class:`~nseca.sim.experiments.setup.ExperimentSetup` provides it)."""
 
     seed: int
+    profile: Any  # the nominal hardware profile (what a protocol is planned with)
 
     @property
     def dt(self) -> float: ...
@@ -160,7 +161,7 @@ def run_sliding_ramp(setup: PlantSetup, model: ControllerModel, repeats: int = 3
     the tension sensor while the pulley slides: (levels, loading T, unloading T) [N].
     ``rate`` defaults to :func:`sliding_rate` (20 N/s unless the spring is too soft)."""
     plant = setup.plant()
-    rate = sliding_rate(plant, model) if rate is None else rate
+    rate = sliding_rate(setup.profile, model) if rate is None else rate  # nominal: a plan
     dt = setup.dt
     top = LEVELS[-1] + 1.0 + 0.3 * rate  # the loop lags the ramp by ≈ rate·0.1 s
     t_up = (top - 1.0) / rate
@@ -257,11 +258,17 @@ def identify(setup: PlantSetup, repeats: int = REPEATS) -> Identification:
     data = run_staircase(setup, uncompensated(setup, model), repeats)
     lv = np.array(LEVELS)
     lv_r, up, down = run_sliding_ramp(setup, model)
-    ok = np.isfinite(down)
-    return Identification(loading=fit_friction(lv, data.loading),
-                          unloading=fit_unloading_friction(lv[:-1], data.unloading),
-                          sliding_loading=fit_friction(lv_r, up),
-                          sliding_unloading=fit_unloading_friction(lv_r[ok], down[ok]),
+
+    def valid(x: np.ndarray) -> np.ndarray:
+        # a level the tension sensor cannot resolve (NaN, or below 1 mN: e.g. a KSF50
+        # zero error on a very stiff spring reads a slack cable as loaded) is dropped
+        return np.isfinite(x) & (x >= 1e-3)
+
+    a, b, c, d = valid(data.loading), valid(data.unloading), valid(up), valid(down)
+    return Identification(loading=fit_friction(lv[a], data.loading[a]),
+                          unloading=fit_unloading_friction(lv[:-1][b], data.unloading[b]),
+                          sliding_loading=fit_friction(lv_r[c], up[c]),
+                          sliding_unloading=fit_unloading_friction(lv_r[d], down[d]),
                           before=data)
 
 

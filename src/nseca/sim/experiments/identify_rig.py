@@ -5,8 +5,8 @@ Eq. 14, 17–23; §5.2's friction staircase, Eq. 19–21).
 The plant's constants that the paper does not give — the motor's k_t, its Coulomb and
 viscous friction, the inertia J at the motor shaft, the reducer's efficiency η, the cable's
 stiffness k_c — and the split of the pulley's static loss into a dissipative share β and a
-non-dissipative spring-rate error e (docs/conventions.md, "What the paper's evidence says
-about its friction") are measured by four phases, each one run (one
+non-dissipative spring-rate error e (docs/twin.md, "Why the paper's friction cannot all
+be friction") are measured by four phases, each one run (one
 :class:`~nseca.sim.runlog.RunLog`, ``meta["phase"]`` its name), every one driven by the
 sensors a rig has (encoder, KSF50, the driver's current, BSLS-1) and nominal values only:
 
@@ -728,7 +728,7 @@ def _nominal_and_plant(setup_or_plant: Any, nominal: Nominal | None
     # identification, ExperimentSetup.rig_identification)
     if isinstance(setup_or_plant, Plant):
         plant, seed = setup_or_plant, 0
-        nom = nominal or Nominal(plant.profile, plant.mechanism)
+        nom = nominal or Nominal(plant.profile, plant.design)  # the design, not the true k
     elif hasattr(setup_or_plant, "plant") and hasattr(setup_or_plant, "profile"):
         plant, seed = setup_or_plant.plant(), int(setup_or_plant.seed)
         nom = nominal or Nominal(setup_or_plant.profile, setup_or_plant.mechanism)

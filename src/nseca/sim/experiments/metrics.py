@@ -103,11 +103,18 @@ def step_metrics(t: np.ndarray, tension: np.ndarray, t_cmd: float, f0: float, f1
     return {"rise_time_s": float(rise), "time_to_target_s": float(reach),
             "first_reach_s": float(first_reach),
             "settling_time_s": float(settle),
-            "overshoot_n": float(max(0.0, np.nanmax(past))),
+            "overshoot_n": _nonnegative(np.nanmax(past)) if np.any(np.isfinite(past))
+            else nan,
             "steady_state_error_n": float(final - f1),
             "peak_n": peak,
-            "overshoot_vs_final_pct": float(100 * max(0.0, sign * (peak - final))
-                                            / abs(final - f0))}
+            "overshoot_vs_final_pct": (_nonnegative(100 * sign * (peak - final)
+                                                    / abs(final - f0))
+                                       if final != f0 else nan)}
+
+
+def _nonnegative(x: float) -> float:
+    """max(0, x), NaN kept (max(0.0, nan) would give 0: an unmeasured overshoot)."""
+    return math.nan if x != x else max(0.0, float(x))
 
 
 def tracking_metrics(t: np.ndarray, reference: np.ndarray, tension: np.ndarray,
