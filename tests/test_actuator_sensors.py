@@ -1,6 +1,7 @@
 """Sensors as a controller sees them (kernels.sense / measure_tick), each property
 checked numerically against the profile's datasheet values: KSF50 stroke, 0.1 %
-linearity and 12-bit ADC; motor encoder counts; current ADC range; BSLS-1 ±20 kg range,
+linearity, 12-bit ADC and the reading's zero and gain errors (the twin's δ, g: it reads
+δ + (1 + g)·(b − ξ)); motor encoder counts; current ADC range; BSLS-1 ±20 kg range,
 0.03 % precision and 16-bit converter; seeded noise; per-sensor sample delays."""
 
 from __future__ import annotations
@@ -33,10 +34,19 @@ def _quiet(**changes) -> Plant:
     return Plant(HardwareProfile.default().replace(**base))
 
 
+def _ksf50_ideal(path) -> tuple[float, float]:
+    """The KSF50's zero error δ and gain 1 + g of a profile's ``path`` group: without
+    bow, noise and ADC it reads δ + (1 + g)·(b − ξ)."""
+    return path.sensor_offset, 1.0 + path.sensor_gain_error
+
+
 def test_ksf50_linearity_is_0p1_percent_of_full_scale():
-    # Noise off, 32-bit ADC (no visible quantization): the reading error over the whole
-    # track is the bow, largest at mid-track, equal to linearity·stroke = 50 µm.
-    plant = _quiet(**{"spring_sensor.adc_bits": 32})
+    # Noise off, 32-bit ADC (no visible quantization), no zero or gain error (δ = g = 0:
+    # the twin's δ is a separate property, test_ksf50_reads_its_zero_and_gain_errors):
+    # the reading error over the whole track is the bow, largest at mid-track, equal to
+    # linearity·stroke = 50 µm.
+    plant = _quiet(**{"spring_sensor.adc_bits": 32, "path.sensor_offset": 0.0,
+                      "path.sensor_gain_error": 0.0})
     ks = plant.profile.spring_sensor
     d = np.linspace(-ks.offset, ks.stroke - ks.offset, 2001)
     err = np.array([_sense(plant, (x, 0.0, 0.0, 0.0))[M.spring_deflection] - x for x in d])
@@ -48,19 +58,49 @@ def test_ksf50_linearity_is_0p1_percent_of_full_scale():
 
 
 def test_ksf50_adc_levels_and_stroke_limits():
+    # the default (twin) profile: the reading is δ + (1 + g)·x, rounded to an ADC level
     plant = _quiet(**{"spring_sensor.linearity": 0.0})
     ks = plant.profile.spring_sensor
+    zero, gain = _ksf50_ideal(plant.profile.path)
+    assert zero != 0.0  # the twin's KSF50 zero error is in the reading
     lsb = ks.stroke / (2**ks.adc_bits - 1)  # 12 bits over 50 mm: 12.2 µm
     rng = np.random.default_rng(0)
-    for x in rng.uniform(-ks.offset, ks.stroke - ks.offset, 300):
+    # deflections whose wiper stays on the track (no saturation)
+    lo, hi = (-ks.offset - zero) / gain, (ks.stroke - ks.offset - zero) / gain
+    for x in rng.uniform(max(lo, -ks.offset), min(hi, ks.stroke - ks.offset), 300):
         r = _sense(plant, (x, 0.0, 0.0, 0.0))[M.spring_deflection]
         level = (r + ks.offset) / lsb
         assert abs(level - round(level)) < 1e-6  # a 12-bit level
-        assert abs(r - x) <= lsb / 2 + 1e-12  # rounding to the nearest level
+        assert abs(r - (zero + gain * x)) <= lsb / 2 + 1e-12  # rounding to the nearest level
     # beyond the track ends the wiper saturates: [−offset, stroke − offset]
     assert _sense(plant, (ks.stroke, 0, 0, 0))[M.spring_deflection] == pytest.approx(
         ks.stroke - ks.offset)
     assert _sense(plant, (-0.01, 0, 0, 0))[M.spring_deflection] == pytest.approx(-ks.offset)
+
+
+def test_ksf50_reads_its_zero_and_gain_errors():
+    # δ = 0.3 mm, g = 1 %: without bow and noise, the reading over the track is
+    # δ + (1 + g)·(b − ξ) within the 12-bit ADC's half step; the errors are the
+    # profile's, not the mounting offset's (that one is subtracted back).
+    zero, g = 3e-4, 0.01
+    plant = _quiet(**{"spring_sensor.linearity": 0.0, "path.sensor_offset": zero,
+                      "path.sensor_gain_error": g})
+    ks = plant.profile.spring_sensor
+    assert _ksf50_ideal(plant.profile.path) == (zero, 1.0 + g)
+    lsb = ks.stroke / (2**ks.adc_bits - 1)
+    # deflections whose wiper offset + δ + (1 + g)·x stays on [0, stroke]
+    d = np.linspace((-ks.offset - zero) / (1 + g), (ks.stroke - ks.offset - zero) / (1 + g),
+                    1001)
+    r = np.array([_sense(plant, (x, 0.0, 0.0, 0.0))[M.spring_deflection] for x in d])
+    expected = zero + (1.0 + g) * d
+    assert np.max(np.abs(r - expected)) <= lsb / 2 + 1e-12
+    # the errors are visible: far above the half step (δ = 25 LSB; g·x up to 40 LSB)
+    assert np.max(np.abs(r - d)) > 10 * lsb
+    assert abs(_sense(plant, (0.0, 0, 0, 0))[M.spring_deflection] - zero) <= lsb / 2 + 1e-12
+    # a slack spring (b − ξ = 0) on the default twin reads its δ, not 0
+    twin = _quiet(**{"spring_sensor.linearity": 0.0})
+    delta = twin.profile.path.sensor_offset
+    assert abs(_sense(twin, (0.0, 0, 0, 0))[M.spring_deflection] - delta) <= lsb / 2 + 1e-12
 
 
 def test_encoder_whole_counts_floor():
@@ -102,8 +142,10 @@ def test_seeded_noise_has_the_profile_sigma():
     # Noise draws N(0, 1) per sensor and tick; the reading error's standard deviation is
     # √(σ² + LSB²/12) (noise + uniform rounding). 20 000 samples: ±2 % (3σ of the
     # estimate of a standard deviation is 3/√(2n) = 1.5 %).
+    # The KSF50's reading is centred on δ + (1 + g)·x (the twin's zero and gain errors).
     plant = Plant(HardwareProfile.default().replace(**{"spring_sensor.linearity": 0.0}))
     pr = plant.profile
+    zero, gain = _ksf50_ideal(pr.path)
     n = 20000
     z = np.random.default_rng(42).standard_normal((n, 3))
     ks, cs, ts = pr.spring_sensor, pr.current_sensor, pr.tension_sensor
@@ -113,7 +155,7 @@ def test_seeded_noise_has_the_profile_sigma():
     cs_lsb = 2 * cs.range / (2**cs.adc_bits - 1)
     ts_lsb = 2 * ts.range / (2**ts.adc_bits - 1)
     sigma_ts = 0.5 * ts.precision * ts.range  # 0.03 % FS read as the 2σ band: 29 mN
-    for col, sig, lsb, x in ((M.spring_deflection, ks.noise, ks_lsb, clean[0]),
+    for col, sig, lsb, x in ((M.spring_deflection, ks.noise, ks_lsb, zero + gain * clean[0]),
                              (M.motor_current, cs.noise, cs_lsb, clean[2]),
                              (M.tension, sigma_ts, ts_lsb, clean[3])):
         assert np.std(r[:, col] - x) == pytest.approx(math.hypot(sig, lsb / math.sqrt(12)),

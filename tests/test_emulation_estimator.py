@@ -56,9 +56,16 @@ def test_estimate_from_plant_sensors(contraction_log):
     controller's model with its spring rate 5 % off — which Δl(ξ) does not depend on),
     the estimate from the logged sensor samples vs the true end position and velocity over
     the contraction: |length error| ≤ 0.3 mm (KSF50 bow ≤ 50 µm·(cos α + cos β), noise,
-    pulley damping, the cable stretch from the reference instead of the true tension) and
-    velocity RMS error ≤ 0.6 mm/s (≈ 3 % of the 22 mm/s peak; noise through the 8 Hz
-    third-order filter ≈ 0.1 mm/s plus the lag of higher derivatives)."""
+    pulley damping, the cable stretch from the reference instead of the true tension) plus
+    the KSF50 zero error's image |δ|·max(cos α + cos β), and velocity RMS error ≤ 0.6 mm/s
+    (≈ 3 % of the 22 mm/s peak; noise through the 8 Hz third-order filter ≈ 0.1 mm/s plus
+    the lag of higher derivatives).
+
+    The twin's KSF50 reads δ + (1 + g)·(b − ξ) (docs/twin.md): no estimator knows the
+    drawn plant's zero error δ, so Eq. 18 evaluates Δl at ξ − δ and the length is biased
+    by Δl(ξ − δ) − Δl(ξ) ≈ δ·(cos α + cos β) (dΔl/dξ = −(cos α + cos β), ≈ 1.7–1.8 here:
+    ≈ 0.33 mm for the drawn δ = 0.19 mm). With δ = 0 the old 0.3 mm holds (measured
+    0.14 mm), and it holds here for the error less that bias (measured 0.13 mm)."""
     setup, r = contraction_log
     log = r.log
     model = setup.identified_model("improved")
@@ -67,11 +74,20 @@ def test_estimate_from_plant_sensors(contraction_log):
     sel = log.t >= r.preroll_s
     ex = (est["length"] - log["x_end"])[sel]
     ev = (est["velocity"] - log["v_end"])[sel]
-    assert np.max(np.abs(ex)) <= 3e-4
+    # the KSF50 zero error of the true (drawn) plant and its image in Δl(ξ)
+    delta = setup.plant().profile.path.sensor_offset
+    mech = setup.mechanism
+    xi = log["xi"][sel]
+    bias = np.asarray(mech.extension(xi - delta)) - np.asarray(mech.extension(xi))
+    cos_sum = np.asarray(mech.cos_alpha(xi)) + np.asarray(mech.cos_beta(xi))
+    assert np.max(np.abs(bias)) <= abs(delta) * np.max(cos_sum) + 1e-12
+    assert np.max(np.abs(ex)) <= 3e-4 + abs(delta) * np.max(cos_sum)
+    assert np.max(np.abs(ex - bias)) <= 3e-4  # all else as good as with a zeroed KSF50
     assert np.sqrt(np.mean(ev**2)) <= 6e-4
-    # without the cable stretch the length is short by T/k_c (≈ 1.2 mm at ≈ 37 N)
+    # without the cable stretch the length is short by T/k_c (≈ 1.2 mm at ≈ 37 N), plus
+    # the zero error's bias
     ex0 = (est["raw_length"] - log["x_end"])[sel]
-    assert np.mean(ex0) == pytest.approx(-np.mean(log["tension"][sel]) / 3e4, rel=0.1)
+    assert np.mean(ex0 - bias) == pytest.approx(-np.mean(log["tension"][sel]) / 3e4, rel=0.1)
 
 
 def test_bad_settings():

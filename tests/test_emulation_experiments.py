@@ -60,14 +60,25 @@ def test_contraction_rmse(contraction):
         np.testing.assert_allclose(r.hill_total_n, want, rtol=1e-12)
 
 
-def test_contraction_end_estimate_vs_true_state(contraction):
+def test_contraction_end_estimate_vs_true_state(setup, contraction):
     """The improved controller's length and velocity from the sensors (end observer) vs
-    the rig's true end: length RMS error ≤ 0.15 mm (measured ≈ 81 µm, mostly the KSF50's
-    0.1 % bow through Δl(ξ), which shifts the length but cancels in the tension) and
-    velocity RMS error ≤ 0.6 mm/s (measured ≈ 0.38 mm/s, < 2 % of the 22 mm/s peak;
-    the Hill force–velocity slope turns it into ≈ 0.1–0.4 N)."""
+    the rig's true end: length RMS error ≤ 0.15 mm (measured ≈ 49 µm with the KSF50
+    zeroed, mostly its 0.1 % bow through Δl(ξ), which shifts the length but cancels in the
+    tension) plus the KSF50 zero error's image |δ|·max(cos α + cos β), and velocity RMS
+    error ≤ 0.6 mm/s (measured ≈ 0.36 mm/s, < 2 % of the 22 mm/s peak; the Hill
+    force–velocity slope turns it into ≈ 0.1–0.4 N).
+
+    The twin's KSF50 reads δ + (1 + g)·(b − ξ) (docs/twin.md); no estimator knows the
+    drawn plant's δ, so the end estimate evaluates Δl at ξ − δ: a bias of
+    ≈ δ·(cos α + cos β) (dΔl/dξ = −(cos α + cos β) ≈ 1.7–1.8 here), ≈ 0.33 mm for the
+    drawn δ = 0.19 mm (measured RMS 0.295 mm; 49 µm with δ = 0)."""
     m = contraction["improved"].metrics
-    assert m["length_estimate_rmse_m"] <= 1.5e-4
+    r = contraction["improved"]
+    delta = setup.plant().profile.path.sensor_offset
+    xi = r.log["xi"][r.log.t >= r.preroll_s]
+    cos_sum = np.asarray(setup.mechanism.cos_alpha(xi)) + np.asarray(setup.mechanism.cos_beta(xi))
+    # RMS(e + bias) ≤ RMS(e) + max|bias| (Minkowski), |bias| ≤ |δ|·max(cos α + cos β)
+    assert m["length_estimate_rmse_m"] <= 1.5e-4 + abs(delta) * np.max(cos_sum)
     assert m["velocity_estimate_rmse_m_s"] <= 6e-4
     # the tension the force controller works with, against the true cable tension
     assert m["estimate_rmse_n"] <= 1.0

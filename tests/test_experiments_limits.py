@@ -14,12 +14,23 @@ from nseca.sim.experiments.setup import ExperimentSetup
 
 
 def test_limits_against_closed_forms():
-    r = run_limits(ExperimentSetup())
-    pr = HardwareProfile.default()
-    # no-load speed: V = R·i + k·ω with k·i = τ_c + b·ω (closed form, the profile's own)
-    assert r.max_motor_speed_rad_s == pytest.approx(pr.no_load_speed, rel=1e-12)
+    setup = ExperimentSetup()
+    r = run_limits(setup)
+    # the bounds are the true (drawn) plant's, not the nominal profile's the controllers get
+    pr = setup.plant().profile
+    assert setup.bound_inputs()[0] == pr
+    assert pr.motor.torque_constant != HardwareProfile.default().motor.torque_constant
+    # no-load speed: V = R·i + k·ω with k·i = τ_c + b·ω (closed form, the true plant's)
+    m = pr.motor
+    k = m.torque_constant
+    omega = (pr.driver.supply_voltage - m.resistance * m.coulomb_friction / k) \
+        / (k + m.resistance * m.viscous_friction / k)
+    assert omega == pytest.approx(pr.no_load_speed, rel=1e-12)
+    assert r.max_motor_speed_rad_s == pytest.approx(omega, rel=1e-12)
     # cable speed = ω·r/k_gear (Eq. 18)
-    assert r.max_cable_speed_m_s == pytest.approx(pr.no_load_speed * 0.003 / 100, rel=1e-12)
+    assert r.max_cable_speed_m_s == pytest.approx(omega * pr.wheel.radius / pr.reducer.ratio,
+                                                  rel=1e-12)
+    assert pr.wheel.radius == 0.003 and pr.reducer.ratio == 100.0
     # the step can never be faster than the travel at full no-load cable speed (a strict
     # lower bound: acceleration takes time); and the bound must be below the paper's
     assert r.min_step_time_s > r.travel_m / r.max_cable_speed_m_s

@@ -133,9 +133,11 @@ def test_sensors_quantize_saturate_and_delay():
     wiper = log["meas_spring_deflection"] + ks.offset
     # 12-bit levels of the 50 mm track
     np.testing.assert_allclose(wiper / lsb, np.round(wiper / lsb), atol=1e-6)
-    # delayed by 3 ticks: compare with the true deflection 3 rows earlier, within the
-    # bow (0.1 % FS) and half an LSB
-    err = log["meas_spring_deflection"][3:] - log["spring_deflection"][:-3]
+    # delayed by 3 ticks: compare with the true deflection 3 rows earlier as the KSF50
+    # reads it, δ + (1 + g)·(b − ξ) (the twin's zero and gain errors), within the bow
+    # (0.1 % FS) and half an LSB
+    zero, gain = pr.path.sensor_offset, 1.0 + pr.path.sensor_gain_error
+    err = log["meas_spring_deflection"][3:] - (zero + gain * log["spring_deflection"][:-3])
     assert np.max(np.abs(err)) <= ks.linearity * ks.stroke + lsb / 2 + 1e-12
     # encoder: whole counts
     step = 2 * math.pi / pr.encoder.counts_per_rev
