@@ -239,12 +239,13 @@ def force_kernel(t, k, meas, state, params, table, out):
     valid = defl == defl and theta == theta
     if valid:
         est = _estimate(state, params, defl, theta, x_ref, 0)
-        # the safety check uses the largest tension consistent with the reading (the
-        # loading edge of the band), whatever the observer believes
+        # the over-tension check uses the largest tension consistent with the reading
+        # (the loading edge of the band), the slack check the smallest (the unloading
+        # edge), whatever the observer believes
         fc = kn.mech_tension(kn.xi_from_reading(defl, params[C.b]), params[C.k],
                             params[C.a], params[C.b], params[C.c])
-        reading = interp_uniform(params, C.t_load, _NGRID, params[C.grid_max], fc)
-        upper = max(est, reading)
+        upper = max(est, interp_uniform(params, C.t_load, _NGRID, params[C.grid_max], fc))
+        reading = interp_uniform(params, C.t_unload, _NGRID, params[C.grid_max], fc)
     code = supervise(state, S.safety, params, C.safety, t, defl, theta, cur, upper, reading,
                      f_ref, state[S.i_cmd])
     out[O.force_est] = est

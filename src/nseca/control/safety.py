@@ -154,6 +154,13 @@ class SafetyLimits:
         rig's end travel plus the stroke as cable travel."""
         ks = profile.spring_sensor
         lsb = ks.stroke / (2**ks.adc_bits - 1)
+        # a slack cable reads as the deflection the guide rod's friction holds, plus the
+        # KSF50's zero error (up to twice its datasheet tolerance: a unit's own zero and
+        # the spread around it) and two ADC steps: the slack threshold sits above the
+        # tension that reading implies (nominal values: the controller's knowledge)
+        slack_defl = (2.0 * profile.tolerance.sensor_offset
+                      + profile.pulley.coulomb_friction / mechanism.k + 2.0 * lsb)
+        slack = float(mechanism.tension(max(mechanism.b - slack_defl, 0.0)))
         travel = max(abs(profile.rig.end_travel_min), profile.rig.end_travel_max) \
             + mechanism.stroke + 0.01
         d = dict(max_tension=min(mechanism.peak_tension * SAFETY_FRACTION,
@@ -161,7 +168,8 @@ class SafetyLimits:
                  max_current=1.1 * profile.driver.current_limit,
                  cable_travel=(-travel, travel), max_speed=1.2 * profile.no_load_speed,
                  spring_reading=(-ks.offset + 0.5 * lsb, ks.travel - 0.5 * lsb),
-                 current_range=profile.current_sensor.range)
+                 current_range=profile.current_sensor.range,
+                 slack_tension=max(cls.slack_tension, slack))
         d.update(changes)
         return cls(**d)
 
@@ -260,8 +268,11 @@ def supervise(s, s0, p, p0, t, spring, theta, current, tension_est, tension_read
             if s[s0 + SS.saturation_timer] >= p[p0 + SP.saturation_time]:
                 code = DRIVER_SATURATION
         if code == 0:
+            # a slack cable lets the motor wind freely: a motor stalled at the current
+            # limit is the saturation check's case, not a slack cable
             if tension_reading < p[p0 + SP.slack_tension] \
-                    and force_ref >= 2.0 * p[p0 + SP.slack_tension]:
+                    and force_ref >= 2.0 * p[p0 + SP.slack_tension] \
+                    and s[s0 + SS.saturation_timer] == 0.0:
                 s[s0 + SS.slack_timer] += dt
             else:
                 s[s0 + SS.slack_timer] = 0.0
