@@ -127,7 +127,7 @@ class Plant:
     Parameters
     ----------
     profile:
-        :class:`HardwareProfile` (default: the paper's parts).
+        :class:`HardwareProfile` (default: the paper's parts, the calibrated twin).
     mechanism:
         :class:`~nseca.mechanism.TriangularSpringMechanism` (default: L9 group 7).
     friction:

@@ -435,7 +435,8 @@ _GROUPS: dict[str, type] = {
 
 @dataclass(frozen=True)
 class HardwareProfile:
-    """All hardware values of one actuator build; :meth:`default` is the paper's parts.
+    """All hardware values of one actuator build; :meth:`default` is the paper's parts as
+    the calibrated twin (docs/twin.md).
 
     Groups (each a frozen, validated dataclass): ``motor``, ``reducer``, ``wheel``,
     ``driver``, ``cable``, ``pulley``, ``spring_sensor`` (KSF50), ``encoder``,
