@@ -201,6 +201,9 @@ def test_help_has_no_doubled_percent():
     proc = subprocess.run([NSECA, "experiment", "--help"], capture_output=True, text=True,
                           check=True)
     assert "%%" not in proc.stdout and "5 %" in proc.stdout
+    proc = subprocess.run([NSECA, "calibrate", "--help"], capture_output=True, text=True,
+                          check=True)
+    assert "%%" not in proc.stdout and "95 %" in proc.stdout
 
 
 def test_rewriting_an_nseca_output_is_allowed_and_a_users_file_needs_force(home):

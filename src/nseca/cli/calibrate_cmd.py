@@ -22,7 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "controller's force PI ...) to targets: the paper's reported results (--targets "
         "paper, the default: Fig. 9 error before/after compensation and Eq. 20's k1, "
         "Fig. 11 first reach, settling and overshoot, Fig. 12 sine peak error) or a target "
-        "file; print the fitted values with 95 %% profile-likelihood intervals and the "
+        "file; print the fitted values with 95 % profile-likelihood intervals and the "
         "residual on each target, and write the calibrated profile (--out).")
     p.add_argument("--targets", default="paper", metavar="paper|FILE",
                    help="target set: 'paper' (shipped) or a TOML file of [[target]] tables "
