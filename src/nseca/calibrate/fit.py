@@ -177,19 +177,7 @@ def _minimize(obj: _Objective, z0: np.ndarray, free: np.ndarray, fixed: np.ndarr
     width = hi[free] - lo[free]
 
     def jac(zf: np.ndarray) -> np.ndarray:
-        # forward differences with a step of FD_STEP of each parameter's range (inward
-        # at a bound): the metrics are sampled at 1 ms and 2 mN, so relative steps of a
-        # value near 0 (an offset, β) would only see their quantization
-        r0 = fun(zf)
-        out = np.empty((r0.size, zf.size))
-        for k in range(zf.size):
-            h = FD_STEP * width[k]
-            if zf[k] + h > hi[free][k]:
-                h = -h
-            z = zf.copy()
-            z[k] += h
-            out[:, k] = (fun(z) - r0) / h
-        return out
+        return _differences(fun, zf, lo[free], hi[free])
 
     sol = least_squares(fun, np.clip(z0[free], lo[free], hi[free]), jac=jac,
                         bounds=(lo[free], hi[free]), x_scale=width, max_nfev=max_nfev,
@@ -239,17 +227,26 @@ def calibrate(setup: Any, targets: TargetSet,
 
 
 def _jacobian(obj: _Objective, z: np.ndarray) -> np.ndarray:
-    """Forward-difference Jacobian of r at z (steps of :data:`FD_STEP` of each range)."""
-    r0 = obj(z)
+    """Forward-difference Jacobian of r at z over every parameter (:func:`_differences`)."""
+    lo = np.array([p.z_bounds[0] for p in obj.params])
+    hi = np.array([p.z_bounds[1] for p in obj.params])
+    return _differences(obj, z, lo, hi)
+
+
+def _differences(fun: Callable[[np.ndarray], np.ndarray], z: np.ndarray, lo: np.ndarray,
+                 hi: np.ndarray) -> np.ndarray:
+    """Forward differences of ``fun`` at z, a step of :data:`FD_STEP` of each range
+    [lo, hi] (inward at the upper bound): the metrics are sampled at 1 ms and 2 mN, so
+    relative steps of a value near 0 (an offset, β) would see only their quantization."""
+    r0 = fun(z)
     out = np.empty((r0.size, z.size))
-    for k, p in enumerate(obj.params):
-        lo, hi = p.z_bounds
-        h = FD_STEP * (hi - lo)
-        if z[k] + h > hi:
+    for k in range(z.size):
+        h = FD_STEP * (hi[k] - lo[k])
+        if z[k] + h > hi[k]:
             h = -h
         zk = z.copy()
         zk[k] += h
-        out[:, k] = (obj(zk) - r0) / h
+        out[:, k] = (fun(zk) - r0) / h
     return out
 
 

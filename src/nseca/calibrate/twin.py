@@ -19,7 +19,12 @@ import numpy as np
 from nseca.errors import ConvergenceError, ParameterError
 from nseca.identify.friction import fit_friction
 from nseca.mechanism import PulleyFriction
-from nseca.sim.experiments.identification import LEVELS, run_staircase, uncompensated
+from nseca.sim.experiments.identification import (
+    LEVELS,
+    measurable,
+    run_staircase,
+    uncompensated,
+)
 
 #: Metrics a target may name: experiment.metric, with unit and meaning.
 METRICS: dict[str, str] = {
@@ -35,6 +40,21 @@ METRICS: dict[str, str] = {
 }
 
 
+def k1_rms_to_eq20(levels: Any, loading: Any) -> float:
+    """Fig. 10: the RMS of the measured loading loss k1 = (T − F)/T (Eq. 19; F the
+    spring-side command, T the tension sensor) minus the paper's Eq. 20 at the measured
+    T, over the staircase levels with a positive T (NaN if none)."""
+    lv = np.asarray(levels, dtype=float)
+    t = np.asarray(loading, dtype=float)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(t) & (t > 0)
+    if not np.any(ok):
+        return math.nan
+    k1 = (t[ok] - lv[ok]) / t[ok]
+    ref = np.asarray(PulleyFriction.paper().k1(t[ok]), dtype=float)
+    return float(np.sqrt(np.mean((k1 - ref) ** 2)))
+
+
 def evaluate(setup: Any, names: tuple[str, ...] | list[str], repeats: int = 1
              ) -> dict[str, float]:
     """The metrics ``names`` (keys of :data:`METRICS`) of the ``paper`` controller on
@@ -46,7 +66,7 @@ def evaluate(setup: Any, names: tuple[str, ...] | list[str], repeats: int = 1
     model = setup.nominal_model()
     data = run_staircase(setup, uncompensated(setup, model), repeats, keep_logs=0)
     lv = np.array(LEVELS)
-    ok = np.isfinite(data.loading) & (data.loading >= 1e-3)
+    ok = measurable(data.loading)
     try:
         mdl = model.with_friction(fit_friction(lv[ok], data.loading[ok]).friction)
     except (ParameterError, ConvergenceError):
@@ -58,14 +78,9 @@ def evaluate(setup: Any, names: tuple[str, ...] | list[str], repeats: int = 1
     if "friction" in need:
         after = run_staircase(setup, lambda f: setup.controller("paper", f, model=mdl),
                               repeats, keep_logs=0)
-        t = np.asarray(data.loading, dtype=float)
-        ok = np.isfinite(t) & (t > 0)
-        k1 = (t[ok] - lv[ok]) / t[ok]
-        ref = np.asarray(PulleyFriction.paper().k1(t[ok]), dtype=float)
-        out["friction.max_error_before_n"] = float(np.nanmax(np.abs(t - lv)))
+        out["friction.max_error_before_n"] = float(np.nanmax(np.abs(data.loading - lv)))
         out["friction.max_error_after_n"] = float(np.nanmax(np.abs(after.loading - lv)))
-        out["friction.k1_rms_to_eq20"] = (float(np.sqrt(np.mean((k1 - ref) ** 2)))
-                                          if k1.size else math.nan)
+        out["friction.k1_rms_to_eq20"] = k1_rms_to_eq20(lv, data.loading)
     if "step" in need:
         _log, m = step_response(setup, "paper", model=mdl)
         for key in ("first_reach_s", "settling_time_s", "overshoot_n"):

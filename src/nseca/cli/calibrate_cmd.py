@@ -4,7 +4,6 @@ write the calibrated hardware profile (values, intervals, residuals, provenance)
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 
 from nseca.cli.args import int_in
@@ -70,8 +69,7 @@ def run(args: argparse.Namespace) -> int:
     cal = calibrate(setup, targets, keys, intervals=not args.no_intervals, progress=say)
     result = cal.to_dict()
     if out is not None:
-        prof = dataclasses.replace(setup.profile.replace(**cal.values), calibration=result)
-        prof.save(out)
+        setup.profile.calibrated(cal.values, result).save(out)
         result["profile_file"] = str(out)
     if args.json:
         print_json(result)
@@ -102,8 +100,7 @@ def _run_logs(args: argparse.Namespace, out) -> int:
     ident = identify_rig_files(list(args.logs), setup.profile, setup.mechanism)
     changes, record = rig_record(ident, list(args.logs))
     if out is not None:
-        prof = dataclasses.replace(setup.profile.replace(**changes), calibration=record)
-        prof.save(out)
+        setup.profile.calibrated(changes, record).save(out)
         record["profile_file"] = str(out)
     if args.json:
         print_json(record)

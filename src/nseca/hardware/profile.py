@@ -26,15 +26,20 @@ Dimensionless fields have the unit ``"1"`` in their metadata; messages omit it.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
+import json
 import math
 import os
 import tomllib
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomli_w
 
 from nseca.errors import FileFormatError, ParameterError
 from nseca.io.atomic import atomic_write
@@ -551,6 +556,12 @@ class HardwareProfile:
                                          dataclasses.replace(g, **f))
         return HardwareProfile(**groups)
 
+    def calibrated(self, values: dict[str, float], record: dict[str, Any]) -> HardwareProfile:
+        """A copy with the calibrated ``values`` (``"group.field"`` keys, as
+        :meth:`replace`) and their calibration ``record`` (what ``nseca calibrate``
+        writes). :meth:`replace` alone drops a record: the values no longer are its."""
+        return dataclasses.replace(self.replace(**values), calibration=record)
+
     def to_dict(self) -> dict[str, dict[str, float]]:
         """``{group: {field: value}}``."""
         return {n: getattr(self, n).to_dict() for n in _GROUPS}
@@ -634,9 +645,10 @@ class HardwareProfile:
                                  f"95 % interval [{cal.get('low')}, {cal.get('high')}]")
                 lines.append(f"{f.name} = {text}")
             lines.append("")
+        text = "\n".join(lines)
         if self.calibration is not None:
-            lines.extend(_toml_table("calibration", self.calibration))
-        return "\n".join(lines)
+            text += "\n" + tomli_w.dumps({"calibration": _without_none(self.calibration)})
+        return text
 
     def describe(self) -> list[dict[str, Any]]:
         """One row per value: group, field, value, unit, range (``min``, ``max`` and
@@ -693,50 +705,14 @@ VARIANTS: dict[str, dict[str, float]] = {
 }
 
 
-def _toml_value(v: Any) -> str:
-    """A TOML scalar or inline array/table (strings JSON-quoted, non-finite floats as
-    TOML's nan/inf)."""
-    import json
 
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ("nan" if v != v else
-                                                  ("inf" if v > 0 else "-inf"))
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+def _without_none(v: Any) -> Any:
+    """``v`` with None values left out of its tables and lists (TOML has no null)."""
     if isinstance(v, dict):
-        return "{" + ", ".join(f"{json.dumps(str(k))} = {_toml_value(x)}"
-                               for k, x in v.items()) + "}"
-    if v is None:
-        return '""'
-    return _toml_value(float(v))
-
-
-def _toml_table(name: str, d: dict[str, Any]) -> list[str]:
-    """``[name]`` with d's values; nested tables as ``[name."key"]`` sections."""
-    import json
-
-    lines = [f"[{name}]"]
-    subs = []
-    for k, v in d.items():
-        key = json.dumps(str(k))
-        if isinstance(v, dict) and v and all(isinstance(x, dict) for x in v.values()):
-            subs.append((f"{name}.{key}", v))
-        else:
-            lines.append(f"{key} = {_toml_value(v)}")
-    lines.append("")
-    for sub, table in subs:
-        for k, v in table.items():
-            lines.append(f"[{sub}.{json.dumps(str(k))}]")
-            lines.extend(f"{json.dumps(str(kk))} = {_toml_value(vv)}" for kk, vv in v.items())
-            lines.append("")
-    return lines
-
+        return {str(k): _without_none(x) for k, x in v.items() if x is not None}
+    if isinstance(v, (list, tuple)):
+        return [_without_none(x) for x in v if x is not None]
+    return v
 
 #: The shipped calibration record of the default profile (package data).
 TWIN_RECORD = "twin.json"
@@ -744,15 +720,11 @@ TWIN_RECORD = "twin.json"
 
 def twin_record() -> dict[str, Any] | None:
     """The default twin's calibration record (a fresh copy), or None if not shipped."""
-    import copy
-    import json
-    from importlib import resources
-
-    global _TWIN
-    if _TWIN is None:
-        ref = resources.files("nseca.data.calibration").joinpath(TWIN_RECORD)
-        _TWIN = json.loads(ref.read_text(encoding="utf-8")) if ref.is_file() else {}
-    return copy.deepcopy(_TWIN) or None
+    return copy.deepcopy(_twin_json()) or None
 
 
-_TWIN: dict[str, Any] | None = None
+@functools.cache
+def _twin_json() -> dict[str, Any]:
+    """The shipped record as read once per process ({} if absent)."""
+    ref = resources.files("nseca.data.calibration").joinpath(TWIN_RECORD)
+    return json.loads(ref.read_text(encoding="utf-8")) if ref.is_file() else {}

@@ -32,8 +32,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from nseca.calibrate.twin import k1_rms_to_eq20
 from nseca.report.pipeline import StageOutput
 
 #: Where the stage belongs in the paper (and in docs/twin.md).
@@ -73,23 +72,6 @@ def _num(v: Any) -> float | None:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         return None
     return float(v)
-
-
-def k1_rms_to_eq20(levels: Sequence[float], loading: Sequence[float]) -> float:
-    """Fig. 10: the RMS of the measured loading loss k1 = (T − F)/T (Eq. 19; F the
-    spring-side command, T the tension sensor) minus the paper's Eq. 20 at the measured T,
-    over the staircase levels; the calibration's ``friction.k1_rms_to_eq20``
-    (:func:`nseca.calibrate.twin.evaluate` computes it the same way)."""
-    from nseca.mechanism import PulleyFriction
-
-    lv = np.asarray(levels, dtype=float)
-    t = np.asarray(loading, dtype=float)
-    ok = np.isfinite(t) & (t > 0)
-    if not np.any(ok):
-        return math.nan
-    k1 = (t[ok] - lv[ok]) / t[ok]
-    ref = np.asarray(PulleyFriction.paper().k1(t[ok]), dtype=float)
-    return float(np.sqrt(np.mean((k1 - ref) ** 2)))
 
 
 def record_targets(record: Mapping[str, Any] | None) -> list[dict[str, Any]]:

@@ -24,6 +24,7 @@ def plot_friction(result: Any, directory: str | Path, stem: str = "fig9_friction
                   ) -> FigureFiles:
     """Fig. 9–10: measured vs commanded tension before/after compensation, and k1(F)."""
     from nseca.sim.experiments.friction import PAPER
+    from nseca.sim.experiments.identification import measurable
 
     ident = result.identification
     lv = np.array(ident.before.levels)
@@ -47,8 +48,7 @@ def plot_friction(result: Any, directory: str | Path, stem: str = "fig9_friction
     before = np.asarray(ident.before.loading, dtype=float)
     # per level (NaN where the identification dropped it: not a measurable tension)
     with np.errstate(divide="ignore", invalid="ignore"):
-        k1_levels = np.where(np.isfinite(before) & (before >= 1e-3), (before - lv) / before,
-                             np.nan)
+        k1_levels = np.where(measurable(before), (before - lv) / before, np.nan)
     bx.plot(before, k1_levels, "rs", label="measured k1 (Eq. 19)")
     bx.plot(fgrid, k1_fit, "r-",
             label=f"fit u={lf.u:.4g}, v={lf.v:.4g}, w={lf.w:.4g}{unused}")

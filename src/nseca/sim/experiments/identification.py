@@ -30,6 +30,7 @@ from nseca.control.model import ControllerModel
 from nseca.control.reference import build_table, isometric_length_reference
 from nseca.control.safety import SafetyLimits
 from nseca.identify.friction import (
+    TENSION_RANGE,
     FrictionFit,
     fit_friction,
     fit_unloading_friction,
@@ -236,6 +237,17 @@ class Identification:
                 "sliding_unloading": self.sliding_unloading.to_dict()}
 
 
+def measurable(tension: Any) -> np.ndarray:
+    """Which levels' tensions Eq. 20 can be fitted to: finite and within
+    :data:`~nseca.identify.friction.TENSION_RANGE` (a level the sensor cannot resolve —
+    e.g. a KSF50 zero error on a very stiff spring reads a slack cable as loaded — is
+    dropped, not fitted)."""
+    t = np.asarray(tension, dtype=float)
+    lo, hi = TENSION_RANGE
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(t) & (t >= lo) & (t <= hi)
+
+
 def uncompensated(setup: PlantSetup, model: ControllerModel) -> Any:
     """``make(force_per_tick)`` of the ``paper`` loop with no friction model (the
     identification's controller): Eq. 9–12 on the nominal ``model``, no Eq. 21."""
@@ -259,12 +271,8 @@ def identify(setup: PlantSetup, repeats: int = REPEATS) -> Identification:
     lv = np.array(LEVELS)
     lv_r, up, down = run_sliding_ramp(setup, model)
 
-    def valid(x: np.ndarray) -> np.ndarray:
-        # a level the tension sensor cannot resolve (NaN, or below 1 mN: e.g. a KSF50
-        # zero error on a very stiff spring reads a slack cable as loaded) is dropped
-        return np.isfinite(x) & (x >= 1e-3)
-
-    a, b, c, d = valid(data.loading), valid(data.unloading), valid(up), valid(down)
+    a, b, c, d = (measurable(data.loading), measurable(data.unloading), measurable(up),
+                  measurable(down))
     return Identification(loading=fit_friction(lv[a], data.loading[a]),
                           unloading=fit_unloading_friction(lv[:-1][b], data.unloading[b]),
                           sliding_loading=fit_friction(lv_r[c], up[c]),
