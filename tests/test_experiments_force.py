@@ -47,8 +47,8 @@ def test_improved_step_near_the_physical_bound_without_overshoot(steps):
     d = steps["improved"].to_dict()
     # brief: settling (2 % band, from the command) ≤ 1.2 × minimum step time, overshoot
     # ≤ 1 % of the step; it cannot beat physics (≥ the bound)
-    assert d["settling_ratio_to_bound"] <= 1.2
-    assert d["time_to_target_ratio_to_bound"] >= 1.0
+    assert d["settling_over_bound"] <= 1.2
+    assert d["time_to_target_over_bound"] >= 1.0
     assert d["overshoot_pct_of_step"] <= 1.0
     assert abs(d["steady_state_error_n"]) <= 0.4
     # the true tension (not the sensor) agrees: peak within 1 % of the step too

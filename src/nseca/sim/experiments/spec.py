@@ -32,14 +32,26 @@ def no_notes(runs: Mapping[str, Mapping[str, Any]]) -> list[str]:
     return []
 
 
+#: What :attr:`Metric.better` may be: smaller is better, larger is better, nearer zero is
+#: better (a signed error), or no ranking (a value, not a quality).
+SENSES = ("lower", "higher", "zero", "none")
+
+
 @dataclass(frozen=True)
 class Metric:
     """One number of an experiment's ``metrics``: its key, unit (SI symbol; ``""`` for a
-    dimensionless number or a flag) and what it means."""
+    dimensionless number or a flag), what it means, and which way it is better
+    (:data:`SENSES`): what an ensemble's ``p95`` and ``worst`` mean for it
+    (:mod:`nseca.sim.ensemble`)."""
 
     name: str
     unit: str
     meaning: str
+    better: str = "lower"
+
+    def __post_init__(self) -> None:
+        if self.better not in SENSES:
+            raise ValueError(f"metric {self.name}: better={self.better!r}, not one of {SENSES}")
 
 
 @dataclass(frozen=True)

@@ -49,15 +49,24 @@ class StepResult:
         return (self.log,)
 
     def to_dict(self) -> dict[str, Any]:
-        m = self.metrics
-        return {"experiment": "step", "controller": self.controller, **m,
+        return {"experiment": "step", "controller": self.controller, **self.metrics,
                 "min_step_time_s": self.min_step_time_s,
-                "settling_ratio_to_bound": m["settling_time_s"] / self.min_step_time_s,
-                "time_to_target_ratio_to_bound": m["time_to_target_s"] / self.min_step_time_s,
-                "first_reach_ratio_to_bound": m["first_reach_s"] / self.min_step_time_s,
-                "overshoot_pct_of_step": 100 * m["overshoot_n"] / (F1 - F0),
                 "f0_n": F0, "f1_n": F1, "t_command_s": T_CMD, "fault": self.fault,
                 "paper": PAPER, "metric_source": "tension sensor (BSLS-1), not in the loop"}
+
+
+def relative_metrics(m: dict[str, float], bound: float, f0: float, f1: float
+                     ) -> dict[str, float]:
+    """The step's metrics relative to this plant's physical bound ``bound`` [s] (its
+    minimum step time) and to the step's size and command: the settling time, time to
+    target and first reach over the bound, the overshoot in % of the step |f1 − f0| and
+    the steady-state error in % of the command |f1| (both against the command, not the
+    response's own final value)."""
+    return {"settling_over_bound": m["settling_time_s"] / bound,
+            "time_to_target_over_bound": m["time_to_target_s"] / bound,
+            "first_reach_over_bound": m["first_reach_s"] / bound,
+            "overshoot_pct_of_step": 100 * m["overshoot_n"] / abs(f1 - f0),
+            "steady_state_error_pct": 100 * abs(m["steady_state_error_n"]) / abs(f1)}
 
 
 def step_response(setup: ExperimentSetup, controller: str = "paper", *,
@@ -88,8 +97,8 @@ def run_step(setup: ExperimentSetup | None = None, controller: str = "paper", *,
                            duration=duration, seed=seed, **controller_options)
     prof, mech, fric, rod = setup.bound_inputs()
     bound = min_step_time(prof, mech, f0, f1, friction=fric, coulomb=rod).min_step_time
-    return StepResult(controller=controller, metrics=m, min_step_time_s=bound, log=log,
-                      fault=fault_summary(log))
+    return StepResult(controller=controller, metrics={**m, **relative_metrics(m, bound, f0, f1)},
+                      min_step_time_s=bound, log=log, fault=fault_summary(log))
 
 
 def command(log: RunLog) -> np.ndarray:
@@ -116,12 +125,21 @@ EXPERIMENT = Experiment(
         Metric("overshoot_n", "N", "the largest tension above the command (raw record, "
                "sensor noise included)"),
         Metric("steady_state_error_n", "N", "mean tension minus the command over the last "
-               "0.3 s"),
-        Metric("peak_n", "N", "the largest tension after the command"),
+               "0.3 s", better="zero"),
+        Metric("peak_n", "N", "the largest tension after the command", better="none"),
         Metric("overshoot_vs_final_pct", "%", "the overshoot over the response's own final "
                "value, in % of the step to it"),
         Metric("overshoot_smoothed_n", "N", "the overshoot of the record smoothed over "
                "±5 ms (most of the sensor noise removed)"),
+        Metric("settling_over_bound", "", "settling time over this plant's minimum step "
+               "time (its physical bound)"),
+        Metric("time_to_target_over_bound", "", "time to target over this plant's minimum "
+               "step time"),
+        Metric("first_reach_over_bound", "", "first reach over this plant's minimum step "
+               "time"),
+        Metric("overshoot_pct_of_step", "%", "the overshoot against the command, in % of "
+               "the step"),
+        Metric("steady_state_error_pct", "%", "|steady-state error| in % of the command"),
     ),
     rows=(Row("time_to_target_s", PAPER["time_to_target_s"], MIN_STEP_TIME),
           Row("first_reach_s", PAPER["first_reach_s"], MIN_STEP_TIME),
