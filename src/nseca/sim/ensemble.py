@@ -1,0 +1,278 @@
+"""Ensembles: an experiment's metrics as a distribution over plausible plants (issue 13).
+
+A headline number measured on one plant says how the controller does on that plant. The
+hardware a user builds is one draw within the datasheet tolerances of the profile
+(:class:`~nseca.hardware.profile.ToleranceParams`: k_t and R ±10 %, J ±10 %, motor
+friction ±30 %, η ±5 %, spring rate ±5 %, cable ±20 %, KSF50 gain and zero), so
+:func:`run_ensemble` runs the experiment on ``n`` plants drawn from those tolerances
+(:meth:`HardwareProfile.drawn <nseca.hardware.HardwareProfile.drawn>`) and on the nominal
+plant, and reports each metric's
+
+* ``nominal`` — its value on the nominal plant (``plant_seed`` None: the plant the
+  controller's nominal values describe),
+* ``median`` and ``p95`` — over the ``n`` drawn plants, ``p95`` the nearest-rank 95th
+  percentile of how *bad* the metric is (:attr:`Metric.better
+  <nseca.sim.experiments.spec.Metric.better>`): the ⌈0.95·n⌉-th smallest value of a
+  "lower is better" metric, the ⌈0.95·n⌉-th largest of a "higher is better" one, the
+  ⌈0.95·n⌉-th smallest |value| of a signed error ("zero": the statistics of |value|,
+  marked ``"abs": true``). No interpolation, so a p95 is a value some plant produced; of
+  64 plants, 3 are worse than it.
+* ``worst`` — the worst of the ``n`` drawn plants in that sense.
+
+A metric that could not be measured on a plant (NaN: a step that never settles) counts as
+the worst possible value (``unmeasured``: how many), so a p95 is never flattered by
+dropping the plants where the controller failed; a statistic that is not finite prints as
+null.
+
+Each drawn plant is a fresh :class:`~nseca.sim.experiments.setup.ExperimentSetup` with its
+own ``plant_seed`` and sensor-noise seed; a controller that uses identified values gets
+them from its own identification run *on that plant* (the friction staircase and, for
+``improved``, the rig protocol: :meth:`ExperimentSetup.identified_model
+<nseca.sim.experiments.setup.ExperimentSetup.identified_model>`), never the drawn values.
+The plants' seeds come from ``np.random.SeedSequence(seed)`` (:func:`nseca.sim.batch
+.variant_seeds`), so the numbers depend only on (seed, n, setup), not on the number of
+workers nor on where they run: local processes or a Dask cluster (``scheduler``,
+:func:`nseca.sim.batch.run_batch`). All experiments of one plant run in one task, so its
+identification is computed once.
+
+Besides the registry's controlled experiments (step, sine, bode, passive, contraction,
+isometric, quick-release, friction), ``identification`` is an ensemble experiment of its
+own: the friction identification every controller is built on (its fits' residuals).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from nseca.errors import ParameterError
+from nseca.sim.batch import run_batch, variant_seeds
+from nseca.sim.experiments.registry import REGISTRY
+from nseca.sim.experiments.setup import ExperimentSetup, check_controller
+from nseca.sim.experiments.spec import Metric
+
+#: The friction identification as an ensemble experiment (module docstring): its metrics.
+IDENTIFICATION_METRICS = (
+    Metric("loading_rmse_n", "N", "RMS residual of the Eq. 20 loading-branch fit to the "
+           "staircase (tension sensor)"),
+    Metric("unloading_rmse_n", "N", "RMS residual of the unloading-branch fit"),
+    Metric("sliding_loading_rmse_n", "N", "RMS residual of the sliding-ramp loading fit"),
+    Metric("sliding_unloading_rmse_n", "N", "RMS residual of the sliding-ramp unloading "
+           "fit"),
+)
+#: Experiments an ensemble runs: the registry's controlled ones and ``identification``.
+ENSEMBLE_EXPERIMENTS: tuple[str, ...] = (
+    "identification", *(e.name for e in REGISTRY if e.controlled))
+#: Keys of a result's ``to_dict()`` that are the plant's physical bounds (reported per
+#: experiment under ``bound``: they vary with the drawn plant too).
+BOUND_KEYS: dict[str, tuple[str, ...]] = {
+    "step": ("min_step_time_s",),
+    "sine": ("tension_rate_bound_n_s",),
+}
+#: The nearest-rank percentile of ``p95``.
+PERCENTILE = 95.0
+
+
+def check_experiments(names: str | Sequence[str]) -> tuple[str, ...]:
+    """The experiment names as a tuple, each checked (ParameterError naming the choices)."""
+    out = (names,) if isinstance(names, str) else tuple(names)
+    if not out:
+        raise ParameterError("experiments", names, "at least one experiment name")
+    for n in out:
+        if n not in ENSEMBLE_EXPERIMENTS:
+            raise ParameterError("experiment", n, f"one of {', '.join(ENSEMBLE_EXPERIMENTS)}")
+    return out
+
+
+def metrics_of(name: str) -> tuple[Metric, ...]:
+    """The declared metrics of ensemble experiment ``name``."""
+    return IDENTIFICATION_METRICS if name == "identification" else REGISTRY[name].metrics
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What every member of an ensemble runs: the experiments, the controller, the base
+    setup (its ``plant_seed`` is replaced per member) and the experiments' options."""
+
+    experiments: tuple[str, ...]
+    controller: str
+    setup: ExperimentSetup
+    options: tuple[tuple[str, Any], ...] = ()
+
+
+def member_setup(base: ExperimentSetup, plant_seed: int | None) -> ExperimentSetup:
+    """The setup of one member: the base with ``plant_seed`` (None: the nominal plant, the
+    base's noise seed) and, for a drawn plant, a sensor-noise seed of its own."""
+    if plant_seed is None:
+        return replace(base, plant_seed=None)
+    return replace(base, plant_seed=int(plant_seed), seed=int(plant_seed) % (2**32))
+
+
+def _number(v: Any) -> float:
+    if isinstance(v, (bool, np.bool_)):
+        return float(v)
+    if isinstance(v, (int, float, np.integer, np.floating)):
+        return float(v)
+    return math.nan
+
+
+def _identification_member(setup: ExperimentSetup) -> dict[str, Any]:
+    from nseca.sim.experiments.identification import IDENTIFICATIONS
+
+    ident = IDENTIFICATIONS.get(setup)
+    fits = {"loading_rmse_n": ident.loading, "unloading_rmse_n": ident.unloading,
+            "sliding_loading_rmse_n": ident.sliding_loading,
+            "sliding_unloading_rmse_n": ident.sliding_unloading}
+    return {"metrics": {k: float(f.rmse_n) for k, f in fits.items()}, "bound": {},
+            "fault": "ok"}
+
+
+def run_member(plan: Plan, plant_seed: int | None) -> dict[str, dict[str, Any]]:
+    """Every experiment of ``plan`` on the plant ``plant_seed``: experiment →
+    ``{"metrics": {name: float}, "bound": {name: float}, "fault": str}``."""
+    setup = member_setup(plan.setup, plant_seed)
+    options = dict(plan.options)
+    out: dict[str, dict[str, Any]] = {}
+    for name in plan.experiments:
+        if name == "identification":
+            out[name] = _identification_member(setup)
+            continue
+        entry = REGISTRY[name]
+        result = entry.run(setup, plan.controller, **options.get(name, {}))
+        d = result.to_dict()
+        metrics = getattr(result, "metrics", d)
+        fault = d.get("fault") or {}
+        out[name] = {"metrics": {m.name: _number(metrics.get(m.name, d.get(m.name)))
+                                 for m in entry.metrics},
+                     "bound": {k: _number(d.get(k)) for k in BOUND_KEYS.get(name, ())},
+                     "fault": str(fault.get("fault", "ok")) if isinstance(fault, dict)
+                     else "ok"}
+    return out
+
+
+def _task(variant: tuple[Plan, int | None], _seed: int) -> dict[str, dict[str, Any]]:
+    """run_batch's task (top level: picklable): the plant seed is the variant's own."""
+    plan, plant_seed = variant
+    return run_member(plan, plant_seed)
+
+
+def _rank(n: int) -> int:
+    """0-based index of the nearest-rank :data:`PERCENTILE` in a sorted sample of ``n``."""
+    return max(0, math.ceil(PERCENTILE / 100 * n) - 1)
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def summarize(values: Sequence[float], nominal: float, better: str = "lower"
+              ) -> dict[str, Any]:
+    """``{"nominal", "median", "p95", "worst", "unmeasured"}`` of one metric over the drawn
+    plants (module docstring; NaN counts as the worst value; non-finite statistics are
+    None)."""
+    x = np.asarray(values, dtype=float)
+    if x.size == 0:
+        raise ParameterError("values", values, "at least one plant's value",
+                             owner="summarize")
+    bad = np.isnan(x)
+    out: dict[str, Any] = {"nominal": _finite(nominal), "unmeasured": int(bad.sum())}
+    if better == "zero":
+        x = np.abs(x)
+        out["nominal"] = _finite(abs(nominal))
+        out["abs"] = True
+    if better == "higher":
+        s = np.sort(np.where(bad, -math.inf, x))[::-1]  # best first
+    else:
+        s = np.sort(np.where(bad, math.inf, x))  # best first
+    out["median"] = _finite(float(np.median(s)) if not np.any(np.isinf(s))
+                            else float(s[(s.size - 1) // 2]))
+    out["p95"] = _finite(float(s[_rank(s.size)]))
+    out["worst"] = _finite(float(s[-1]))
+    return out
+
+
+@dataclass(frozen=True)
+class EnsembleResult:
+    """One experiment over an ensemble of plants (module docstring)."""
+
+    experiment: str
+    controller: str
+    n: int
+    seed: int
+    plant_seeds: tuple[int, ...]
+    metrics: tuple[Metric, ...]
+    nominal: dict[str, Any]
+    members: tuple[dict[str, Any], ...] = field(repr=False)
+
+    def values(self, metric: str) -> np.ndarray:
+        """The metric on each drawn plant, in plant order."""
+        return np.array([m["metrics"][metric] for m in self.members], dtype=float)
+
+    def summary(self, metric: str) -> dict[str, Any]:
+        better = next(m.better for m in self.metrics if m.name == metric)
+        return summarize(self.values(metric), self.nominal["metrics"][metric], better)
+
+    @property
+    def faults(self) -> dict[str, Any]:
+        """Drawn plants whose run ended in a safety fault: count and plant seeds."""
+        hit = [s for s, m in zip(self.plant_seeds, self.members, strict=True)
+               if m["fault"] != "ok"]
+        return {"count": len(hit), "plant_seeds": hit}
+
+    def to_dict(self, members: bool = False) -> dict[str, Any]:
+        bound_keys = sorted({k for m in self.members for k in m["bound"]})
+        d: dict[str, Any] = {
+            "experiment": self.experiment, "controller": self.controller, "n": self.n,
+            "seed": self.seed,
+            "metrics": {m.name: {**self.summary(m.name), "unit": m.unit, "better": m.better}
+                        for m in self.metrics},
+            "bound": {k: summarize([m["bound"][k] for m in self.members],
+                                   self.nominal["bound"].get(k, math.nan), "none")
+                      for k in bound_keys},
+            "faults": self.faults,
+            "percentile": f"nearest rank {PERCENTILE:g} % over the n drawn plants",
+        }
+        if members:
+            d["plants"] = [{"plant_seed": s, **m}
+                           for s, m in zip(self.plant_seeds, self.members, strict=True)]
+        return d
+
+
+def run_ensemble(experiments: str | Sequence[str], *, n: int, controller: str = "improved",
+                 seed: int = 0, setup: ExperimentSetup | None = None,
+                 options: Mapping[str, Mapping[str, Any]] | None = None,
+                 scheduler: Any = None, workers: int | None = 2, progress: bool = True
+                 ) -> EnsembleResult | dict[str, EnsembleResult]:
+    """Run ``experiments`` (a name or several, :data:`ENSEMBLE_EXPERIMENTS`) for
+    ``controller`` on the nominal plant and on ``n`` plants drawn from the profile's
+    tolerances (module docstring). ``options``: per experiment, keyword options of its
+    runner. ``scheduler``: a Dask scheduler address (or ``distributed.Client``); None runs
+    ``workers`` local processes. Returns one :class:`EnsembleResult`, or a dict name →
+    result when a sequence was given."""
+    names = check_experiments(experiments)
+    check_controller(controller)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ParameterError("n", n, "an integer ≥ 1 (the number of drawn plants)")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError("seed", seed, "an integer ≥ 0")
+    base = (ExperimentSetup() if setup is None else setup).check()
+    opts = dict(options or {})
+    for k in opts:
+        check_experiments(k)
+    plan = Plan(names, controller, base,
+                tuple((k, dict(v)) for k, v in opts.items()))
+    seeds = variant_seeds(int(seed), int(n))
+    variants: list[tuple[Plan, int | None]] = [(plan, None), *((plan, s) for s in seeds)]
+    rows = run_batch(_task, variants, workers=workers, seed=int(seed), progress=progress,
+                     desc=f"ensemble {'+'.join(names)} ({controller})",
+                     **({"scheduler": scheduler} if scheduler is not None else {}))
+    out = {name: EnsembleResult(experiment=name, controller=controller, n=int(n),
+                                seed=int(seed), plant_seeds=tuple(seeds),
+                                metrics=metrics_of(name), nominal=rows[0][name],
+                                members=tuple(r[name] for r in rows[1:]))
+           for name in names}
+    return out[names[0]] if isinstance(experiments, str) else out
