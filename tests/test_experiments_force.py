@@ -69,22 +69,46 @@ def test_paper_step_is_like_the_papers(steps):
 
 def test_improved_sine_peak_error(sines):
     m = sines["improved"].metrics
-    assert m["peak_error_n"] <= 0.5  # brief (paper: 1.5 N)
+    assert m["peak_error_n"] <= 0.5  # brief (paper: 1.5 N), raw record
     d = sines["improved"].to_dict()
     assert "2.5 N + 22 N" in d["command"]  # the reading is stated in the output
     # the command is within the motor's tension-rate bound (else no controller could)
     assert d["max_command_rate_n_s"] < d["tension_rate_bound_n_s"]
-    # true tension agrees with the sensor metric to the sensor's noise (0.1 N)
-    log = sines["improved"].log
-    sel = log.t >= 4.0
-    true_err = np.max(np.abs(log["tension"][sel] - sine_command(log.t[sel])))
-    assert true_err == pytest.approx(m["peak_error_n"], abs=0.1)
+
+
+@pytest.mark.parametrize("ctl", ["paper", "improved"])
+def test_sine_metrics_of_the_sensor_record_are_the_true_tensions_plus_noise(sines, ctl):
+    # The metrics are those of the raw BSLS-1 record: the true tension's (never seen by a
+    # controller) plus the sensor's white noise, σ = precision·range/2 ≈ 0.03 N. The raw
+    # peak exceeds the true one by at most ≈ 4σ over 8000 samples; the RMS adds σ in
+    # quadrature; the lags move by less than the noise's timing jitter at the mid value
+    # (σ over the 17 N/s slope, ≈ 2 ms, averaged over two crossings).
+    from nseca.sim.experiments.metrics import tracking_metrics
+
+    r = sines[ctl]
+    prof = SETUP.profile.tension_sensor
+    sigma = prof.precision * prof.range / 2
+    log = r.log
+    true = tracking_metrics(log.t, sine_command(log.t), log["tension"], t_from=4.0,
+                            period=4.0)
+    m = r.metrics
+    assert -sigma <= m["peak_error_n"] - true["peak_error_n"] <= 5 * sigma
+    assert m["rms_error_n"] ** 2 == pytest.approx(true["rms_error_n"] ** 2 + sigma**2,
+                                                  abs=0.1 * sigma**2 + 0.01 * true[
+                                                      "rms_error_n"] ** 2)
+    for k in ("phase_lag_s", "rising_half_lag_s", "falling_half_lag_s"):
+        assert m[k] == pytest.approx(true[k], abs=2e-3), k
+    assert m["fundamental_gain"] == pytest.approx(true["fundamental_gain"], abs=1e-3)
+    # the smoothed peak is reported beside the raw one, and is the smaller
+    assert m["peak_error_smoothed_n"] <= m["peak_error_n"]
+    assert r.fault["fault"] == "ok"
 
 
 def test_paper_sine_is_within_the_papers(sines):
-    # Fig. 12: the paper's controller tracked the 4 s sine within 1.5 N; on the twin only
-    # β ≈ 0.15 of Eq. 19–21's loss reverses with the pulley, so its loading-only Eq. 21
-    # stays within that too (on the dissipative variant it could not: docs/twin.md)
+    # Fig. 12: the paper's controller tracked the 4 s sine within 1.5 N (a raw record); on
+    # the twin only β ≈ 0.15 of Eq. 19–21's loss reverses with the pulley, so its
+    # loading-only Eq. 21 stays within that too (on the dissipative variant it could not:
+    # docs/twin.md) — the twin's calibration target, not a property of the controller
     assert sines["paper"].metrics["peak_error_n"] <= 1.5
     assert sines["paper"].fault["fault"] == "ok"
 

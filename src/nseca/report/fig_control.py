@@ -106,15 +106,20 @@ def plot_sine(result: Any, directory: str | Path, stem: str = "fig12_sine") -> F
     ax.plot(t, y, color="C0", lw=1, label="tension sensor")
     ax.set_ylabel("tension [N]")
     ax.legend(fontsize=8)
+    m = result.metrics
     ax.set_title(f"Fig. 12: sine tracking ({result.controller}); peak error "
-                 f"{result.metrics['peak_error_n']:.3f} N")
+                 f"{m['peak_error_n']:.3f} N raw ({m['peak_error_smoothed_n']:.3f} N "
+                 f"smoothed); lag {1e3 * m['phase_lag_s']:.0f} ms (fundamental), "
+                 f"{1e3 * m['rising_half_lag_s']:.0f}/{1e3 * m['falling_half_lag_s']:.0f} ms "
+                 "(rising/falling half)", fontsize=9)
     bx.plot(t, y - cmd, color="C3", lw=1)
     bx.set_xlabel("time [s]")
     bx.set_ylabel("error [N]")
     bx.set_title(READING, fontsize=8)
     data = {"t_s": t, "command_n": cmd, "tension_sensor_n": y, "error_n": y - cmd}
     return save_figure(fig, directory, stem, data=data,
-                       caption=f"Sinusoidal force tracking; command {READING}.")
+                       caption=f"Sinusoidal force tracking; command {READING}. Errors "
+                               "on the raw tension-sensor record.")
 
 
 def plot_passive(result: Any, directory: str | Path, stem: str = "fig13_passive"

@@ -6,8 +6,20 @@ cannot push, so the command is read as (docs/conventions.md, "Reading: sine offs
     F(t) = 2.5 N + 22 N·(1 − cos(2πt/4 s))/2     (2.5 N to 24.5 N).
 
 Three periods from a static 2.5 N preload; metrics over the last two (after the first
-period's transient): peak and RMS error of the tension sensor against the command and the
-phase lag (cross-correlation), :func:`nseca.sim.experiments.metrics.tracking_metrics`.
+period's transient), all on the raw tension-sensor record (the paper's Fig. 12 is a raw
+record), :func:`nseca.sim.experiments.metrics.tracking_metrics`:
+
+* ``peak_error_n``, ``rms_error_n`` — largest and RMS |tension sensor − command|;
+  ``peak_error_smoothed_n`` beside them: the peak after an 11-sample (±5 ms) centred
+  moving average, to show how much of the raw peak is the BSLS-1's noise;
+* ``phase_lag_s`` — the lag of the tension's fundamental behind the command's (least-
+  squares fit of c0 + a·cos ωt + b·sin ωt to each over the two whole periods, positive:
+  the tension lags), and ``fundamental_gain`` (amplitude ratio);
+* ``rising_half_lag_s``, ``falling_half_lag_s`` — when the tension crosses the command's
+  mid value (13.5 N) minus when the command does, on the rising and on the falling half:
+  a friction hysteresis (the pulley's loss resisting the loading, helping the unloading)
+  makes the rising lag the larger; the fundamental's lag (and a cross-correlation)
+  averages the two, so it hides the hysteresis.
 """
 
 from __future__ import annotations
@@ -21,7 +33,7 @@ from nseca.actuator.limits import max_tension_rate
 from nseca.control.force import fault_summary
 from nseca.control.model import ControllerModel
 from nseca.sim.engine import simulate
-from nseca.sim.experiments.metrics import smooth, tracking_metrics
+from nseca.sim.experiments.metrics import SMOOTH_SAMPLES, tracking_metrics
 from nseca.sim.experiments.setup import ExperimentSetup, check_controller
 from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
 from nseca.sim.runlog import RunLog
@@ -79,9 +91,9 @@ def run_sine(setup: ExperimentSetup | None = None, controller: str = "paper", *,
     log = simulate(setup.plant(), ctl, duration, initial_tension=PRELOAD,
                    seed=int(setup.seed if seed is None else seed),
                    meta={"experiment": "sine", "config": controller, "command": READING})
-    y = smooth(log["meas_tension"])
-    m = tracking_metrics(log.t, f, y, t_from=PERIOD)
-    whole = tracking_metrics(log.t, f, y, t_from=0.0)
+    y = np.asarray(log["meas_tension"])  # raw: tracking_metrics smooths only beside
+    m = tracking_metrics(log.t, f, y, t_from=PERIOD, period=PERIOD)
+    whole = tracking_metrics(log.t, f, y, t_from=0.0, period=PERIOD)
     rate = float(AMPLITUDE * np.pi / PERIOD)
     prof, mech, fric, rod = setup.bound_inputs()
     bound = max_tension_rate(prof, mech, PRELOAD + AMPLITUDE / 2, fric, rod)
@@ -91,7 +103,19 @@ def run_sine(setup: ExperimentSetup | None = None, controller: str = "paper", *,
 
 
 def _notes(runs):
-    return [f"sine command read as {COMMAND} (docs/conventions.md: sine offset)"]
+    notes = [f"sine command read as {COMMAND} (docs/conventions.md: sine offset); errors on "
+             "the raw tension-sensor record (peak_error_smoothed_n: after an "
+             f"{SMOOTH_SAMPLES}-sample moving average, beside it)"]
+    for ctl in ("paper", "improved"):
+        d = runs.get(ctl)
+        if d is None:
+            continue
+        notes.append(
+            f"sine, {ctl}: the tension lags {1e3 * d['rising_half_lag_s']:.3g} ms at the "
+            f"mid value while it rises and {1e3 * d['falling_half_lag_s']:.3g} ms while it "
+            f"falls; its fundamental lags {1e3 * d['phase_lag_s']:.3g} ms (the two halves' "
+            "average: a hysteresis does not show in it)")
+    return notes
 
 
 EXPERIMENT = Experiment(
@@ -99,10 +123,23 @@ EXPERIMENT = Experiment(
     paper=PaperRef("§5.2", figure="Fig. 12"),
     metrics=(
         Metric("peak_error_n", "N", "largest |tension sensor − command| after the first "
-               "period"),
-        Metric("rms_error_n", "N", "RMS of tension sensor − command after the first period"),
-        Metric("phase_lag_s", "s", "delay of the tension behind the command "
-               "(cross-correlation)"),
+               "period, raw record"),
+        Metric("rms_error_n", "N", "RMS of tension sensor − command after the first period, "
+               "raw record"),
+        Metric("peak_error_smoothed_n", "N", f"peak_error_n after a {SMOOTH_SAMPLES}-sample "
+               "centred moving average of the tension sensor (beside the raw one: the "
+               "sensor noise's share)"),
+        Metric("phase_lag_s", "s", "lag of the tension's fundamental behind the command's "
+               "(least-squares sine fit at the command's frequency over the last two whole "
+               "periods; positive: the tension lags)", better="zero"),
+        Metric("fundamental_gain", "", "amplitude of the tension's fundamental over the "
+               "command's (same fit)", better="none"),
+        Metric("rising_half_lag_s", "s", "time the tension crosses the command's mid value "
+               "on the rising half minus the command's, mean over the last two periods",
+               better="zero"),
+        Metric("falling_half_lag_s", "s", "the same on the falling half (rising minus "
+               "falling: the friction hysteresis)", better="zero"),
     ),
-    rows=(Row("peak_error_n", PAPER["peak_error_n"]), Row("rms_error_n"), Row("phase_lag_s")),
+    rows=(Row("peak_error_n", PAPER["peak_error_n"]), Row("rms_error_n"), Row("phase_lag_s"),
+          Row("rising_half_lag_s"), Row("falling_half_lag_s")),
     notes=_notes)
