@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from nseca.cli.args import add_force, add_force_scale, add_seed, int_in
-from nseca.cli.common import print_json, progress
+from nseca.cli.common import print_json
 from nseca.errors import DomainError, ParameterError
 from nseca.io.atomic import output_directory
 from nseca.io.outguard import check_output
@@ -31,7 +31,8 @@ FLAGS = {"n_starts": "--starts", "seed": "--seed", "sizes": "--sizes",
          "get_muscle.name": "NAME", "muscle": "NAME", "range": "--range", "envelope": "--envelope",
          "DesignBounds.*": "--envelope", "coordinate": "--coordinate", "from_deg": "--from",
          "to_deg": "--to", "profile": "--profile", "profile_out": "--profile-out",
-         "force_scale": "--force-scale", "design.force_scale": "--force-scale"}
+         "force_scale": "--force-scale", "design.force_scale": "--force-scale",
+         "scheduler": "--scheduler", "run_batch.scheduler": "--scheduler"}
 
 #: The options that choose the motion of the default fit range (DesignOptions field → flag).
 MOTION_FLAGS = {"coordinate": "--coordinate", "from_deg": "--from", "to_deg": "--to"}
@@ -49,11 +50,14 @@ examples:
   nseca design --all --osim arm26 --out designs/
   nseca design soleus_r --osim gait.osim --force-scale auto --out soleus.toml
   nseca design --all --osim gait.osim --force-scale auto --json
+  nseca design --all --osim gait.osim --scheduler tcp://10.0.0.5:8786 --json
 
 --all designs every Thelen2003Muscle of the model and prints one row per muscle: its
 design, RMSE, fit range and the range's source, or the reason it has none; muscles of
 other types are listed as skipped. The exit status is 0 when at least one muscle was
-designed, 2 when none was.
+designed, 2 when none was. With --scheduler ADDRESS the designs run on that Dask cluster
+(pip install 'nseca[dask]'; start it with `dask scheduler` and `dask worker ADDRESS`,
+docs/scale-out.md), otherwise in local processes: the rows are the same either way.
 
 --force-scale S fits the mechanism to S times the muscle's passive curve and is stored in
 the design file; every later stage (nseca experiment --design, nseca reproduce) emulates
@@ -126,6 +130,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--profile-out", metavar="FILE",
                    help="write a hardware profile sized for the design (a longer spring sensor "
                         "when b needs one); lifts the sensor-travel limit of the design")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="with --all: run the designs on the Dask cluster of this scheduler "
+                        "(tcp://HOST:8786; needs pip install 'nseca[dask]'); default: local "
+                        "processes")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_force(p)
     p.set_defaults(func=run, flags=FLAGS)
@@ -159,6 +167,8 @@ class DesignOptions:
     profile: str | None = None
     profile_out: str | None = None
     force_scale: float | str = 1.0
+    #: Dask scheduler address for --all (None: local processes)
+    scheduler: str | None = None
 
     @classmethod
     def from_args(cls, ns: argparse.Namespace) -> DesignOptions:
@@ -184,6 +194,14 @@ class DesignOptions:
         if ns.profile_out is not None and ns.all:
             raise ParameterError("--profile-out", ns.profile_out,
                                  "omitted with --all (one hardware profile per design)")
+        scheduler = getattr(ns, "scheduler", None)
+        if scheduler is not None:
+            if not ns.all:
+                raise ParameterError("--scheduler", scheduler, "given only with --all (one "
+                                     "muscle's design runs in this process)")
+            if not scheduler.strip():
+                raise ParameterError("--scheduler", scheduler, "a Dask scheduler address "
+                                     "such as tcp://HOST:8786")
         _check_motion_flags(ns)
         return cls(name=ns.name, all=bool(ns.all), osim=ns.osim, fit_range=ns.fit_range,
                    coordinate=ns.coordinate, from_deg=ns.from_deg, to_deg=ns.to_deg,
@@ -191,7 +209,7 @@ class DesignOptions:
                    free_c=bool(ns.free_c), sizes=ns.sizes, seed=ns.seed, starts=ns.starts,
                    out=ns.out, plot=ns.plot, json=bool(ns.json), force=bool(ns.force),
                    profile=ns.profile, profile_out=ns.profile_out,
-                   force_scale=ns.force_scale)
+                   force_scale=ns.force_scale, scheduler=scheduler)
 
 
 def _check_motion_flags(ns: argparse.Namespace) -> None:
@@ -478,15 +496,14 @@ def _inputs(opts: DesignOptions) -> DesignInputs:
 
 
 def _model_rows(opts: DesignOptions, inputs: DesignInputs) -> list:
-    """One :class:`~nseca.design.batch.DesignRow` per muscle of the model (a progress bar
-    on a terminal, not with ``--json``)."""
+    """One :class:`~nseca.design.batch.DesignRow` per muscle of the model, in local
+    processes or on the Dask cluster of ``--scheduler`` (a progress bar on a terminal, not
+    with ``--json``)."""
     from nseca.design.batch import default_workers, design_rows
 
-    def bar(it, total):
-        return progress(it, total=total, desc="designing", quiet=opts.json)
-
     return design_rows(inputs.muscles, _Job(opts, inputs.bounds), inputs.fit_range,
-                       skipped=inputs.skipped, workers=default_workers(), progress=bar)
+                       skipped=inputs.skipped, workers=default_workers(),
+                       progress=not opts.json, scheduler=opts.scheduler)
 
 
 def _design_one(opts: DesignOptions, inputs: DesignInputs) -> dict:

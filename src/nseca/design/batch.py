@@ -7,15 +7,17 @@ returns a :class:`DesignRow` for every one — the design, or why there is none 
 infeasible muscle never hides the others. Only a mistake in the options (a bad envelope,
 a bad force scale) raises: it would fail every row alike.
 
-The designs run in ``workers`` processes (the fit ranges are computed first, in this
-process: they need the model loaded once, in OpenSim when it is not built in).
+The designs run on :func:`nseca.executor.run_batch`, the runner of every batch: in
+``workers`` local processes, or on a Dask cluster with ``scheduler`` (the same rows either
+way: a design is deterministic in its options). The fit ranges are computed first, in this
+process: they need the model loaded once, in OpenSim when it is not built in, so the
+workers need nseca but not OpenSim.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Callable, Iterable, Mapping
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,6 +25,7 @@ import numpy as np
 
 from nseca.design.ranges import FitRange
 from nseca.errors import NsecaError
+from nseca.executor import run_batch
 
 #: Row statuses.
 DESIGNED, INFEASIBLE, SKIPPED = "designed", "infeasible", "skipped"
@@ -67,7 +70,9 @@ class DesignRow:
         return d
 
 
-def _design_one(job: tuple) -> tuple[str, Any, str, float | None]:
+def _design_one(job: tuple, seed: int = 0) -> tuple[str, Any, str, float | None]:
+    """One muscle's design as (name, result or None, reason, target peak); ``seed`` (the
+    batch runner's) is unused: the design's options carry their own."""
     name, muscle, fit_range, design = job
     try:
         result = design(muscle, fit_range)
@@ -90,14 +95,14 @@ def target_peak(muscle: Any, result: Any) -> float | None:
 def design_rows(muscles: Mapping[str, Any], design: Callable[[Any, FitRange], Any],
                 fit_range: Callable[[Any], FitRange], *,
                 skipped: Iterable[tuple[str, str]] = (), workers: int = 1,
-                progress: Callable[[Iterable, int], Iterable] | None = None
-                ) -> list[DesignRow]:
+                progress: bool = False, scheduler: Any = None) -> list[DesignRow]:
     """A row per muscle of ``muscles`` (name → Muscle), in order, then one per ``skipped``
     (name, type). ``fit_range(muscle)`` gives each muscle's range and ``design(muscle,
-    range)`` its design (a picklable callable when ``workers`` > 1); a
-    :class:`~nseca.errors.NsecaError` from either makes that muscle's row infeasible with
-    the error's message as the reason. ``progress(iterable, total)`` wraps the loop (a
-    progress bar)."""
+    range)`` its design (a picklable callable when ``workers`` > 1 or with ``scheduler``);
+    a :class:`~nseca.errors.NsecaError` from either makes that muscle's row infeasible with
+    the error's message as the reason. The designs run in ``workers`` local processes, or
+    on the Dask cluster of ``scheduler`` (an address or a ``distributed.Client``, see
+    :func:`~nseca.executor.run_batch`); ``progress`` shows a bar on a terminal."""
     ranges: dict[str, FitRange | None] = {}
     reasons: dict[str, str] = {}
     for name, m in muscles.items():
@@ -107,12 +112,8 @@ def design_rows(muscles: Mapping[str, Any], design: Callable[[Any, FitRange], An
             ranges[name] = None
             reasons[name] = " ".join(str(exc).split())
     jobs = [(n, m, ranges[n], design) for n, m in muscles.items() if ranges[n] is not None]
-    wrap = progress or (lambda it, total: it)
-    if workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
-            done = list(wrap(pool.map(_design_one, jobs, chunksize=4), len(jobs)))
-    else:
-        done = [_design_one(j) for j in wrap(jobs, len(jobs))]
+    done = run_batch(_design_one, jobs, workers=workers, progress=progress, desc="designing",
+                     scheduler=scheduler)
     results = {name: (result, reason, peak) for name, result, reason, peak in done}
     rows = []
     for name in muscles:
