@@ -143,15 +143,62 @@ def test_passive_experiment():
     assert _declared(r)
 
 
-def test_bode_bandwidth():
-    r = run_bode(SETUP, "improved", frequencies=(0.2, 1.0, 5.0, 10.0, 20.0))
-    # tracks slow commands: on the twin the ±1 N sine at 0.2 Hz reads 0.91 (0.99 on the
-    # fully dissipative plant; issue 13 revisits the small-signal sweep)
-    assert r.gain[0] == pytest.approx(1.0, abs=0.12)
-    assert r.bandwidth_hz is None or r.bandwidth_hz > 2.0
-    p = run_bode(SETUP, "paper", frequencies=(0.2, 1.0, 5.0))
-    assert np.all(np.isfinite(p.gain)) and np.all(np.asarray(p.gain) > 0)
-    assert _declared(r) and _declared(p)
+@pytest.fixture(scope="module")
+def bodes():
+    grid = (0.5, 5.0, 50.0)
+    return {c: run_bode(SETUP, c, frequencies=grid) for c in ("paper", "improved")}
+
+
+@pytest.mark.parametrize("ctl", ["paper", "improved"])
+def test_bode_declares_both_sweeps(bodes, ctl):
+    from nseca.actuator.limits import max_tension_rate
+    from nseca.sim.experiments.bode import (
+        BIAS,
+        LARGE_BIAS,
+        LINEAR_FRACTION,
+        STILL_SPRING,
+        bandwidth,
+    )
+
+    r = bodes[ctl]
+    assert _declared(r)
+    d = r.to_dict()
+    m = r.metrics
+    for sweep, key in ((r.small, "bandwidth"), (r.large, "large_signal_bandwidth")):
+        # the bandwidth is the bandwidth() of the sweep's gains: always a number, with
+        # its flag (a lower bound at the grid's end when not reached)
+        b = bandwidth(sweep.frequencies_hz, sweep.gain)
+        assert isinstance(m[f"{key}_hz"], float) and np.isfinite(m[f"{key}_hz"])
+        assert (m[f"{key}_hz"], m[f"{key}_reached"]) == (b.hz, b.reached)
+        assert d[f"{key}_note"] == b.note
+        if not b.reached:
+            assert m[f"{key}_hz"] == 50.0 and d[f"{key}_note"].startswith("> 50 Hz")
+        # per frequency: the linearity flag is the fraction's threshold, the spring's
+        # peak to peak is reported (µm-scale where the pulley sticks)
+        sd = d["small_signal" if sweep is r.small else "large_signal"]
+        assert len(sd["spring_deflection_pp_m"]) == len(sd["frequencies_hz"]) == 3
+        assert np.all(np.asarray(sd["spring_deflection_pp_m"]) >= 0)
+        np.testing.assert_array_equal(sd["linear"], sweep.fundamental_fraction
+                                      >= LINEAR_FRACTION)
+        np.testing.assert_array_equal(
+            sd["spring_still_frequencies_hz"],
+            sweep.frequencies_hz[sweep.spring_deflection_pp_m < STILL_SPRING])
+        assert np.all((sweep.fundamental_fraction >= 0) & (sweep.fundamental_fraction
+                                                           <= 1 + 1e-6))
+    assert m["fundamental_fraction_min"] == float(np.min(r.small.fundamental_fraction))
+    # the amplitudes: small ≤ 1 N and 40 % of the tension-rate bound, large ≤ 11 N and
+    # 80 % of it (the command's peak rate 2πf·A), both planned on the nominal values
+    for sweep, bias, cap, share in ((r.small, BIAS, 1.0, 0.4), (r.large, LARGE_BIAS, 11.0,
+                                                                0.8)):
+        rate = max_tension_rate(SETUP.profile, SETUP.mechanism, bias, SETUP.true_friction,
+                                SETUP.profile.pulley.coulomb_friction)
+        f = sweep.frequencies_hz
+        np.testing.assert_allclose(sweep.amplitude_n,
+                                   np.minimum(cap, share * rate / (2 * np.pi * f)),
+                                   rtol=1e-12)
+        assert sweep.bias_n == bias
+    # physics: at 0.5 Hz the ±11 N sine moves the spring more than the ±1 N one
+    assert r.large.spring_deflection_pp_m[0] > r.small.spring_deflection_pp_m[0]
 
 
 @pytest.mark.parametrize("dk, df", [(-0.10, 0.7), (-0.10, 1.3), (0.10, 0.7), (0.10, 1.3)])

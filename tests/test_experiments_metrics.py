@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from nseca.errors import ParameterError
+from nseca.sim.experiments.bode import FREQUENCIES, bandwidth
 from nseca.sim.experiments.metrics import (
     fit_fundamental,
     step_metrics,
@@ -156,3 +157,57 @@ def test_step_metrics_first_order_response():
     assert m["settling_time_s"] == pytest.approx(settle, abs=DT)
     assert m["overshoot_n"] == 0.0
     assert m["steady_state_error_n"] == pytest.approx(0.0, abs=1e-6)
+
+
+# -- the Bode experiment's bandwidth on constructed gain curves -------------------------
+
+def _low_pass(f, fc):
+    """|1/(1 + j·f/fc)|: a first-order low-pass, −3 dB exactly at fc."""
+    return 1 / np.sqrt(1 + (np.asarray(f) / fc) ** 2)
+
+
+@pytest.mark.parametrize("fc", [0.37, 2.5, 7.3, 33.0])
+def test_bandwidth_of_a_first_order_low_pass(fc):
+    # on a dense log grid (400 points over 0.1–50 Hz) the dB-over-log-f interpolation
+    # finds fc to 1e-4; on the experiment's coarse grid the crossing lies between the
+    # grid points on either side of fc (the interpolation's error: up to 10 % where the
+    # grid steps 0.2 → 0.5 Hz)
+    dense = np.geomspace(0.1, 50.0, 400)
+    b = bandwidth(dense, _low_pass(dense, fc))
+    assert b.reached and b.hz == pytest.approx(fc, rel=1e-4)
+    grid = np.array(FREQUENCIES)
+    b = bandwidth(grid, _low_pass(grid, fc))
+    j = int(np.searchsorted(grid, fc))
+    assert b.reached and grid[j - 1] <= b.hz <= grid[j]
+    assert b.hz == pytest.approx(fc, rel=0.1)
+    # a grid point at fc itself: exact (its gain is the level; the next one is below)
+    on = np.sort(np.append(grid, fc))
+    assert bandwidth(on, _low_pass(on, fc)).hz == pytest.approx(fc, rel=1e-12)
+
+
+def test_bandwidth_never_reached_is_a_number_and_a_lower_bound():
+    # a gain that stays above −3 dB over the grid — including 0.70720, a hair above
+    # 1/√2 = 0.70711 at the last point — gives the grid's highest frequency, flagged as
+    # not reached ("> 50 Hz"): always a number, so an ensemble's statistics of it are
+    # lower bounds
+    grid = np.array(FREQUENCIES)
+    g = np.linspace(1.0, 0.70720, grid.size)
+    b = bandwidth(grid, g)
+    assert b.hz == 50.0 and isinstance(b.hz, float) and not b.reached
+    assert b.note.startswith("> 50 Hz")
+    assert b.to_dict() == {"bandwidth_hz": 50.0, "bandwidth_reached": False,
+                           "bandwidth_note": b.note}
+    # a resonance (+6 dB) that falls back to −2 dB without crossing −3 dB: none either
+    res = 1 / np.sqrt((1 - (grid / 10.0) ** 2) ** 2 + (0.25 * grid / 10.0) ** 2)
+    res = np.maximum(res, 10 ** (-2 / 20))
+    assert np.max(res) > 2.0 and not bandwidth(grid, res).reached
+
+
+def test_bandwidth_lowest_crossing_and_below_at_the_start():
+    grid = np.array([1.0, 2.0, 4.0, 8.0])
+    # falls below at 2 Hz, recovers at 4 Hz: the lowest crossing, between 1 and 2 Hz
+    # (−3.0103 dB is halfway between 0 dB and −6.0206 dB in dB: at √2 Hz in log f)
+    b = bandwidth(grid, [1.0, 0.5, 0.9, 0.9])
+    assert b.reached and b.hz == pytest.approx(math.sqrt(2.0), rel=1e-12)
+    b = bandwidth(grid, [0.5, 0.4, 0.3, 0.2])
+    assert b.reached and b.hz == 1.0 and b.note.startswith("≤ 1 Hz")

@@ -145,22 +145,41 @@ def plot_passive(result: Any, directory: str | Path, stem: str = "fig13_passive"
 
 
 def plot_bode(result: Any, directory: str | Path, stem: str = "bode") -> FigureFiles:
-    """Closed-loop force frequency response."""
-    f = result.frequencies_hz
-    fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    ax.semilogx(f, 20 * np.log10(np.maximum(result.gain, 1e-12)), "o-")
+    """Closed-loop force frequency response: the small- and the large-signal sweep (gain,
+    phase, the spring's peak to peak); hollow markers where the response is not a linear
+    gain."""
+    fig, (ax, bx, cx) = plt.subplots(3, 1, figsize=(7, 8.5), sharex=True)
+    data: dict[str, Any] = {}
+    for sw, color in ((result.small, "C0"), (result.large, "C1")):
+        f = sw.frequencies_hz
+        db = 20 * np.log10(np.maximum(sw.gain, 1e-12))
+        lin = sw.linear
+        label = (f"{sw.name} signal (bias {sw.bias_n:g} N, ≤ ±{float(np.max(sw.amplitude_n)):g}"
+                 f" N): bandwidth {sw.bandwidth.note.split(' (')[0]}")
+        ax.semilogx(f, db, "-", color=color, label=label)
+        ax.semilogx(f[lin], db[lin], "o", color=color)
+        ax.semilogx(f[~lin], db[~lin], "o", mfc="none", color=color)
+        bx.semilogx(f, sw.phase_deg, "o-", color=color)
+        cx.loglog(f, np.maximum(sw.spring_deflection_pp_m * 1e6, 1e-3), "o-", color=color)
+        data.update({f"{sw.name}_frequency_hz": f, f"{sw.name}_amplitude_n": sw.amplitude_n,
+                     f"{sw.name}_gain": sw.gain, f"{sw.name}_phase_deg": sw.phase_deg,
+                     f"{sw.name}_fundamental_fraction": sw.fundamental_fraction,
+                     f"{sw.name}_spring_deflection_pp_m": sw.spring_deflection_pp_m})
     ax.axhline(-3, color="0.5", ls=":")
     ax.set_ylabel("gain [dB]")
-    bw = result.bandwidth_hz
-    ax.set_title(f"closed-loop force response ({result.controller}); bandwidth "
-                 + (f"{bw:.3g} Hz" if bw is not None else f"> {f[-1]:g} Hz"))
-    bx.semilogx(f, result.phase_deg, "o-")
-    bx.set_xlabel("frequency [Hz]")
+    ax.legend(fontsize=7)
+    ax.set_title(f"closed-loop force response ({result.controller}); hollow: not a linear "
+                 "gain", fontsize=9)
     bx.set_ylabel("phase [deg]")
-    data = {"frequency_hz": f, "gain": result.gain, "phase_deg": result.phase_deg,
-            "amplitude_n": result.amplitude_n}
+    from nseca.sim.experiments.bode import STILL_SPRING
+
+    cx.axhline(STILL_SPRING * 1e6, color="0.5", ls=":")
+    cx.set_ylabel("spring deflection p-p [µm]")
+    cx.set_xlabel("frequency [Hz]")
     return save_figure(fig, directory, stem, data=data,
-                       caption="Closed-loop tension-sensor / command frequency response.")
+                       caption="Closed-loop tension-sensor / command frequency response, "
+                               "small and large signal; the spring's peak to peak shows "
+                               "where the pulley sticks and the cable carries the motion.")
 
 
 def plot_limits(result: Any, directory: str | Path, stem: str = "limits") -> FigureFiles:
