@@ -19,7 +19,7 @@ from nseca.io.notes import show_warnings_as_notes
 
 #: Subcommand modules, in the order ``nseca --help`` lists them.
 SUBCOMMANDS: tuple[str, ...] = ("muscle", "activation", "design", "reproduce", "simulate",
-                                "experiment", "identify", "calibrate")
+                                "experiment", "ensemble", "identify", "calibrate")
 
 
 class Parser(argparse.ArgumentParser):

@@ -69,9 +69,11 @@ ENSEMBLE_EXPERIMENTS: tuple[str, ...] = (
     "identification", *(e.name for e in REGISTRY if e.controlled))
 #: Keys of a result's ``to_dict()`` that are the plant's physical bounds (reported per
 #: experiment under ``bound``: they vary with the drawn plant too).
-BOUND_KEYS: dict[str, tuple[str, ...]] = {
-    "step": ("min_step_time_s",),
-    "sine": ("tension_rate_bound_n_s",),
+BOUND_KEYS: dict[str, tuple[Metric, ...]] = {
+    "step": (Metric("min_step_time_s", "s", "the plant's minimum step time (its physical "
+                    "bound)", better="none"),),
+    "sine": (Metric("tension_rate_bound_n_s", "N/s", "the plant's tension-rate bound",
+                    better="none"),),
 }
 #: The nearest-rank percentile of ``p95``.
 PERCENTILE = 95.0
@@ -148,7 +150,8 @@ def run_member(plan: Plan, plant_seed: int | None) -> dict[str, dict[str, Any]]:
         fault = d.get("fault") or {}
         out[name] = {"metrics": {m.name: _number(metrics.get(m.name, d.get(m.name)))
                                  for m in entry.metrics},
-                     "bound": {k: _number(d.get(k)) for k in BOUND_KEYS.get(name, ())},
+                     "bound": {b.name: _number(d.get(b.name))
+                               for b in BOUND_KEYS.get(name, ())},
                      "fault": str(fault.get("fault", "ok")) if isinstance(fault, dict)
                      else "ok"}
     return out
@@ -188,8 +191,9 @@ def summarize(values: Sequence[float], nominal: float, better: str = "lower"
         s = np.sort(np.where(bad, -math.inf, x))[::-1]  # best first
     else:
         s = np.sort(np.where(bad, math.inf, x))  # best first
+    # with an unmeasured plant the upper middle (no mean with an infinite value)
     out["median"] = _finite(float(np.median(s)) if not np.any(np.isinf(s))
-                            else float(s[(s.size - 1) // 2]))
+                            else float(s[s.size // 2]))
     out["p95"] = _finite(float(s[_rank(s.size)]))
     out["worst"] = _finite(float(s[-1]))
     return out
@@ -224,15 +228,15 @@ class EnsembleResult:
         return {"count": len(hit), "plant_seeds": hit}
 
     def to_dict(self, members: bool = False) -> dict[str, Any]:
-        bound_keys = sorted({k for m in self.members for k in m["bound"]})
         d: dict[str, Any] = {
             "experiment": self.experiment, "controller": self.controller, "n": self.n,
             "seed": self.seed,
             "metrics": {m.name: {**self.summary(m.name), "unit": m.unit, "better": m.better}
                         for m in self.metrics},
-            "bound": {k: summarize([m["bound"][k] for m in self.members],
-                                   self.nominal["bound"].get(k, math.nan), "none")
-                      for k in bound_keys},
+            "bound": {b.name: {**summarize([m["bound"][b.name] for m in self.members],
+                                           self.nominal["bound"][b.name], "none"),
+                               "unit": b.unit}
+                      for b in BOUND_KEYS.get(self.experiment, ())},
             "faults": self.faults,
             "percentile": f"nearest rank {PERCENTILE:g} % over the n drawn plants",
         }

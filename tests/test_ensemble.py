@@ -1,0 +1,138 @@
+"""Ensembles over plants drawn from the profile's tolerances (nseca.sim.ensemble, issue 13):
+the statistics' definitions on constructed values, determinism across workers, each plant
+identified on its own, the command line."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from nseca.cli import main
+from nseca.errors import ParameterError
+from nseca.sim.ensemble import (
+    ENSEMBLE_EXPERIMENTS,
+    member_setup,
+    run_ensemble,
+    summarize,
+)
+from nseca.sim.experiments.setup import ExperimentSetup
+
+
+def test_p95_is_the_nearest_rank_value_in_the_bad_direction():
+    x = np.arange(1.0, 101.0)  # 1 … 100
+    s = summarize(x, nominal=3.0, better="lower")
+    assert s["p95"] == 95.0 and s["worst"] == 100.0 and s["median"] == 50.5
+    assert s["nominal"] == 3.0 and s["unmeasured"] == 0
+    h = summarize(x, nominal=3.0, better="higher")
+    assert h["p95"] == 6.0 and h["worst"] == 1.0
+    # 64 plants: the 61st smallest (3 plants worse than the p95)
+    y = np.random.default_rng(1).permutation(64).astype(float)
+    assert summarize(y, 0.0)["p95"] == 60.0
+    assert np.sum(y > summarize(y, 0.0)["p95"]) == 3
+
+
+def test_signed_errors_rank_by_magnitude():
+    s = summarize([-5.0, 1.0, 2.0, -0.5], nominal=-0.2, better="zero")
+    assert s["abs"] is True and s["worst"] == 5.0 and s["nominal"] == 0.2
+    assert s["p95"] == 5.0 and s["median"] == 1.5
+
+
+def test_an_unmeasured_plant_counts_as_the_worst():
+    s = summarize([1.0, math.nan, 2.0], nominal=1.0)
+    assert s["unmeasured"] == 1 and s["worst"] is None and s["p95"] is None
+    assert s["median"] == 2.0  # the upper middle, never the mean with an infinity
+    h = summarize([10.0, math.nan, 20.0], nominal=15.0, better="higher")
+    assert h["worst"] is None and h["median"] == 10.0
+
+
+def test_summarize_rejects_no_values():
+    with pytest.raises(ParameterError, match="values"):
+        summarize([], 0.0)
+
+
+def test_members_are_drawn_plants_with_their_own_noise():
+    base = ExperimentSetup()
+    a, b = member_setup(base, 11), member_setup(base, 12)
+    assert a.plant_seed == 11 and b.plant_seed == 12 and a.seed != b.seed
+    assert a.true_profile.motor.torque_constant != b.true_profile.motor.torque_constant
+    nominal = member_setup(base, None)
+    assert nominal.plant_seed is None and nominal.seed == base.seed
+    assert nominal.true_profile == base.profile
+
+
+@pytest.fixture(scope="module")
+def small():
+    """Two drawn plants of the step and the identification, in one and in two processes."""
+    one = run_ensemble(("identification", "step"), n=2, controller="paper", seed=3,
+                       workers=1, progress=False)
+    two = run_ensemble(("identification", "step"), n=2, controller="paper", seed=3,
+                       workers=2, progress=False)
+    return one, two
+
+
+def test_the_same_seed_gives_the_same_numbers_on_one_worker_or_two(small):
+    one, two = small
+    for name in ("identification", "step"):
+        assert one[name].to_dict(members=True) == two[name].to_dict(members=True)
+
+
+def test_result_shape_and_per_plant_values(small):
+    one, _ = small
+    step = one["step"]
+    d = step.to_dict()
+    assert set(d) >= {"experiment", "controller", "n", "seed", "metrics", "bound"}
+    assert d["n"] == 2 and d["seed"] == 3 and d["controller"] == "paper"
+    for name in ("settling_over_bound", "overshoot_pct_of_step", "steady_state_error_pct"):
+        s = d["metrics"][name]
+        assert set(s) >= {"nominal", "median", "p95", "worst"}
+    # the statistics are those of the per-plant values
+    v = step.values("overshoot_n")
+    assert d["metrics"]["overshoot_n"]["worst"] == pytest.approx(float(np.max(v)))
+    # each plant's bound is its own: the drawn plants differ from the nominal
+    bounds = [m["bound"]["min_step_time_s"] for m in step.members]
+    assert bounds[0] != bounds[1]
+    # settling over bound is each plant's settling time over that plant's bound
+    for m in step.members:
+        ratio = m["metrics"]["settling_time_s"] / m["bound"]["min_step_time_s"]
+        assert m["metrics"]["settling_over_bound"] == pytest.approx(ratio, rel=1e-12,
+                                                                   nan_ok=True)
+    assert len(step.plant_seeds) == 2 and step.plant_seeds[0] != step.plant_seeds[1]
+    ident = one["identification"].to_dict()["metrics"]
+    assert ident["loading_rmse_n"]["median"] >= 0
+
+
+def test_each_plant_gets_its_own_identification_not_its_drawn_values():
+    s = member_setup(ExperimentSetup(), 5)
+    model = s.identified_model("improved")
+    true_kt = s.true_profile.motor.torque_constant
+    nominal_kt = s.profile.motor.torque_constant
+    # identified on the rig: near the true value, but neither it nor the nominal exactly
+    assert model.torque_constant != true_kt and model.torque_constant != nominal_kt
+    assert abs(model.torque_constant - true_kt) < abs(nominal_kt - true_kt) + 0.02 * true_kt
+
+
+def test_bad_input_names_the_field():
+    with pytest.raises(ParameterError, match="experiment"):
+        run_ensemble("nonsense", n=2)
+    with pytest.raises(ParameterError, match=r"\bn\b"):
+        run_ensemble("step", n=0)
+    with pytest.raises(ParameterError, match="controller"):
+        run_ensemble("step", n=1, controller="pid")
+    assert "limits" not in ENSEMBLE_EXPERIMENTS  # not a controlled experiment
+
+
+def test_cli_json(capsys):
+    assert main(["ensemble", "step", "--n", "1", "--controller", "paper", "--json",
+                 "--workers", "1"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["experiment"] == "step" and d["n"] == 1
+    assert d["metrics"]["settling_time_s"]["unit"] == "s"
+    assert d["bound"]["min_step_time_s"]["unit"] == "s"
+
+
+def test_cli_rejects_bad_n(capsys):
+    assert main(["ensemble", "step", "--n", "0"]) == 2
+    assert "--n" in capsys.readouterr().err
