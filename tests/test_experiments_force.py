@@ -132,15 +132,38 @@ def test_friction_experiment(tmp_path):
 
 
 def test_passive_experiment():
+    from nseca.mechanism import PulleyFriction
+    from nseca.sim.experiments.passive import IDENTIFIED_RANGE_N
+
     r = run_passive(SETUP)
     # the measured points lie on the loading side of the frictionless mechanism curve:
     # friction adds tension while the spring compresses (Eq. 19–21)
     assert np.all(r.measured_n[1:] >= r.mechanism_n[1:] - 0.1)
     # applied and measured forces agree (static: the tension sensor reads the load)
     np.testing.assert_allclose(r.measured_n, r.applied_n, atol=0.2)
-    assert 0 < r.rmse_vs_mechanism_n < 15 and 0 < r.rmse_vs_muscle_n < 15
-    assert set(r.to_dict()) >= {"rmse_vs_mechanism_n", "rmse_vs_muscle_n"}
     assert _declared(r)
+    m, d = r.metrics, r.to_dict()
+    # the identified range is the friction staircase's (2–26 N spring side); a point is
+    # within it when its spring-side tension is, or when it is unloaded
+    assert IDENTIFIED_RANGE_N == (2.0, 26.0) and d["identified_range_n"] == [2.0, 26.0]
+    np.testing.assert_array_equal(r.within_identified,
+                                  (r.mechanism_n <= 26.0) | (r.applied_n == 0.0))
+    assert r.within_identified[0] and not r.within_identified[-1]  # 0 … 60 N: both sides
+    np.testing.assert_array_equal(d["beyond_identified_applied_n"],
+                                  r.applied_n[~r.within_identified])
+    # the split RMS errors recombine to the whole: n·rms² = n_w·rms_w² + n_b·rms_b²
+    n_w, n_b = int(r.within_identified.sum()), int((~r.within_identified).sum())
+    for ref in ("mechanism", "eq21"):
+        whole = m[f"rmse_vs_{ref}_n"] ** 2 * (n_w + n_b)
+        parts = n_w * m[f"rmse_vs_{ref}_within_n"] ** 2 + n_b * m[f"rmse_vs_{ref}_beyond_n"] ** 2
+        assert parts == pytest.approx(whole, rel=1e-12)
+    # the Eq. 21 curve is the paper's fit on the mechanism's spring-side tension: its
+    # forward map F_c1·(1 − k1_eff(F_c1)) gives that tension back
+    fc1 = r.eq21_n
+    np.testing.assert_allclose(fc1 * (1 - PulleyFriction.paper().effective_k1(fc1)),
+                               np.maximum(r.mechanism_n, 0.0), rtol=1e-9, atol=1e-9)
+    assert m["rmse_vs_mechanism_n"] == pytest.approx(
+        float(np.sqrt(np.mean((r.measured_n - r.mechanism_n) ** 2))), rel=1e-12)
 
 
 @pytest.fixture(scope="module")

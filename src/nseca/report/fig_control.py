@@ -124,24 +124,41 @@ def plot_sine(result: Any, directory: str | Path, stem: str = "fig12_sine") -> F
 
 def plot_passive(result: Any, directory: str | Path, stem: str = "fig13_passive"
                  ) -> FigureFiles:
-    """Fig. 13: passive force–extension, measured vs mechanism vs muscle."""
+    """Fig. 13: passive force–extension, measured vs mechanism vs Eq. 21 vs muscle; hollow
+    markers where the friction law is used beyond the range it was identified on."""
+    from nseca.sim.experiments.passive import IDENTIFIED_RANGE_N
+
     x = result.extension_m * 1e3
     order = np.argsort(result.extension_m)
+    inside = result.within_identified
+    m = result.metrics
     fig, ax = plt.subplots(figsize=(7, 4.5))
     ax.plot(x[order], result.muscle_n[order], "r-", label="muscle passive (Hill)")
     ax.plot(x[order], result.mechanism_n[order], "k-", label="designed mechanism")
-    ax.plot(x, result.measured_n, "o", color="C0", label="measured (simulated rig)")
+    ax.plot(x[order], result.eq21_n[order], "k--", lw=1,
+            label="mechanism through Eq. 21 (paper's friction fit)")
+    ax.plot(x[inside], result.measured_n[inside], "o", color="C0",
+            label=f"measured, friction law identified (≤ {IDENTIFIED_RANGE_N[1]:g} N spring "
+                  "side)")
+    ax.plot(x[~inside], result.measured_n[~inside], "o", mfc="none", color="C0",
+            label="measured, friction law extrapolated")
     ax.set_xlabel("passive displacement Δl [mm]")
     ax.set_ylabel("tension [N]")
     ax.set_title(f"Fig. 13: passive elasticity; RMSE vs mechanism "
-                 f"{result.rmse_vs_mechanism_n:.2f} N, vs muscle {result.rmse_vs_muscle_n:.2f} N")
-    ax.legend(fontsize=8)
+                 f"{m['rmse_vs_mechanism_within_n']:.2f} N within / "
+                 f"{m['rmse_vs_mechanism_beyond_n']:.2f} N beyond the identified range, vs "
+                 f"Eq. 21 {m['rmse_vs_eq21_within_n']:.2f} / {m['rmse_vs_eq21_beyond_n']:.2f}"
+                 f" N, vs muscle {result.rmse_vs_muscle_n:.2f} N", fontsize=8)
+    ax.legend(fontsize=7)
     data = {"extension_m": result.extension_m, "measured_n": result.measured_n,
-            "mechanism_n": result.mechanism_n, "muscle_n": result.muscle_n,
-            "applied_n": result.applied_n}
+            "mechanism_n": result.mechanism_n, "eq21_n": result.eq21_n,
+            "muscle_n": result.muscle_n, "applied_n": result.applied_n,
+            "within_identified": result.within_identified.astype(float)}
     return save_figure(fig, directory, stem, data=data,
                        caption="Passive elasticity with the motor held: measured tension "
-                               "against the designed mechanism and the muscle's passive curve.")
+                               "against the designed mechanism, the mechanism through the "
+                               "paper's Eq. 21 and the muscle's passive curve; hollow: "
+                               "beyond the friction identification's range.")
 
 
 def plot_bode(result: Any, directory: str | Path, stem: str = "bode") -> FigureFiles:

@@ -12,11 +12,26 @@ sensor. Compared with
 * the muscle's passive curve S·F0·f_PE((l_opt + Δl)/l_opt) (Thelen; docs/conventions.md,
   "Erratum: Eq. 8"; rest length l_opt as in the paper's Fig. 13; S the design's force scale,
   :attr:`ExperimentSetup.force_scale`, 1 unless the design was force-scaled; along the
-  tendon for a pennated muscle) → ``rmse_vs_muscle_n``.
+  tendon for a pennated muscle) → ``rmse_vs_muscle_n``, and
+* the paper's friction model on the mechanism: the loading end tension Eq. 21 gives for
+  the frictionless curve's spring-side tension, F_c1 = F_c/(1 − k1(F_c1)) with the paper's
+  fit (u, v, w of Fig. 10, :meth:`PulleyFriction.paper`) → ``rmse_vs_eq21_n``: how much of
+  the distance to the mechanism the paper's friction model explains.
+
+**Identified range.** The pulley friction law (the plant's, the paper's Eq. 20 fit, and
+every fit nseca identifies) was identified on the friction staircase, spring-side
+tensions :data:`IDENTIFIED_RANGE_N` = 2–26 N (:data:`nseca.sim.experiments.identification
+.LEVELS`, the paper's §5.2 protocol); the staircase here runs to ``f_max`` = 60 N, so
+its upper points use the law beyond the range it was identified on — the plant's friction
+as well as Eq. 21's. Each point is flagged (``within_identified``: its spring-side
+tension F_c(Δl) at most 26 N; the unloaded 0 N point counts as within, since it carries
+no friction force whatever k1 is) and the mechanism and Eq. 21 errors are split
+(``*_within_n``, ``*_beyond_n``; NaN where a side has no point).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,12 +40,20 @@ import numpy as np
 from nseca.actuator.loads import ExternalForce
 from nseca.control.position import MotorPositionController, gains_for_bandwidth
 from nseca.design.target import passive_force
+from nseca.mechanism import PulleyFriction
 from nseca.sim.engine import simulate
+from nseca.sim.experiments.identification import LEVELS
 from nseca.sim.experiments.setup import ExperimentSetup
 from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
 from nseca.sim.runlog import RunLog
 
 HOLD, WINDOW, F_MAX, N_STEPS = 0.6, 0.2, 60.0, 12
+#: the spring-side tensions the friction law was identified on [N] (module docstring)
+IDENTIFIED_RANGE_N = (min(LEVELS), max(LEVELS))
+
+
+def _rms(e: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(e**2))) if e.size else math.nan
 
 
 @dataclass(frozen=True)
@@ -42,6 +65,10 @@ class PassiveResult:
     measured_n: np.ndarray
     mechanism_n: np.ndarray
     muscle_n: np.ndarray
+    #: Eq. 21's loading end tension for the mechanism's spring-side tension (paper fit)
+    eq21_n: np.ndarray
+    #: per point: its spring-side tension within the identified range
+    within_identified: np.ndarray
     rmse_vs_mechanism_n: float
     rmse_vs_muscle_n: float
     design_rmse_n: float
@@ -55,9 +82,18 @@ class PassiveResult:
     def logs(self) -> tuple[RunLog, ...]:
         return (self.log,)
 
+    def _split(self, ref: np.ndarray) -> tuple[float, float]:
+        e = self.measured_n - ref
+        return _rms(e[self.within_identified]), _rms(e[~self.within_identified])
+
     @property
     def metrics(self) -> dict[str, float]:
+        mw, mb = self._split(self.mechanism_n)
+        ew, eb = self._split(self.eq21_n)
         return {"rmse_vs_mechanism_n": self.rmse_vs_mechanism_n,
+                "rmse_vs_mechanism_within_n": mw, "rmse_vs_mechanism_beyond_n": mb,
+                "rmse_vs_eq21_n": _rms(self.measured_n - self.eq21_n),
+                "rmse_vs_eq21_within_n": ew, "rmse_vs_eq21_beyond_n": eb,
                 "rmse_vs_muscle_n": self.rmse_vs_muscle_n, "force_scale": self.force_scale}
 
     def to_dict(self) -> dict[str, Any]:
@@ -66,8 +102,14 @@ class PassiveResult:
                 "design_rmse_mechanism_vs_muscle_n": self.design_rmse_n,
                 "applied_n": self.applied_n, "extension_m": self.extension_m,
                 "measured_n": self.measured_n, "mechanism_n": self.mechanism_n,
-                "muscle_n": self.muscle_n,
-                "note": "motor held by its position loop; forces applied at the cable end"}
+                "muscle_n": self.muscle_n, "eq21_n": self.eq21_n,
+                "within_identified": self.within_identified,
+                "identified_range_n": list(IDENTIFIED_RANGE_N),
+                "beyond_identified_applied_n": self.applied_n[~self.within_identified],
+                "note": "motor held by its position loop; forces applied at the cable end; "
+                        f"the friction law was identified on spring-side tensions "
+                        f"{IDENTIFIED_RANGE_N[0]:g}–{IDENTIFIED_RANGE_N[1]:g} N, points "
+                        "beyond (within_identified false) extrapolate it"}
 
 
 def run_passive(setup: ExperimentSetup | None = None, *, f_max: float = F_MAX,
@@ -112,16 +154,35 @@ def run_passive(setup: ExperimentSetup | None = None, *, f_max: float = F_MAX,
     muscle = setup.muscle_model
     s = setup.force_scale  # the design's S: the mechanism matches S·F_PE
     f_mus = np.asarray(passive_force(muscle, dl, "fiber", s), dtype=float)
+    f_eq21 = np.asarray(PulleyFriction.paper().compensate(np.maximum(f_mech, 0.0)),
+                        dtype=float)
+    within = (f_mech <= IDENTIFIED_RANGE_N[1]) | (forces == 0.0)
     grid = np.linspace(0.0, float(dl.max()), 200)
     design_rmse = float(np.sqrt(np.mean((np.asarray(mech.tension_from_extension(grid))
                                          - passive_force(muscle, grid, "fiber", s)) ** 2)))
     return PassiveResult(
         applied_n=forces, extension_m=ext_a, measured_n=ten_a, mechanism_n=f_mech,
-        muscle_n=f_mus,
+        muscle_n=f_mus, eq21_n=f_eq21, within_identified=within,
         rmse_vs_mechanism_n=float(np.sqrt(np.mean((ten_a - f_mech) ** 2))),
         rmse_vs_muscle_n=float(np.sqrt(np.mean((ten_a - f_mus) ** 2))),
         design_rmse_n=design_rmse, log=log, muscle=setup.muscle_name, force_scale=float(s),
         mechanism=mech.to_dict())
+
+
+def _notes(runs):
+    notes = ["passive: motor held, controller-independent"]
+    d = runs.get("passive")
+    if d is not None:
+        beyond = ", ".join(f"{x:g}" for x in d["beyond_identified_applied_n"]) or "none"
+        notes.append(
+            f"passive: the friction law was identified on spring-side tensions "
+            f"{IDENTIFIED_RANGE_N[0]:g}–{IDENTIFIED_RANGE_N[1]:g} N; the points at {beyond} N "
+            f"extrapolate it. Against the frictionless mechanism "
+            f"{d['rmse_vs_mechanism_within_n']:.3g} N within the range, "
+            f"{d['rmse_vs_mechanism_beyond_n']:.3g} N beyond; against the paper's Eq. 21 "
+            f"curve {d['rmse_vs_eq21_within_n']:.3g} N within, "
+            f"{d['rmse_vs_eq21_beyond_n']:.3g} N beyond")
+    return notes
 
 
 EXPERIMENT = Experiment(
@@ -130,10 +191,21 @@ EXPERIMENT = Experiment(
     paper=PaperRef("§5.3", figure="Fig. 13"),
     metrics=(
         Metric("rmse_vs_mechanism_n", "N", "RMS of the tension sensor against the designed "
-               "mechanism's frictionless curve at the measured displacement"),
+               "mechanism's frictionless curve at the measured displacement, all points"),
+        Metric("rmse_vs_mechanism_within_n", "N", "the same over the points whose spring-side "
+               f"tension lies within the friction law's identified range (≤ "
+               f"{IDENTIFIED_RANGE_N[1]:g} N)"),
+        Metric("rmse_vs_mechanism_beyond_n", "N", "the same over the points beyond it (the "
+               "friction law extrapolated; NaN if none)"),
+        Metric("rmse_vs_eq21_n", "N", "RMS of the tension sensor against the mechanism's "
+               "curve through the paper's Eq. 21 (loading, the paper's fit), all points"),
+        Metric("rmse_vs_eq21_within_n", "N", "the same within the identified range"),
+        Metric("rmse_vs_eq21_beyond_n", "N", "the same beyond it (Eq. 21 extrapolated)"),
         Metric("rmse_vs_muscle_n", "N", "RMS of the tension sensor against the muscle's "
                "passive curve (times the design's force scale S) at the measured displacement"),
         Metric("force_scale", "", "the design's force scale S of the muscle's curve"),
     ),
-    rows=(Row("rmse_vs_mechanism_n"), Row("rmse_vs_muscle_n")),
-    notes=lambda runs: ["passive: motor held, controller-independent"])
+    rows=(Row("rmse_vs_mechanism_n"), Row("rmse_vs_mechanism_within_n"),
+          Row("rmse_vs_mechanism_beyond_n"), Row("rmse_vs_eq21_within_n"),
+          Row("rmse_vs_eq21_beyond_n"), Row("rmse_vs_muscle_n")),
+    notes=_notes)
