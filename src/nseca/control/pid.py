@@ -363,11 +363,19 @@ class CompiledController:
         """Tick index of time ``t`` [s]: round(t/dt)."""
         return math.floor(t / self.dt + 0.5)
 
+    def prepare(self, meas: np.ndarray) -> None:
+        """Python-side set-up from the first sample (the :data:`~nseca.interface.MEASUREMENT`
+        vector) before ``reset_kernel`` runs on it: :meth:`reset` calls it, and so does
+        the engine before its compiled loop (with the sample the loop's first tick will
+        see). A subclass may fill a parameter that needs more than the kernel can compute
+        (default: nothing)."""
+
     def reset(self, sample: SensorSample) -> None:
-        """Zero the state and run ``reset_kernel`` on the first sample."""
+        """Zero the state, :meth:`prepare` and run ``reset_kernel`` on the first sample."""
         self.state[:] = 0.0
         self.out[:] = 0.0
         m = sample_to_meas(sample, self._meas)
+        self.prepare(m)
         self.reset_kernel(m[M.t], self.tick(m[M.t]), m, self.state, self.params, self.table)
 
     def step(self, sample: SensorSample) -> MotorCommand:

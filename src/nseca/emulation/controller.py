@@ -41,10 +41,19 @@ the motor moves and the loop limit-cycles across the friction band (RMSE 5.8 N).
 motor current is the sensor that sees T then; the end observer uses it, and is only as
 good as the nominal motor model (its docstring).
 
-The controller is a plain Python :class:`~nseca.interface.Controller` (``reset``/``step``)
-whose arithmetic is compiled (≈ 20 µs per tick). Diagnostics (RunLog ``ctrl_*``): the
-force controller's and ``length_est``, ``velocity_est``, ``activation``, ``hill_active``,
-``hill_passive``.
+The controller is a :class:`~nseca.control.pid.CompiledController`: one numba kernel
+(:func:`vm_kernel`, :func:`vm_reset`) runs steps 1–4 per tick, so the engine runs it
+inside its compiled loop (:func:`nseca.sim.engine.simulate`) like the force controller,
+and its Python ``step()`` runs the same kernel (the code a hardware loop runs). Its
+vectors nest the parts' layouts: the parameters start with the force controller's
+(:data:`VM_PARAMS`), the state with the force controller's (:data:`VM_CONTROL_STATE`),
+so the force kernel runs on them unchanged; the force controller's one-row table is a
+block of the state (``row``). Its own per-tick table holds the activation and the told
+end position (NaN: not told), :data:`VM_TABLE`. The end observer's starting tension
+(Eq. 21 at the first displacement reading) is computed in Python from the first sample
+before ``reset_kernel`` (:meth:`VirtualMuscleController.prepare`). Diagnostics (RunLog
+``ctrl_*``): the force controller's and ``length_est``, ``velocity_est``, ``activation``,
+``hill_active``, ``hill_passive``.
 """
 
 from __future__ import annotations
@@ -55,25 +64,37 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from nseca.control.force import FORCE_OUTPUT, FORCE_STATE, FORCE_TABLE, ForceController, ForceGains
+from nseca.control.force import (
+    FORCE_OUTPUT,
+    FORCE_PARAMS,
+    FORCE_STATE,
+    FORCE_TABLE,
+    ForceController,
+    ForceGains,
+    force_kernel,
+    force_reset,
+)
 from nseca.control.model import ControllerModel
+from nseca.control.pid import CompiledController, M, table_row
+from nseca.control.rates import SampledTable
 from nseca.control.reference import FEEDFORWARD_SIGN, FRICTION_SPEED
 from nseca.control.safety import SafetyLimits
 from nseca.emulation.end_observer import (
     OBSERVER_OUTPUT,
+    OBSERVER_PARAMS,
     OBSERVER_STATE,
     EndObserverSettings,
     end_observer_update,
 )
 from nseca.emulation.estimator import (
     ESTIMATOR_OUTPUT,
+    ESTIMATOR_PARAMS,
     ESTIMATOR_STATE,
     EstimatorSettings,
     estimator_update,
 )
-from nseca.emulation.hill import HILL_FORCES, VirtualMuscle, hill_total
+from nseca.emulation.hill import HILL_CONSTANTS, HILL_FORCES, VirtualMuscle, hill_total
 from nseca.errors import ParameterError
-from nseca.interface import COMMAND, MotorCommand, SensorSample
 from nseca.layout import Layout
 from nseca.motor_kernels import motor_friction
 
@@ -97,6 +118,28 @@ VM_DIAGNOSTICS = Layout("VirtualMuscleDiagnostics", [
 #: The whole output: the force controller's (command and diagnostics), then these.
 VM_OUTPUT = Layout("VirtualMuscleOutput", [FORCE_OUTPUT, VM_DIAGNOSTICS])
 EXTRA_OUTPUTS = VM_DIAGNOSTICS.fields
+#: The compiled controller's per-tick table: the activation and the end position the
+#: controller is told [m] (NaN: not told; Eq. 18 or the end observer instead).
+VM_TABLE = Layout("VirtualMuscleTable", ["activation", "end_position"])
+#: The compiled controller's parameters: the force controller's first (its kernel reads
+#: them at their own offsets), then the estimator's, the Hill constants, the online
+#: feedforward's constants and its three tables (spring-side tension on the loading and
+#: the unloading branch at FF_POINTS end tensions in [0, f_max], Δl at FF_POINTS
+#: spring-side tensions in [0, fc_max]), the end observer's parameters, whether it runs
+#: (1/0) and its starting tension [N] (:meth:`VirtualMuscleController.prepare`).
+VM_PARAMS = Layout("VirtualMuscleParams", [
+    FORCE_PARAMS, ("estimator", ESTIMATOR_PARAMS), ("hill", HILL_CONSTANTS),
+    ("feedforward", FEEDFORWARD), ("ff_load", FF_POINTS), ("ff_unload", FF_POINTS),
+    ("ff_extension", FF_POINTS), ("end_observer", OBSERVER_PARAMS), "end_observer_on",
+    "t_init"])
+#: The compiled controller's state: the force controller's first, then the estimator's,
+#: its own (:data:`VM_STATE`), the end observer's and its last output, the force
+#: controller's one-row table (:data:`~nseca.control.force.FORCE_TABLE`, written every
+#: tick) and the diagnostics of the last tick (:data:`VM_DIAGNOSTICS`).
+VM_CONTROL_STATE = Layout("VirtualMuscleControlState", [
+    FORCE_STATE, ("estimator", ESTIMATOR_STATE), ("vm", VM_STATE),
+    ("end_observer", OBSERVER_STATE), ("observer_out", OBSERVER_OUTPUT),
+    ("row", FORCE_TABLE), ("diag", VM_DIAGNOSTICS)])
 FF = FEEDFORWARD.index
 VS = VM_STATE.index
 VD = VM_DIAGNOSTICS.index
@@ -105,10 +148,29 @@ T = FORCE_TABLE.index
 EO = ESTIMATOR_OUTPUT.index
 OO = OBSERVER_OUTPUT.index
 HF = HILL_FORCES.index
+VP = VM_PARAMS.index
+VC = VM_CONTROL_STATE.index
+VT = VM_TABLE.index
 _NEO = ESTIMATOR_OUTPUT.size
 _NHF = HILL_FORCES.size
-#: The force controller's online table has one row, rewritten every tick.
-_ROW = 0
+_NVD = VM_DIAGNOSTICS.size
+_NFT = FORCE_TABLE.size
+#: Slot ranges (start, end) of the blocks in the parameter and state vectors.
+_EP = (VP.estimator, VP.estimator + ESTIMATOR_PARAMS.size)
+_HC = (VP.hill, VP.hill + HILL_CONSTANTS.size)
+_FH = (VP.feedforward, VP.feedforward + FEEDFORWARD.size)
+_LO = (VP.ff_load, VP.ff_load + FF_POINTS)
+_HI = (VP.ff_unload, VP.ff_unload + FF_POINTS)
+_DL = (VP.ff_extension, VP.ff_extension + FF_POINTS)
+_OP = (VP.end_observer, VP.end_observer + OBSERVER_PARAMS.size)
+_ES = (VC.estimator, VC.estimator + ESTIMATOR_STATE.size)
+_VM = (VC.vm, VC.vm + VM_STATE.size)
+_OS = (VC.end_observer, VC.end_observer + OBSERVER_STATE.size)
+_OO = (VC.observer_out, VC.observer_out + OBSERVER_OUTPUT.size)
+_RW = (VC.row, VC.row + _NFT)
+_DG = (VC.diag, VC.diag + _NVD)
+#: Where the diagnostics go in the output (after the force controller's outputs).
+_OUT_DIAG = FORCE_OUTPUT.size
 
 
 @nb.njit(**_JIT)
@@ -175,6 +237,65 @@ def vm_update(es, ep, hc, fh, lo, hi, dl, vm, meas_defl, meas_theta, f_est, x_kn
     diag[VD.hill_passive] = h[HF.passive]
 
 
+@nb.njit(**_JIT)
+def _vm_inputs(meas, state, params, table, k, init):
+    """Steps 1–3 of one tick (module docstring) on the compiled vectors: the end observer
+    (if on), then :func:`vm_update`, which writes the force controller's table row (the
+    state's ``row`` block) and the diagnostics (its ``diag`` block). An invalid reading
+    keeps the row (the safety supervisor releases)."""
+    d = meas[M.spring_deflection]
+    th = meas[M.motor_angle]
+    if not (d == d and th == th):
+        return
+    r = table_row(table, k)
+    x_known = table[r, VT.end_position]
+    v_known = math.nan
+    if params[VP.end_observer_on] > 0.5:
+        i = meas[M.motor_current]
+        if i != i:
+            i = 0.0
+        t_obs = math.nan if init else state[FS.tension_est]
+        oo = state[_OO[0]:_OO[1]]
+        end_observer_update(state[_OS[0]:_OS[1]], params[_OP[0]:_OP[1]], d, th, i,
+                            params[VP.t_init], init, oo, t_obs, state[FS.sliding])
+        x_known = oo[OO.position]
+        v_known = oo[OO.velocity]
+    vm = state[_VM[0]:_VM[1]]
+    vm_update(state[_ES[0]:_ES[1]], params[_EP[0]:_EP[1]], params[_HC[0]:_HC[1]],
+              params[_FH[0]:_FH[1]], params[_LO[0]:_LO[1]], params[_HI[0]:_HI[1]],
+              params[_DL[0]:_DL[1]], vm, d, th, vm[VS.force_prev], x_known,
+              table[r, VT.activation], init, state[_RW[0]:_RW[1]], state[_DG[0]:_DG[1]],
+              v_known)
+
+
+@nb.njit(**_JIT)
+def vm_kernel(t, k, meas, state, params, table, out):
+    """One tick of the virtual-muscle controller (module docstring, steps 1–4): the online
+    reference into the force controller's one-row table, then the force controller's
+    kernel (:func:`nseca.control.force.force_kernel`) on the same vectors; ``out`` =
+    :data:`VM_OUTPUT`."""
+    _vm_inputs(meas, state, params, table, k, 0)
+    force_kernel(t, k, meas, state, params, state[_RW[0]:_RW[1]].reshape((1, _NFT)), out)
+    for q in range(_NVD):
+        out[_OUT_DIAG + q] = state[_DG[0] + q]
+
+
+@nb.njit(**_JIT)
+def vm_reset(t, k, meas, state, params, table):
+    """Start at rest on the first sample (the state zeroed before): the reference twice —
+    F without the cable stretch, then the length with it —, then the force controller's
+    bumpless start (:func:`nseca.control.force.force_reset`) on that reference."""
+    for q in range(_ES[0], _ES[1]):
+        state[q] = 0.0
+    for q in range(_VM[0], _VM[1]):
+        state[q] = 0.0
+    for q in range(_DG[0], _DG[1]):
+        state[q] = math.nan
+    _vm_inputs(meas, state, params, table, k, 1)  # F without the cable stretch ...
+    _vm_inputs(meas, state, params, table, k, 1)  # ... then the length with it
+    force_reset(t, k, meas, state, params, state[_RW[0]:_RW[1]].reshape((1, _NFT)))
+
+
 def _activation_series(activation: Any, owner: str) -> np.ndarray:
     a = np.ascontiguousarray(activation, dtype=float)
     if a.ndim != 1 or a.size < 1:
@@ -186,9 +307,17 @@ def _activation_series(activation: Any, owner: str) -> np.ndarray:
     return a
 
 
-class VirtualMuscleController:
-    """The actuator as a virtual muscle (module docstring); a
-    :class:`~nseca.interface.Controller`.
+def _held(x: np.ndarray, n: int) -> np.ndarray:
+    """``x`` extended to ``n`` ticks by holding its last value (what clamping the tick
+    to its own length reads)."""
+    if x.size >= n:
+        return x
+    return np.concatenate([x, np.full(n - x.size, x[-1])])
+
+
+class VirtualMuscleController(CompiledController):
+    """The actuator as a virtual muscle (module docstring): a compiled
+    :class:`~nseca.interface.Controller` (:class:`~nseca.control.pid.CompiledController`).
 
     Parameters
     ----------
@@ -214,7 +343,8 @@ class VirtualMuscleController:
         normalized EMG u ∈ [0, 1] per tick instead of ``activation`` (Eq. 4 with the
         muscle's ``emg_shape``).
     end_position:
-        the end position per tick if the controller is told it (the paper's Fig. 7a).
+        the end position per tick if the controller is told it (the paper's Fig. 7a; the
+        last value holds after the end).
     end_observer:
         :class:`~nseca.emulation.end_observer.EndObserverSettings`: estimate the end from
         the motor current (ignored with ``end_position``); ``None``: Eq. 18 only.
@@ -252,27 +382,35 @@ class VirtualMuscleController:
         self.estimator = EstimatorSettings() if estimator is None else estimator
         self.feedforward = bool(feedforward)
         self.name = name
-        self.dt = float(dt)
         if end_observer is not None and end_position is None and gains.fusion_time == 0.0:
             gains = gains.replace(fusion_time=end_observer.fusion_time)
+        # the force controller builds (and validates) the parameters of the cascade; its
+        # own table and state are not used (they are blocks of this controller's vectors)
         self.force = ForceController(model, np.zeros((1, FORCE_TABLE.size)), gains, dt=dt,
                                      observer=observer, safety=safety, name=name)
         self.model = model
-        self._ep = self.estimator.params(model, self.dt)
-        self._hc = np.ascontiguousarray(muscle.kernel_constants(), dtype=float)
-        self._setup_feedforward(model)
-        self._es = ESTIMATOR_STATE.zeros()
-        self._vm = VM_STATE.zeros()
-        self._diag = VM_DIAGNOSTICS.zeros()
-        self.diagnostic_names = VM_OUTPUT.fields[COMMAND.size:]
-        self._n = self.activation.size
         self.end_observer = end_observer if end_position is None else None
-        if self.end_observer is not None:
-            self._op = self.end_observer.params(model, self.dt)
-            self._os = OBSERVER_STATE.zeros()
-            self._oo = OBSERVER_OUTPUT.zeros()
+        params = VM_PARAMS.pack({
+            **FORCE_PARAMS.unpack(self.force.params),
+            "estimator": self.estimator.params(model, float(dt)),
+            "hill": np.asarray(muscle.kernel_constants(), dtype=float),
+            **self._feedforward(model),
+            "end_observer": (self.end_observer.params(model, float(dt))
+                             if self.end_observer is not None else OBSERVER_PARAMS.zeros()),
+            "end_observer_on": self.end_observer is not None, "t_init": 0.0}, owner=own)
+        n = max(self.activation.size, 1 if self.end_position is None
+                else self.end_position.size)
+        table = np.empty((n, VM_TABLE.size))
+        table[:, VT.activation] = _held(self.activation, n)
+        table[:, VT.end_position] = (math.nan if self.end_position is None
+                                     else _held(self.end_position, n))
+        super().__init__(vm_kernel, vm_reset, params, VM_CONTROL_STATE, float(dt),
+                         SampledTable(table, float(dt)), output_names=VM_OUTPUT)
+        self.diagnostic_names = self.output_names
 
-    def _setup_feedforward(self, model: ControllerModel) -> None:
+    def _feedforward(self, model: ControllerModel) -> dict[str, Any]:
+        """The online feedforward's constants and tables (step 3 of the module
+        docstring): Eq. 19–20's branches F_c(T) and Eq. 14's Δl(ξ(F_c))."""
         fcmax = model.max_spring_tension
         fmax = 1.5 * fcmax
         fh = FEEDFORWARD.pack({
@@ -284,54 +422,16 @@ class VirtualMuscleController:
             "friction_speed": FRICTION_SPEED, "friction_sign": FEEDFORWARD_SIGN},
             owner="VirtualMuscleController")
         fg = np.linspace(0.0, fmax, FF_POINTS)
-        self._lo = np.ascontiguousarray(
-            np.clip(model.load_spring_side(fg), 0.0, fcmax), dtype=float)
-        self._hi = np.ascontiguousarray(
-            np.clip(model.unload_spring_side(fg), 0.0, fcmax), dtype=float)
-        self._dl = np.ascontiguousarray(
-            model.extension_for_spring_tension(np.linspace(0.0, fcmax, FF_POINTS)),
-            dtype=float)
-        self._fh = fh
+        return {"feedforward": fh,
+                "ff_load": np.clip(model.load_spring_side(fg), 0.0, fcmax),
+                "ff_unload": np.clip(model.unload_spring_side(fg), 0.0, fcmax),
+                "ff_extension": model.extension_for_spring_tension(
+                    np.linspace(0.0, fcmax, FF_POINTS))}
 
-    # -- Controller protocol --------------------------------------------------------
-    def _activation_at(self, t: float) -> float:
-        k = math.floor(t / self.dt + 0.5)
-        return float(self.activation[min(max(k, 0), self._n - 1)])
-
-    def _update(self, sample: SensorSample, init: int) -> None:
-        d, th = sample.spring_deflection, sample.motor_angle
-        if not (d == d and th == th):
-            return  # invalid reading: keep the row; the safety supervisor releases
-        x_known = self._known(sample.t)
-        v_known = math.nan
-        if self.end_observer is not None:
-            i = sample.motor_current
-            i = 0.0 if i != i else float(i)
-            fs = self.force.state
-            t_obs = math.nan if init else float(fs[FS.tension_est])
-            end_observer_update(self._os, self._op, float(d), float(th), i,
-                                self._t0, init, self._oo, t_obs, float(fs[FS.sliding]))
-            x_known, v_known = float(self._oo[OO.position]), float(self._oo[OO.velocity])
-        vm_update(self._es, self._ep, self._hc, self._fh, self._lo, self._hi, self._dl,
-                  self._vm, float(d), float(th), self._f_est(init), x_known,
-                  self._activation_at(sample.t), init,
-                  self.force.table[_ROW], self._diag, v_known)
-
-    def _known(self, t: float) -> float:
-        if self.end_position is None:
-            return math.nan
-        k = math.floor(t / self.dt + 0.5)
-        return float(self.end_position[min(max(k, 0), self.end_position.size - 1)])
-
-    def _f_est(self, init: int) -> float:
-        """The tension the cable stretch of Eq. 18 uses: the force controller's estimate
-        of the previous tick (its reference at the first tick)."""
-        return float(self._vm[VS.force_prev])
-
-    def _initial_tension(self, sample: SensorSample) -> float:
-        """The end observer's starting tension: Eq. 21 (loading branch) at the first
-        displacement reading."""
-        d = sample.spring_deflection
+    def initial_tension(self, spring_deflection: float) -> float:
+        """The end observer's starting tension [N]: Eq. 21 (loading branch) at the first
+        displacement reading (0 for an invalid reading)."""
+        d = spring_deflection
         if d != d:
             return 0.0
         mech = self.model.mechanism
@@ -339,23 +439,14 @@ class VirtualMuscleController:
         fc = float(mech.tension(xi))
         return float(self.model.end_tension_loading(fc))
 
-    def reset(self, sample: SensorSample) -> None:
-        self._es[:] = 0.0
-        self._vm[:] = 0.0
-        self._diag[:] = math.nan
-        self._t0 = self._initial_tension(sample)
-        self._update(sample, 1)  # F without the cable stretch ...
-        self._update(sample, 1)  # ... then the length with it
-        self.force.reset(sample)
-
-    def step(self, sample: SensorSample) -> MotorCommand:
-        self._update(sample, 0)
-        return self.force.step(sample)
-
-    def last_diagnostics(self) -> tuple[float, ...]:
-        return self.force.last_diagnostics() + tuple(float(x) for x in self._diag)
+    def prepare(self, meas: np.ndarray) -> None:
+        """Before ``reset_kernel``, from the first sample (the
+        :data:`~nseca.interface.MEASUREMENT` vector): the end observer's starting tension
+        (:meth:`initial_tension`), kept in the parameters (``t_init``)."""
+        self.params[VP.t_init] = self.initial_tension(float(meas[M.spring_deflection]))
 
     def describe(self) -> dict[str, Any]:
         return {"name": self.name, "muscle": self.muscle.to_dict(),
                 "feedforward": self.feedforward, "estimator": self.estimator.to_dict(),
                 "force_controller": self.force.describe()}
+

@@ -28,7 +28,14 @@ Per tick k (t_k = k·dt), both for Python and compiled controllers:
 Both loops run the plant's one tick (:mod:`nseca.actuator.stepper`: ``plant_sense``,
 ``plant_actuate``, ``plant_integrate``). A :class:`~nseca.control.pid.CompiledController`
 runs inside one compiled loop (its kernel is the same function its Python ``step`` calls;
-results are bit-identical to the Python path). Any other
+results are bit-identical to the Python path). The loop is one function of the kernels
+(:func:`tick_loop`, the kernels passed as arguments), which numba cannot keep in its
+on-disk cache; so each kernel the package runs has a cached loop of its own
+(:func:`register_loop`: the force, virtual-muscle and motor-position controllers here,
+the rig script in :mod:`nseca.sim.experiments.identify_rig`) and a fresh process loads
+it instead of compiling the loop again (seconds per kernel); any other kernel runs in
+:func:`tick_loop` itself, compiled on first use. Before the loop the controller's
+:meth:`~nseca.control.pid.CompiledController.prepare` sees the first sample. Any other
 :class:`~nseca.interface.Controller` runs through a
 :class:`~nseca.actuator.stepper.SimulatedActuator` (read → step → command → advance).
 Deterministic for a given seed.
@@ -38,6 +45,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numba as nb
@@ -53,8 +61,11 @@ from nseca.actuator.stepper import (
     plant_sense,
     plant_timing,
 )
+from nseca.control import force as _force
+from nseca.control import position as _position
 from nseca.control.pid import CompiledController
 from nseca.control.rates import check_rates
+from nseca.emulation import controller as _vm
 from nseca.errors import DomainError, ParameterError
 from nseca.interface import COMMAND, MEASUREMENT, SENSOR_CHANNELS, Controller
 from nseca.sim.memory import check_run_memory
@@ -70,7 +81,7 @@ DC = kn.DC
 
 
 @nb.njit(cache=False, nogil=True)
-def _run_compiled(kernel, reset_kernel, plant, control, logs, n_ticks):
+def tick_loop(kernel, reset_kernel, plant, control, logs, n_ticks):
     """The tick loop of a compiled controller: ``plant`` = the stepper's
     :meth:`~nseca.actuator.stepper.PlantStepper.tick_args`, ``control`` = the controller's
     (state, params, table, out), ``logs`` = :func:`_log_buffers`. Returns the first tick
@@ -98,6 +109,55 @@ def _run_compiled(kernel, reset_kernel, plant, control, logs, n_ticks):
         if k < n_ticks:
             plant_integrate(k, iref, out[CMD.enabled], y, p, traj, work, n_sub, h)  # 4.
     return -1
+
+
+#: The generic loop (kept under its old name).
+_run_compiled = tick_loop
+
+#: Cached loops by (kernel, reset_kernel) (:func:`register_loop`).
+_LOOPS: dict[tuple[Any, Any], Callable[..., int]] = {}
+
+
+def register_loop(kernel: Any, reset_kernel: Any, loop: Callable[..., int]) -> None:
+    """Run controllers with these kernels in ``loop(plant, control, logs, n_ticks)``: a
+    module-level ``@njit(cache=True)`` function that returns
+    ``tick_loop(kernel, reset_kernel, plant, control, logs, n_ticks)`` with the kernels as
+    its globals (so numba caches it; the same machine code as :func:`tick_loop`)."""
+    _LOOPS[(kernel, reset_kernel)] = loop
+
+
+def compiled_loop(kernel: Any, reset_kernel: Any) -> Callable[..., int]:
+    """The loop ``(plant, control, logs, n_ticks) -> first bad tick or −1`` for these
+    kernels: the registered cached one, else :func:`tick_loop` bound to them."""
+    loop = _LOOPS.get((kernel, reset_kernel))
+    if loop is not None:
+        return loop
+    return lambda plant, control, logs, n_ticks: tick_loop(kernel, reset_kernel, plant,
+                                                           control, logs, n_ticks)
+
+
+@nb.njit(cache=True, nogil=True)
+def _force_loop(plant, control, logs, n_ticks):
+    """:func:`tick_loop` of :class:`~nseca.control.force.ForceController` (cached)."""
+    return tick_loop(_force.force_kernel, _force.force_reset, plant, control, logs, n_ticks)
+
+
+@nb.njit(cache=True, nogil=True)
+def _vm_loop(plant, control, logs, n_ticks):
+    """:func:`tick_loop` of :class:`~nseca.emulation.VirtualMuscleController` (cached)."""
+    return tick_loop(_vm.vm_kernel, _vm.vm_reset, plant, control, logs, n_ticks)
+
+
+@nb.njit(cache=True, nogil=True)
+def _position_loop(plant, control, logs, n_ticks):
+    """:func:`tick_loop` of :class:`~nseca.control.position.MotorPositionController`
+    (cached)."""
+    return tick_loop(_position._kernel, _position._reset, plant, control, logs, n_ticks)
+
+
+register_loop(_force.force_kernel, _force.force_reset, _force_loop)
+register_loop(_vm.vm_kernel, _vm.vm_reset, _vm_loop)
+register_loop(_position._kernel, _position._reset, _position_loop)
 
 
 def _python_loop(stepper: PlantStepper, controller: Controller, n_ticks: int,
@@ -200,9 +260,10 @@ def simulate(plant: Plant, controller: Controller, duration: float, *,
         c: CompiledController = controller  # type: ignore[assignment]
         c.state[:] = 0.0
         c.out[:] = 0.0
-        bad = _run_compiled(c.kernel, c.reset_kernel, stepper.tick_args(),
-                            (c.state, c.params, c.table, c.out),
-                            (log_y, log_meas, log_out, log_iref, log_x), n_ticks)
+        c.prepare(stepper.measure().copy())  # the sample tick 0 of the loop senses
+        bad = compiled_loop(c.kernel, c.reset_kernel)(
+            stepper.tick_args(), (c.state, c.params, c.table, c.out),
+            (log_y, log_meas, log_out, log_iref, log_x), n_ticks)
         if bad >= 0:
             raise DomainError(f"the controller commanded a non-finite current "
                               f"{float(log_out[bad, CMD.current])!r} A at t = "
