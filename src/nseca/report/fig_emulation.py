@@ -44,8 +44,10 @@ def plot_contraction(result: Any, directory: str | Path, stem: str | None = None
     bx.axvline(lopt, color="0.6", ls=":", lw=0.8)
     bx.set_xlabel("fiber length the actuator stands for [m]")
     bx.set_ylabel(f"force [N] (muscle scaled ×{m['force_scale']:.3g})")
-    bx.set_title(f"Fig. 15: {result.controller}, RMSE {m['rmse_n']:.3f} N "
-                 f"(paper {PAPER['rmse_n']:g} N)")
+    bx.set_title(f"Fig. 15: {result.controller}, RMSE {m['rmse_n']:.3f} N vs Hill with "
+                 f"force–velocity at {m['force_scale']:.3g}·F0, motion {m['time_scale']:g}× "
+                 f"slower\n(paper {PAPER['rmse_n']:g} N: no force–velocity, full speed — "
+                 "not like-for-like)", fontsize=8)
     bx.legend(fontsize=8)
     cx.plot(result.t, result.hill_total_n, "r-", lw=1, label="Hill total (reference)")
     cx.plot(result.t, result.measured_n, color="k", lw=0.7, label="tension sensor")

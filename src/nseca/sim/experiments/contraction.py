@@ -51,10 +51,21 @@ Choices, each reported in the JSON:
 **Reference force** (what RMSE compares to): the Hill model at the actuator's TRUE length
 and velocity (the rig's end position and velocity, RunLog ``x_end``/``v_end``) and the
 profile's activation at that instant, total F_CE + F_PE, times ``force_scale``:
-F_ref = s_F·(a·f_l·f_v·F0 + f_PE·F0). **Measured force**: the tension sensor (BSLS-1), as
-the paper measured; not in the loop. Metrics over the profile (after a ``preroll`` hold of
-the first sample that lets the friction state settle): ``rmse_n`` (paper: 3.3483 N),
-``max_error_n``, and the same against the true cable tension.
+F_ref = s_F·(a·f_l·f_v·F0 + f_PE·F0) — force–velocity included, at the force scale s_F
+(``force_scale``) and with the motion played σ (``time_scale``) times slower than the
+profile. **Measured force**: the tension sensor (BSLS-1), as the paper measured; not in
+the loop. Metrics over the profile (after a ``preroll`` hold of the first sample that lets
+the friction state settle): ``rmse_n``, ``max_error_n``, and the same against the true
+cable tension; beside them ``reference_force_velocity_rms_n``, the RMS of the reference's
+force–velocity part (F_ref minus the same at v = 0), and ``rmse_vs_isometric_reference_n``,
+the tension sensor against that v = 0 reference.
+
+**Not like-for-like with the paper's 3.3483 N** (§5.4), so no ratio to it is reported: the
+paper rendered BIClong at its own (unstated) force scale over the 4 s motion played at
+full speed, and left force–velocity out ("the output force velocity characteristics of
+muscle have not been studied"); nseca's default renders it at s_F ≈ 0.35 (50 N peak), the
+motion ≈ 2.5× slower (the motor's cable speed), force–velocity included. The result's
+``reference`` says which reference each RMSE has (:data:`PAPER_REFERENCE`, the paper's).
 """
 
 from __future__ import annotations
@@ -95,6 +106,13 @@ from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row, Varian
 from nseca.sim.runlog import RunLog
 
 PAPER = {"rmse_n": 3.3483}
+#: What the paper's 3.3483 N was measured against (§5.4), as far as the paper says.
+PAPER_REFERENCE = {
+    "force_velocity": False,
+    "force_scale": None,  # not stated: the actuator is rated 50 N (§3.3)
+    "motion_duration_s": 4.0,  # elbow 0° → 90° → 0° in 4 s, at full speed
+    "note": "§5.4: Hill model at the measured length with the OpenSim activation; "
+            "\"the output force velocity characteristics of muscle have not been studied\""}
 PREROLL = 1.0
 LENGTH_SOURCES = ("reference", "sensors")
 
@@ -201,17 +219,31 @@ class ContractionResult:
     def logs(self) -> tuple[RunLog, ...]:
         return (self.log,)
 
+    @property
+    def reference(self) -> dict[str, Any]:
+        """What ``rmse_n`` and ``max_error_n`` are measured against (module docstring)."""
+        m = self.metrics
+        return {
+            "definition": "s_F·(a·f_l·f_v + f_PE)·F0 of the Hill model at the actuator's "
+                          "true length and velocity (rig) and the profile's activation",
+            "force_velocity": True, "force_scale": m["force_scale"],
+            "peak_n": m["peak_reference_n"], "time_scale": m["time_scale"],
+            "motion_duration_s": m["time_scale"] * self.profile["duration_s"],
+            "profile_duration_s": self.profile["duration_s"],
+            "isometric_reference": "rmse_vs_isometric_reference_n: the same at v = 0 "
+                                   "(force–velocity left out)"}
+
     def to_dict(self) -> dict[str, Any]:
         return {"experiment": "contraction", "controller": self.controller, **self.metrics,
                 "mechanism": self.mechanism,
-                "rmse_ratio_to_paper": self.metrics["rmse_n"] / PAPER["rmse_n"],
-                "paper": PAPER, "muscle": self.muscle, "length_source": self.length_source,
+                "paper": PAPER, "paper_reference": PAPER_REFERENCE,
+                "like_for_like_with_paper": False,
+                "muscle": self.muscle, "length_source": self.length_source,
                 "end_observer": self.end_observer,
                 "feasibility": self.feasibility, "profile": self.profile,
                 "preroll_s": self.preroll_s, "fault": self.fault,
                 "wall_time_s": self.wall_time_s,
-                "reference": "s_F·(F_CE + F_PE) of the Hill model at the actuator's true "
-                             "length and velocity (rig) and the profile's activation",
+                "reference": self.reference,
                 "metric_source": "tension sensor (BSLS-1), not in the loop"}
 
 
@@ -300,9 +332,11 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
     x_true = np.asarray(log["x_end"])
     v_true = np.asarray(log["v_end"])
     hill = vm.forces(x_true, v_true, act)
+    iso = np.asarray(vm.isometric_force(x_true, act))
     meas = np.asarray(log["meas_tension"])
     sel = tk >= preroll - 1e-12
     e = meas[sel] - hill.total[sel]
+    e_iso = meas[sel] - iso[sel]
     et = np.asarray(log["tension"])[sel] - hill.total[sel]
     ee = np.asarray(log["ctrl_force_est"])[sel] - np.asarray(log["tension"])[sel]
     metrics = {"rmse_n": float(np.sqrt(np.nanmean(e**2))),
@@ -314,6 +348,9 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
                "velocity_estimate_rmse_m_s": float(np.sqrt(np.nanmean(
                    (np.asarray(log["ctrl_velocity_est"]) - v_true)[sel] ** 2))),
                "peak_reference_n": float(np.max(hill.total[sel])),
+               "reference_force_velocity_rms_n": float(np.sqrt(np.mean(
+                   (hill.total[sel] - iso[sel]) ** 2))),
+               "rmse_vs_isometric_reference_n": float(np.sqrt(np.nanmean(e_iso**2))),
                "force_scale": float(s_f), "time_scale": float(sigma)}
     summary = prof.summary()
     return ContractionResult(
@@ -371,7 +408,19 @@ def _notes(runs):
             f"alone: {eq18['rmse_n']:.3g} N. The observer needs the motor's constants to "
             "about 2 % (the end observer's sensitivity study); with its Coulomb friction "
             f"{100 * MOTOR_COULOMB_ERROR:g} % high it gives {off['rmse_n']:.3g} N.")
-    notes.append(f"Reference force: {d['reference']}; measured by the {d['metric_source']}.")
+    ref = d["reference"]
+    notes.append(
+        f"Reference force: {ref['definition']} (force–velocity included; force scale "
+        f"{ref['force_scale']:.3g}, the {ref['profile_duration_s']:.3g} s motion played in "
+        f"{ref['motion_duration_s']:.3g} s); measured by the {d['metric_source']}. Its "
+        f"force–velocity part is {d['reference_force_velocity_rms_n']:.3g} N RMS; against "
+        f"the reference without it (v = 0) the improved render is "
+        f"{d['rmse_vs_isometric_reference_n']:.3g} N.")
+    notes.append(
+        f"The paper's {PAPER['rmse_n']:g} N (§5.4) is not like-for-like, so no ratio to it "
+        "is given: the paper's reference left force–velocity out, its force scale is not "
+        f"stated and its motion took {PAPER_REFERENCE['motion_duration_s']:g} s at full "
+        f"speed (here {ref['motion_duration_s']:.3g} s, at {ref['force_scale']:.3g}·F0).")
     return notes
 
 
@@ -381,18 +430,27 @@ EXPERIMENT = Experiment(
     runner=run_contraction, result=ContractionResult, virtual_muscle=True, activation=True,
     paper=PaperRef("§5.4", figure="Fig. 14–15"),
     metrics=(
-        Metric("rmse_n", "N", "RMS of the tension sensor against the Hill force at the "
-               "actuator's true length and velocity, after the preroll"),
-        Metric("max_error_n", "N", "largest |tension sensor − Hill force|"),
+        Metric("rmse_n", "N", "RMS of the tension sensor against the reference "
+               "force_scale·(a·f_l·f_v + f_PE)·F0 (force–velocity included) at the actuator's "
+               "true length and velocity, the motion played time_scale× slower than the "
+               "profile, after the preroll; not like-for-like with the paper's 3.3483 N "
+               "(no force–velocity, full speed, its own force scale)"),
+        Metric("max_error_n", "N", "largest |tension sensor − that reference|"),
         Metric("rmse_true_tension_n", "N", "the RMS error of the true cable tension"),
         Metric("estimate_rmse_n", "N", "RMS of the controller's force estimate against the "
                "true tension"),
         Metric("length_estimate_rmse_m", "m", "RMS of the controller's length estimate"),
         Metric("velocity_estimate_rmse_m_s", "m/s", "RMS of the controller's velocity "
                "estimate"),
-        Metric("peak_reference_n", "N", "the largest Hill force rendered"),
-        Metric("force_scale", "", "the muscle's force scale s_F"),
-        Metric("time_scale", "", "how many times slower the motion is played"),
+        Metric("peak_reference_n", "N", "the largest Hill force rendered", better="none"),
+        Metric("reference_force_velocity_rms_n", "N", "RMS of the reference's force–velocity "
+               "part: the reference minus the same at v = 0 (how far a reference without "
+               "force–velocity, as the paper's, lies from this one)", better="none"),
+        Metric("rmse_vs_isometric_reference_n", "N", "RMS of the tension sensor against the "
+               "reference at v = 0 (force–velocity left out, as in the paper's §5.4; the "
+               "render still includes it)"),
+        Metric("force_scale", "", "the muscle's force scale s_F", better="none"),
+        Metric("time_scale", "", "how many times slower the motion is played", better="none"),
     ),
     rows=(Row("rmse_n", PAPER["rmse_n"]), Row("max_error_n")),
     variants=(

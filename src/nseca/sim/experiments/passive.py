@@ -203,7 +203,8 @@ EXPERIMENT = Experiment(
         Metric("rmse_vs_eq21_beyond_n", "N", "the same beyond it (Eq. 21 extrapolated)"),
         Metric("rmse_vs_muscle_n", "N", "RMS of the tension sensor against the muscle's "
                "passive curve (times the design's force scale S) at the measured displacement"),
-        Metric("force_scale", "", "the design's force scale S of the muscle's curve"),
+        Metric("force_scale", "", "the design's force scale S of the muscle's curve",
+               better="none"),
     ),
     rows=(Row("rmse_vs_mechanism_n"), Row("rmse_vs_mechanism_within_n"),
           Row("rmse_vs_mechanism_beyond_n"), Row("rmse_vs_eq21_within_n"),
