@@ -28,7 +28,8 @@ Tracking (the sine, :func:`tracking_metrics`) is measured on the raw record too:
 RMS error; the phase lag of the fundamental (a least-squares sine fit at the command's
 frequency over whole periods, :func:`fit_fundamental`); the lags at the command's mid
 value on the rising and on the falling half (:func:`half_lag`), where a friction
-hysteresis shows; a smoothed peak only beside the raw one, named ``*_smoothed_*``.
+hysteresis shows; a smoothed peak only beside the raw one, named ``*_smoothed_*``
+(docs/metrics.md).
 """
 
 from __future__ import annotations

@@ -73,7 +73,10 @@ class SineResult:
                 "whole_run": self.whole_run, "command": READING,
                 "max_command_rate_n_s": self.max_command_rate_n_s,
                 "tension_rate_bound_n_s": self.tension_rate_bound_n_s,
-                "peak_error_ratio_to_paper": self.metrics["peak_error_n"] / PAPER["peak_error_n"],
+                # the paper's 1.5 N is an upper bound ("within 1.5 N") read off a raw
+                # record of the same command (as read): the raw peak over that bound
+                "peak_error_ratio_to_paper_bound": (self.metrics["peak_error_n"]
+                                                    / PAPER["peak_error_n"]),
                 "fault": self.fault, "paper": PAPER,
                 "metric_source": "tension sensor (BSLS-1), not in the loop"}
 
