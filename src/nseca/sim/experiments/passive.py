@@ -172,16 +172,23 @@ def run_passive(setup: ExperimentSetup | None = None, *, f_max: float = F_MAX,
 def _notes(runs):
     notes = ["passive: motor held, controller-independent"]
     d = runs.get("passive")
-    if d is not None:
-        beyond = ", ".join(f"{x:g}" for x in d["beyond_identified_applied_n"]) or "none"
-        notes.append(
-            f"passive: the friction law was identified on spring-side tensions "
-            f"{IDENTIFIED_RANGE_N[0]:g}–{IDENTIFIED_RANGE_N[1]:g} N; the points at {beyond} N "
-            f"extrapolate it. Against the frictionless mechanism "
-            f"{d['rmse_vs_mechanism_within_n']:.3g} N within the range, "
-            f"{d['rmse_vs_mechanism_beyond_n']:.3g} N beyond; against the paper's Eq. 21 "
-            f"curve {d['rmse_vs_eq21_within_n']:.3g} N within, "
-            f"{d['rmse_vs_eq21_beyond_n']:.3g} N beyond")
+    if d is None:
+        return notes
+    lo, hi = IDENTIFIED_RANGE_N
+    beyond = [float(x) for x in d["beyond_identified_applied_n"]]
+    if not beyond:
+        notes.append(f"passive: every point lies within the friction law's identified range "
+                     f"(spring side {lo:g}–{hi:g} N); against the frictionless mechanism "
+                     f"{d['rmse_vs_mechanism_n']:.3g} N, against the paper's Eq. 21 curve "
+                     f"{d['rmse_vs_eq21_n']:.3g} N")
+        return notes
+    notes.append(
+        f"passive: the friction law was identified on spring-side tensions {lo:g}–{hi:g} N; "
+        f"the points at {', '.join(f'{x:g}' for x in beyond)} N extrapolate it. Against the "
+        f"frictionless mechanism {d['rmse_vs_mechanism_within_n']:.3g} N within the range, "
+        f"{d['rmse_vs_mechanism_beyond_n']:.3g} N beyond; against the paper's Eq. 21 curve "
+        f"{d['rmse_vs_eq21_within_n']:.3g} N within, {d['rmse_vs_eq21_beyond_n']:.3g} N "
+        "beyond")
     return notes
 
 
