@@ -79,6 +79,11 @@ def test_python_step_matches_the_compiled_loop(setup, told):
     c = _controller(setup, "improved", n, **kw)
     assert isinstance(c, CompiledController)
     assert engine.compiled_loop(c.kernel, c.reset_kernel) is engine._vm_loop
+    # numba keeps it in its on-disk cache (a loop holding the kernels' Python objects as
+    # "dynamic globals" would be compiled again in every process)
+    assert engine._vm_loop.overloads
+    assert not any(cr.library.has_dynamic_globals
+                   for cr in engine._vm_loop.overloads.values())
 
 
 def test_table_holds_the_last_values(setup):

@@ -80,7 +80,9 @@ Y = kn.Y
 DC = kn.DC
 
 
-@nb.njit(cache=False, nogil=True)
+# inline: a cached loop that calls it with its kernels as globals holds no reference to
+# the kernels' Python objects (numba refuses to cache those)
+@nb.njit(cache=False, nogil=True, inline="always")
 def tick_loop(kernel, reset_kernel, plant, control, logs, n_ticks):
     """The tick loop of a compiled controller: ``plant`` = the stepper's
     :meth:`~nseca.actuator.stepper.PlantStepper.tick_args`, ``control`` = the controller's

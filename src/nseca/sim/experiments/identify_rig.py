@@ -85,7 +85,7 @@ from nseca.errors import ParameterError
 from nseca.hardware import HardwareProfile
 from nseca.layout import Layout
 from nseca.mechanism import TriangularSpringMechanism
-from nseca.sim.engine import simulate
+from nseca.sim.engine import register_loop, simulate, tick_loop
 from nseca.sim.experiments.gains import PAPER_GAINS
 from nseca.sim.experiments.spec import Experiment, Metric, PaperRef
 from nseca.sim.runlog import RunLog
@@ -259,6 +259,16 @@ def _script_reset(t, k, meas, state, params, table):
     state[SS.current] = 0.0
     state[SS.segment] = 0.0
     _begin(state, params, table, k, meas)
+
+
+@nb.njit(cache=True, nogil=True)
+def _script_loop(plant, control, logs, n_ticks):
+    """The engine's tick loop for :class:`RigScript` (cached:
+    :func:`nseca.sim.engine.register_loop`)."""
+    return tick_loop(_script_kernel, _script_reset, plant, control, logs, n_ticks)
+
+
+register_loop(_script_kernel, _script_reset, _script_loop)
 
 
 @dataclass(frozen=True)
