@@ -134,3 +134,42 @@ def test_cli_identify_friction_malformed_csv_is_a_clean_error(tmp_path, capsys):
     assert main(["identify", "friction", str(p)]) == 2
     err = capsys.readouterr().err
     assert "nseca identify: error:" in err and "line 2" in err
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_fit_runs_least_squares_iterations_unchanged(sign):
+    """The fit's direct call of scipy's trf (without least_squares' wrappers) gives
+    least_squares' result bit for bit: x, cost, status, evaluations, message — from each
+    of the fit's starts, on noisy Eq. 20 data of both branches."""
+    import warnings
+
+    from scipy.optimize import least_squares
+
+    from nseca.identify import friction as fr
+
+    rng = np.random.default_rng(7)
+    m = np.arange(2.0, 27.0, 2.0)
+    for trial in range(3):
+        u, v, w = fr.PAPER_START
+        c = m * (1.0 - sign * (u * m**v + w)) + rng.normal(0.0, 0.05 * (trial + 1), m.size)
+
+        def resid(x, c=c):
+            return m * (1.0 - sign * (x[0] * np.power(m, x[1]) + x[2])) - c
+
+        def jac(x):
+            mv = m * np.power(m, x[1])
+            return np.column_stack([-sign * mv, -sign * x[0] * mv * np.log(m), -sign * m])
+
+        x0 = fr.PAPER_START
+        for start in (x0, (x0[0], -1.0, x0[2]), (-x0[0], 0.5, 0.0), (0.0, -0.5, 0.1)):
+            s = np.asarray(start, dtype=float)
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                a = fr._least_squares_trf(resid, jac, s, fr._LOWER, fr._UPPER)
+                b = least_squares(resid, s, jac=jac, method="trf",
+                                  bounds=(fr._LOWER, fr._UPPER), x_scale="jac",
+                                  xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=5000)
+            assert np.array_equal(a.x, b.x) and a.cost == b.cost
+            assert (a.status, a.nfev, a.njev, a.message) == (b.status, b.nfev, b.njev,
+                                                             b.message)
+    assert fr._TRF is not None  # the fast path is the one tested

@@ -155,6 +155,70 @@ def _check_pairs(command: Any, measured: Any) -> tuple[np.ndarray, np.ndarray]:
     return c, m
 
 
+#: Eq. 20's parameter bounds (u, v, w) and the fit's tolerances and evaluation limit.
+_LOWER = np.array([-1e3, -5.0, -10.0])
+_UPPER = np.array([1e3, 5.0, 10.0])
+_TOL = 1e-14
+_MAX_NFEV = 5000
+
+
+def _least_squares_trf(fun: Any, jac: Any, x0: np.ndarray, lb: np.ndarray, ub: np.ndarray
+                       ) -> Any:
+    """``scipy.optimize.least_squares(fun, x0, jac=jac, method="trf", bounds=(lb, ub),
+    x_scale="jac", xtol=ftol=gtol=1e-14, max_nfev=5000)``, the same iterations and numbers
+    (the same ``trf`` routine on the same arrays), without its per-call wrappers (the
+    memoizing ``VectorFunction``, the argument checks: a fit's starts are valid), which
+    cost as much as the iterations on Eq. 20's 3 parameters and ≈ 13 levels. Falls back to
+    ``least_squares`` itself where scipy's private ``trf`` is not there as expected.
+    Raises ValueError like it for residuals not finite at the start."""
+    if _TRF is None:
+        return least_squares(fun, x0, jac=jac, method="trf", bounds=(lb, ub), x_scale="jac",
+                             xtol=_TOL, ftol=_TOL, gtol=_TOL, max_nfev=_MAX_NFEV)
+    trf, strictly_feasible, messages = _TRF
+    x0 = np.atleast_1d(x0).astype(float)
+    if not np.all((x0 >= lb) & (x0 <= ub)):
+        raise ValueError("Initial guess is outside of provided bounds")
+    x0 = strictly_feasible(x0, lb, ub)
+    f0 = np.atleast_1d(fun(x0.copy()))
+    if not np.all(np.isfinite(f0)):
+        raise ValueError("Residuals are not finite in the initial point.")
+    j0 = np.atleast_2d(jac(x0.copy()))
+
+    def f(x: np.ndarray) -> np.ndarray:
+        return np.atleast_1d(fun(x.copy()))
+
+    def j(x: np.ndarray) -> np.ndarray:
+        return np.atleast_2d(jac(x.copy()))
+
+    r = trf(f, j, x0, f0, j0, lb, ub, _TOL, _TOL, _TOL, _MAX_NFEV, "jac", None, "exact",
+            {}, 0, callback=None)
+    r.message = messages[r.status]
+    r.success = r.status > 0
+    return r
+
+
+def _private_trf() -> tuple[Any, Any, Any] | None:
+    """scipy's ``trf`` (the routine ``least_squares`` runs for ``method="trf"``), its
+    start projection and messages, if importable with the expected signature."""
+    try:
+        import inspect
+
+        from scipy.optimize._lsq.common import make_strictly_feasible
+        from scipy.optimize._lsq.least_squares import TERMINATION_MESSAGES
+        from scipy.optimize._lsq.trf import trf
+    except ImportError:
+        return None
+    params = list(inspect.signature(trf).parameters)
+    expected = ["fun", "jac", "x0", "f0", "J0", "lb", "ub", "ftol", "xtol", "gtol",
+                "max_nfev", "x_scale", "loss_function", "tr_solver", "tr_options", "verbose"]
+    if params[:len(expected)] != expected:
+        return None
+    return trf, make_strictly_feasible, TERMINATION_MESSAGES
+
+
+_TRF = _private_trf()
+
+
 def _fit(c: np.ndarray, m: np.ndarray, sign: float, branch: str,
          x0: tuple[float, float, float]) -> FrictionFit:
     def model(x: np.ndarray) -> np.ndarray:
@@ -177,10 +241,8 @@ def _fit(c: np.ndarray, m: np.ndarray, sign: float, branch: str,
         warnings.simplefilter("ignore", RuntimeWarning)
         for start in (x0, (x0[0], -1.0, x0[2]), (-x0[0], 0.5, 0.0), (0.0, -0.5, 0.1)):
             try:
-                r = least_squares(resid, np.asarray(start, dtype=float), jac=jac, method="trf",
-                                  bounds=([-1e3, -5.0, -10.0], [1e3, 5.0, 10.0]),
-                                  x_scale="jac", xtol=1e-14, ftol=1e-14, gtol=1e-14,
-                                  max_nfev=5000)
+                r = _least_squares_trf(resid, jac, np.asarray(start, dtype=float),
+                                       _LOWER, _UPPER)
             except ValueError:
                 continue
             if np.isfinite(r.cost) and (best is None or r.cost < best.cost):
