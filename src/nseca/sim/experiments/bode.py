@@ -305,7 +305,7 @@ EXPERIMENT = Experiment(
                f"{BIAS:g} N): lowest frequency where the gain falls below −3 dB; the grid's "
                "highest frequency (a lower bound) when it never does", better="higher"),
         Metric("bandwidth_reached", "", "1 if the small-signal gain falls below −3 dB on the "
-               "grid, 0 if bandwidth_hz is only a lower bound", better="higher"),
+               "grid, 0 if bandwidth_hz is only a lower bound", better="none"),
         Metric("peak_gain_db", "dB", "largest small-signal gain over the grid (including "
                "frequencies where the response is not a linear gain)", better="none"),
         Metric("fundamental_fraction_min", "", "smallest share of the true tension's "
@@ -315,7 +315,7 @@ EXPERIMENT = Experiment(
                f"(≤ ±{LARGE_AMPLITUDE:g} N at {LARGE_BIAS:g} N, the command's rate "
                f"{100 * LARGE_RATE_SHARE:g} % of the tension-rate bound)", better="higher"),
         Metric("large_signal_bandwidth_reached", "", "1 if the large-signal gain falls below "
-               "−3 dB on the grid", better="higher"),
+               "−3 dB on the grid", better="none"),
         Metric("large_signal_peak_gain_db", "dB", "largest large-signal gain over the grid",
                better="none"),
         Metric("large_signal_fundamental_fraction_min", "", "smallest fundamental share "

@@ -134,9 +134,10 @@ EXPERIMENT = Experiment(
     name="friction", title="Friction identification and compensation", runner=run_friction,
     result=FrictionResult, paper=PaperRef("§4.1, §5.2, Eq. 19–21", figure="Fig. 9–10"),
     metrics=(
-        Metric("u", "", "Eq. 20 fit of the loading staircase: k1(F) = u·F^v + w"),
-        Metric("v", "", "Eq. 20 exponent"),
-        Metric("w", "", "Eq. 20 offset"),
+        Metric("u", "", "Eq. 20 fit of the loading staircase: k1(F) = u·F^v + w",
+               better="none"),
+        Metric("v", "", "Eq. 20 exponent", better="none"),
+        Metric("w", "", "Eq. 20 offset", better="none"),
         Metric("max_error_before_n", "N", "largest |tension − command| of the loading "
                "staircase without compensation"),
         Metric("max_error_before_pct", "%", "the same in % of the measured tension"),

@@ -191,7 +191,8 @@ EXPERIMENT = Experiment(
         Metric("rmse_n", "N", "RMS of the held tension against s_F·F0·(a·f_l + f_PE)·cos φ "
                "over all (length, activation) points"),
         Metric("max_error_n", "N", "the largest of those errors"),
-        Metric("force_scale", "", "the muscle's force scale s_F"),
-        Metric("peak_reference_n", "N", "the largest isometric force of the grid"),
+        Metric("force_scale", "", "the muscle's force scale s_F", better="none"),
+        Metric("peak_reference_n", "N", "the largest isometric force of the grid",
+               better="none"),
     ),
     rows=(Row("rmse_n"),))

@@ -228,8 +228,9 @@ EXPERIMENT = Experiment(
         Metric("plateau_velocity_std_m_s", "m/s", "the velocity's ringing in the plateau "
                "window (mean standard deviation)"),
         Metric("plateau_tension_std_n", "N", "the tension's ringing in the plateau window"),
-        Metric("isometric_force_n", "N", "the isometric force before the releases"),
-        Metric("force_scale", "", "the muscle's force scale s_F"),
-        Metric("time_scale", "", "how many times slower the muscle is"),
+        Metric("isometric_force_n", "N", "the isometric force before the releases",
+               better="none"),
+        Metric("force_scale", "", "the muscle's force scale s_F", better="none"),
+        Metric("time_scale", "", "how many times slower the muscle is", better="none"),
     ),
     rows=(Row("rmse_n"),))
