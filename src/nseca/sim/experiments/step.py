@@ -146,5 +146,7 @@ EXPERIMENT = Experiment(
           Row("settling_time_s", PAPER["settling_time_s"], MIN_STEP_TIME),
           Row("rise_time_s", None, MIN_STEP_TIME),
           Row("overshoot_n", PAPER["overshoot_n"]),
-          Row("steady_state_error_n")),
+          Row("steady_state_error_n"),
+          Row("settling_over_bound"), Row("overshoot_pct_of_step"),
+          Row("steady_state_error_pct")),
     notes=_notes)
