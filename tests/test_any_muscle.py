@@ -122,7 +122,8 @@ def test_reproduce_a_new_pennated_muscle_of_a_user_model(tmp_path):
     from nseca.report.reproduce import reproduce
 
     osim = _user_model(tmp_path)
-    res = reproduce(tmp_path / "report", muscle="FLEXOR_X", osim=osim, seed=0)
+    # no ensemble stage (its own tests: tests/test_report_ensemble.py)
+    res = reproduce(tmp_path / "report", muscle="FLEXOR_X", osim=osim, seed=0, ensemble=0)
     assert res.failed == [], {s.name: s.error for s in res.stages if s.status != "ok"}
     summary = json.loads((res.out / "summary.json").read_text())
     design = summary["stages"]["design"]["metrics"]["optimized"]

@@ -36,7 +36,8 @@ def test_declarations_are_complete():
         assert e.title and e.paper.ref.startswith("§") and e.metrics, e.name
         assert all(m.meaning for m in e.metrics), e.name
         for r in e.rows:
-            assert e.metric(r.metric).unit in ("N", "s", "Hz", "dB", "m/s", "N/s"), r
+            # "" and "%": the step's ratio to its bound and its relative errors
+            assert e.metric(r.metric).unit in ("N", "s", "Hz", "dB", "m/s", "N/s", "", "%"), r
         assert REGISTRY[e.name] is e
 
 
@@ -67,7 +68,8 @@ def test_the_report_has_a_figure_and_a_stage_for_every_experiment():
 
     assert set(FIGURES) == set(REGISTRY)
     stages = {s.name: s for s in STAGES}
-    assert [s.name for s in STAGES] == ["muscle", "design", "calibration", *REGISTRY.names]
+    assert [s.name for s in STAGES] == ["muscle", "design", "calibration", *REGISTRY.names,
+                                        "ensemble"]
     for e in REGISTRY:
         assert (stages[e.name].title, stages[e.name].paper_ref) == (e.title, e.paper.ref)
 

@@ -18,7 +18,8 @@ from nseca.report.stages import STAGES
 @pytest.fixture(scope="module")
 def report(tmp_path_factory) -> tuple[Path, dict]:
     out = tmp_path_factory.mktemp("rep") / "nseca-report"
-    code = main(["reproduce", "--out", str(out)])
+    # the ensemble stage has tests of its own (tests/test_report_ensemble.py)
+    code = main(["reproduce", "--out", str(out), "--ensemble", "0"])
     summary = json.loads((out / "summary.json").read_text())
     return out, {"code": code, **summary}
 
@@ -28,8 +29,8 @@ def test_every_stage_runs_and_is_summarized(report):
     assert summary["failed_stages"] == []
     assert summary["code"] == 0
     assert list(summary["stages"]) == [s.name for s in STAGES]
-    for st in summary["stages"].values():
-        assert st["status"] == "ok"
+    for name, st in summary["stages"].items():
+        assert st["status"] == ("skipped" if name == "ensemble" else "ok")
         for fig in st["figures"]:
             for ext in ("png", "svg", "csv"):
                 path = out / fig["files"][ext]
@@ -53,8 +54,9 @@ def test_report_renders_in_chromium(report):
     assert f'data-images-total="{n_fig}"' in dom
     assert f'data-images-loaded="{n_fig}"' in dom
     assert 'id="paper-table"' in dom and 'id="stages"' in dom
-    for name in summary["stages"]:
-        assert f'id="metrics-{name}"' in dom
+    for name, st in summary["stages"].items():
+        if st["status"] == "ok":
+            assert f'id="metrics-{name}"' in dom
     shot = screenshot(out / "index.html", out / "screenshot.png")
     assert shot.stat().st_size > 10_000
 

@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 
-from nseca.cli.args import add_force, add_force_scale, add_seed
+from nseca.cli.args import SEED_MAX, add_force, add_force_scale, add_seed, int_in, seed
 from nseca.cli.common import print_json
 
 #: Library field → the flag the user wrote (for error messages).
 FLAGS = {"muscle": "--muscle", "get_muscle.name": "--muscle", "seed": "--seed",
-         "out": "--out", "workers": "--workers", "force_scale": "--force-scale"}
+         "out": "--out", "workers": "--workers", "force_scale": "--force-scale",
+         "ensemble": "--ensemble", "ensemble_seed": "--ensemble-seed"}
+#: Width of the terminal table with the ensemble's columns.
+WIDTH = 100
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,7 +23,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="rebuild the paper's results as a report (figures, data, paper-vs-nseca table)",
         description="Run every stage of the paper on built-in defaults — muscle (Fig. 2), "
         "design (Fig. 6, 13), friction (Fig. 9–10), step (Fig. 11), sine (Fig. 12), passive "
-        "(Fig. 13), contraction (Fig. 14–15), isometric and quick-release — and write "
+        "(Fig. 13), contraction (Fig. 14–15), isometric and quick-release, then step, sine, "
+        "contraction and isometric for both controllers over --ensemble plants drawn from "
+        "the profile's tolerances (nominal and p95 in the table, strip plots, "
+        "DIR/ensemble.json) — and write "
         "DIR/index.html, DIR/summary.json and every figure as PNG, SVG and CSV. The report "
         "is built in a temporary folder and moved into place at the end. --out must be a new "
         "folder or a report nseca wrote; if a stage fails, an existing report is kept and "
@@ -37,17 +44,94 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_force_scale(p)
     p.add_argument("--workers", type=int, default=2, choices=(1, 2),
                    help="processes to run the stages in (default 2; the numbers are the same)")
+    p.add_argument("--ensemble", type=int_in(0, 100_000, "a number of plants"), default=16,
+                   metavar="N", help="plants drawn from the profile's tolerances for the "
+                   "ensemble stage: step, sine, contraction and isometric for both "
+                   "controllers on the nominal plant and N drawn ones, each plant with its "
+                   "own identification; the table then shows nominal and p95 (default 16; "
+                   "issue 13's acceptance uses 64; each plant costs a few seconds per "
+                   "controller; 0 skips the stage)")
+    p.add_argument("--ensemble-seed", type=seed, default=None, metavar="S",
+                   help=f"seed of the ensemble's plant draws, an integer in [0, {SEED_MAX}] "
+                   "(default: --seed)")
     p.add_argument("--json", action="store_true", help="print summary.json's content")
     add_force(p)
     p.set_defaults(func=run, flags=FLAGS)
 
 
-def _print_table(table: list[dict]) -> None:
-    def fmt(v: object) -> str:
-        if v is None:
-            return "—"
-        return f"{v:.4g}" if isinstance(v, float) else str(v)
+def _fmt(v: object) -> str:
+    if v is None:
+        return "—"
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
 
+
+def _goal(r: dict) -> str:
+    if r.get("goal") is None:
+        return ""
+    return f"≤{r['goal']:g} " + {True: "✓", False: "✗"}.get(r.get("goal_met"), "?")
+
+
+def format_ensemble_table(table: list[dict], *, seed: int | None = None,
+                          width: int = WIDTH) -> str:
+    """The terminal table of a run with the ensemble stage (its rows carry
+    ``paper_p95``…): per controller the nominal plant's value and the p95; rows without an
+    ensemble show this run's value, marked ``*``. Within ``width`` columns (a long quantity
+    wraps onto lines of its own), a legend below."""
+    heads = ("quantity", "paper", "P nom", "P p95", "I nom", "I p95", "goal", "bound",
+             "unit")
+    rows = []
+    n = next((r["ensemble_n"] for r in table if r.get("ensemble_n")), None)
+    for r in table:
+        quantity = str(r.get("quantity", ""))
+        if r.get("ensemble_n") is not None:
+            if r.get("abs"):
+                head, _, metric = quantity.rpartition(": ")
+                quantity = f"{head}: |{metric}|" if head else f"|{quantity}|"
+            vals = []
+            for c in ("paper", "improved"):
+                p95 = r.get(f"{c}_p95")
+                vals += [_fmt(r.get(f"{c}_nominal")),
+                         "n/m" if p95 is None and r.get(f"{c}_unmeasured") else _fmt(p95)]
+        else:
+            vals = [_fmt(r.get("nseca_paper")), "—", _fmt(r.get("nseca_improved")), "—"]
+            vals = [v if v == "—" or k % 2 else f"{v}*" for k, v in enumerate(vals)]
+        rows.append([quantity, _fmt(r.get("paper")), *vals, _goal(r), _fmt(r.get("bound")),
+                     str(r.get("unit", ""))])
+    widths = [max(len(h), *(len(x[i]) for x in rows)) if rows else len(h)
+              for i, h in enumerate(heads)]
+    # two spaces after the quantity, one between the right-aligned numbers; a quantity
+    # wider than the room left wraps onto lines of its own below its numbers
+    widths[0] = min(widths[0], max(width - (sum(widths[1:]) + len(heads)), len(heads[0])))
+    right = {1, 2, 3, 4, 5, 7}
+
+    def line(x: list[str]) -> str:
+        cells = [c.rjust(w) if i in right else c.ljust(w)
+                 for i, (c, w) in enumerate(zip(x, widths, strict=True))]
+        return (cells[0] + "  " + " ".join(cells[1:])).rstrip()
+
+    lines = [line(list(heads))]
+    for x in rows:
+        parts = textwrap.wrap(x[0], widths[0], subsequent_indent="  ",
+                              break_on_hyphens=False) or [""]
+        lines.append(line([parts[0], *x[1:]]))
+        lines += parts[1:]
+    where = f"{n} drawn plants" + (f" (seed {seed})" if seed is not None else "")
+    legend = (f"P, I: the paper and improved controllers. nom: on the nominal plant (the "
+              f"profile itself); p95: nearest-rank 95th percentile over {where}, in the "
+              "metric's bad direction; |x|: of the magnitude. goal: issue 13's bound on the "
+              "improved p95, ✓ met, ✗ not. n/m: the p95 falls on a plant where the metric "
+              "could not be measured (a step that never settles). *: no ensemble for this "
+              "row, this run's value (the report's one plant). —: no value (not "
+              "applicable, not measured or its stage failed). Every column in index.html "
+              "and summary.json.")
+    return "\n".join(lines + textwrap.wrap(legend, width))
+
+
+def _print_table(table: list[dict], *, seed: int | None = None) -> None:
+    if any(r.get("ensemble_n") is not None for r in table):
+        print(format_ensemble_table(table, seed=seed))
+        return
+    fmt = _fmt
     cols = ("quantity", "paper", "nseca_paper", "nseca_improved", "bound", "unit")
     heads = ("quantity", "paper", "nseca (paper ctl)", "nseca (improved)", "bound", "unit")
     rows = [[fmt(r.get(c)) for c in cols] for r in table]
@@ -81,17 +165,18 @@ def run(args: argparse.Namespace) -> int:
         result = reproduce(args.out, muscle=args.muscle, osim=args.osim,
                            profile=args.profile, seed=args.seed, on_stage=on_stage,
                            workers=args.workers, force=args.force,
-                           force_scale=args.force_scale)
+                           force_scale=args.force_scale, ensemble=args.ensemble,
+                           ensemble_seed=args.ensemble_seed)
     finally:
         for bar in bars:
             bar.close()
     if args.json:
         print_json(result.summary)
     else:
-        _print_table(result.table)
+        _print_table(result.table, seed=result.settings.get("ensemble_seed"))
         print(f"\nreport: {result.out}/index.html  ({result.seconds:.1f} s)")
         for s in result.stages:
-            if s.status != "ok":
+            if s.status == "failed":
                 print(f"stage {s.name} FAILED: {s.error}")
     if result.kept_beside is not None:
         print(f"nseca reproduce: {len(result.failed)} stage(s) failed; the report at "

@@ -18,7 +18,8 @@ table{border-collapse:collapse;margin:1em 0} td,th{border:1px solid #bbb;padding
 th{background:#f0f0f0} td.num{text-align:right;font-variant-numeric:tabular-nums}
 figure{margin:1em 0} figure img{max-width:100%;border:1px solid #eee}
 figcaption{font-size:.95em;color:#444} .failed{color:#b00020;font-weight:bold}
-.ok{color:#176f2c} pre{background:#f7f7f7;padding:.6em;overflow-x:auto;font-size:.85em}
+.ok{color:#176f2c} .skipped{color:#666} .goal-no{color:#b00020} .goal-yes{color:#176f2c}
+#paper-table{font-size:.9em} pre{background:#f7f7f7;padding:.6em;overflow-x:auto;font-size:.85em}
 """
 
 
@@ -60,24 +61,53 @@ def _scalar_metrics(metrics: dict[str, Any], prefix: str = "") -> list[tuple[str
     return rows
 
 
+def _goal_cell(r: dict[str, Any]) -> str:
+    if r.get("goal") is None:
+        return "<td></td>"
+    met = r.get("goal_met")
+    mark, cls = {True: ("✓", "goal-yes"), False: ("✗", "goal-no")}.get(met, ("?", ""))
+    unit = f" {r['goal_unit']}" if r.get("goal_unit") else ""
+    return f"<td class='num {cls}'>≤ {r['goal']:g}{html.escape(unit)} {mark}</td>"
+
+
 def comparison_table_html(rows: Sequence[dict[str, Any]]) -> str:
-    """The paper-versus-nseca table as HTML."""
-    head = ("<tr><th>quantity</th><th>paper</th><th>nseca, <code>paper</code> controller</th>"
-            "<th>nseca, <code>improved</code> controller</th><th>physical bound</th>"
-            "<th>unit</th><th>paper section</th></tr>")
+    """The paper-versus-nseca table as HTML; with the ensemble's columns
+    (:func:`nseca.report.stages.paper_table`) when its rows have them."""
+    ens = any("paper_p95" in r for r in rows)
+    if not ens:
+        head = ("<tr><th>quantity</th><th>paper</th><th>nseca, <code>paper</code> "
+                "controller</th><th>nseca, <code>improved</code> controller</th>"
+                "<th>physical bound</th><th>unit</th><th>paper section</th></tr>")
+    else:
+        n = next((r["ensemble_n"] for r in rows if r.get("ensemble_n")), None)
+        head = ("<tr><th rowspan='2'>quantity</th><th rowspan='2'>paper</th>"
+                "<th colspan='3'>nseca, <code>paper</code> controller</th>"
+                "<th colspan='3'>nseca, <code>improved</code> controller</th>"
+                "<th rowspan='2'>goal (issue 13): improved p95</th>"
+                "<th rowspan='2'>physical bound</th><th rowspan='2'>unit</th>"
+                "<th rowspan='2'>paper section</th></tr><tr>"
+                + "<th>this run's plant</th><th>nominal plant</th>"
+                f"<th>p95 of {n} drawn</th>" * 2 + "</tr>")
     body = []
     for r in rows:
-        body.append(
-            "<tr>"
-            f"<td>{html.escape(r['quantity'])}</td>"
-            f"<td class='num'>{_fmt(r.get('paper'))}</td>"
-            f"<td class='num'>{_fmt(r.get('nseca_paper'))}</td>"
-            f"<td class='num'>{_fmt(r.get('nseca_improved'))}</td>"
-            f"<td class='num'>{_fmt(r.get('bound'))}</td>"
-            f"<td>{html.escape(r.get('unit', ''))}</td>"
-            f"<td>{html.escape(r.get('section', ''))}</td>"
-            "</tr>"
-        )
+        quantity = html.escape(r["quantity"])
+        if r.get("abs"):
+            quantity += " <small>(nominal and p95 of |x|)</small>"
+        cells = [f"<td>{quantity}</td>", f"<td class='num'>{_fmt(r.get('paper'))}</td>"]
+        for c in ("paper", "improved"):
+            cells.append(f"<td class='num'>{_fmt(r.get(f'nseca_{c}'))}</td>")
+            if ens:
+                p95, lost = r.get(f"{c}_p95"), r.get(f"{c}_unmeasured")
+                p95_text = (f"not measured ({lost} plants unmeasured)" if p95 is None and lost
+                            else _fmt(p95))
+                cells += [f"<td class='num'>{_fmt(r.get(f'{c}_nominal'))}</td>",
+                          f"<td class='num'>{p95_text}</td>"]
+        if ens:
+            cells.append(_goal_cell(r))
+        cells += [f"<td class='num'>{_fmt(r.get('bound'))}</td>",
+                  f"<td>{html.escape(r.get('unit', ''))}</td>",
+                  f"<td>{html.escape(r.get('section', ''))}</td>"]
+        body.append("<tr>" + "".join(cells) + "</tr>")
     return f"<table id='paper-table'>{head}{''.join(body)}</table>"
 
 
@@ -101,7 +131,7 @@ def build_index(
     parts.append("<h2>Stages</h2><table id='stages'><tr><th>stage</th><th>paper</th>"
                  "<th>status</th><th>time [s]</th></tr>")
     for r in results:
-        cls = "ok" if r.status == "ok" else "failed"
+        cls = r.status if r.status in ("ok", "skipped") else "failed"
         parts.append(f"<tr><td><a href='#{r.name}'>{html.escape(r.title)}</a></td>"
                      f"<td>{html.escape(r.paper_ref)}</td><td class='{cls}'>{r.status}</td>"
                      f"<td class='num'>{r.seconds:.2f}</td></tr>")
@@ -109,6 +139,9 @@ def build_index(
     for r in results:
         parts.append(f"<h2 id='{r.name}'>{html.escape(r.title)} "
                      f"<small>({html.escape(r.paper_ref)})</small></h2>")
+        if r.status == "skipped":
+            parts += [f"<p class='skipped'>{html.escape(n)}</p>" for n in r.notes]
+            continue
         if r.status != "ok":
             parts.append(f"<p class='failed'>Stage failed: {html.escape(r.error or '')}</p>")
             parts += [f"<pre>{html.escape(n)}</pre>" for n in r.notes]

@@ -4,7 +4,8 @@ A stage is a function ``stage(ctx, outdir) -> StageOutput``. It may read what ea
 stages left in ``ctx.shared`` (the design, the identified friction fit, …) and put its own
 results there. A stage that raises is recorded as failed with its error; the stages after
 it still run, falling back to built-in defaults for whatever the failed stage would have
-provided.
+provided. A stage that has nothing to do (``nseca reproduce --ensemble 0``) raises
+:class:`StageSkipped` and is recorded as ``"skipped"``, with its reason as its note.
 """
 
 from __future__ import annotations
@@ -17,6 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from nseca.report.figures import FigureFiles
+
+
+class StageSkipped(Exception):  # noqa: N818 (a signal, not an error)
+    """Raised by a stage that is not run this time; the message says why."""
 
 
 @dataclass
@@ -67,6 +72,12 @@ class Context:
     shared: dict[str, Any] = field(default_factory=dict)
     #: the design's force scale S, or "auto" (:func:`nseca.design.scale.auto_force_scale`)
     force_scale: float | str = 1.0
+    #: drawn plants of the ``ensemble`` stage (0: the stage is skipped)
+    ensemble: int = 16
+    #: seed of the ensemble's plant draws (None: :attr:`seed`)
+    ensemble_seed: int | None = None
+    #: local processes a stage may use for its own batch runs (the ensemble's plants)
+    workers: int = 2
 
 
 @dataclass(frozen=True)
@@ -96,6 +107,9 @@ def run_stages(
                 stage.name, stage.title, stage.paper_ref, "ok",
                 time.perf_counter() - t0, out.metrics, out.figures, out.notes,
             )
+        except StageSkipped as why:
+            res = StageResult(stage.name, stage.title, stage.paper_ref, "skipped",
+                              time.perf_counter() - t0, notes=[str(why)])
         except Exception as exc:  # a failed stage is reported, the others still run
             res = StageResult(
                 stage.name, stage.title, stage.paper_ref, "failed",

@@ -4,6 +4,10 @@ Runs the stages of :mod:`nseca.report.stages` into a temporary folder, writes
 ``index.html`` (every figure with its caption and CSV data), ``summary.json`` (every
 metric, every stage's status) and moves the folder into place only at the end, so an
 interrupted run never leaves a half-written report.
+
+The ``ensemble`` stage (:mod:`nseca.report.ensemble_stage`) runs last, in this process
+(its plants in ``workers`` processes of their own), after the other stages, with the
+setup they built.
 """
 
 from __future__ import annotations
@@ -41,7 +45,8 @@ class ReproduceResult:
 
     @property
     def failed(self) -> list[str]:
-        return [s.name for s in self.stages if s.status != "ok"]
+        """The stages that failed (a skipped stage did not fail)."""
+        return [s.name for s in self.stages if s.status == "failed"]
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -71,6 +76,12 @@ def _relative(summary: Any, root: Path) -> Any:
 #: others. Each worker identifies the plant's friction itself (deterministic per seed), so
 #: the numbers are those of a serial run.
 SECOND_LANE = ("passive", "contraction", "isometric", "quick-release")
+#: Stages run in this process after the others when two workers are used: the ensemble
+#: runs its plants in processes of its own (a pool's worker cannot start any).
+AFTER_LANES = ("ensemble",)
+#: What a lane hands back to this process for the stages after the lanes (the setup and
+#: what it is built from, so they are not computed again).
+HANDED_BACK = ("muscle", "design_optimized", "setup", "sweep", "activation")
 
 
 def _lanes(names: Sequence[str], workers: int) -> list[list[str]]:
@@ -85,13 +96,16 @@ def _lanes(names: Sequence[str], workers: int) -> list[list[str]]:
 _STAGE_QUEUE: Any = None
 
 
-def _run_lane(names: list[str], ctx_args: dict[str, Any], outdir: Path) -> list[StageResult]:
-    """Worker: run the named built-in stages, reporting each as it finishes."""
+def _run_lane(names: list[str], ctx_args: dict[str, Any], outdir: Path
+              ) -> tuple[list[StageResult], dict[str, Any]]:
+    """Worker: run the named built-in stages, reporting each as it finishes; their
+    results and the :data:`HANDED_BACK` values the stages left in the context."""
     from nseca.report.stages import STAGES
 
     by_name = {s.name: s for s in STAGES}
-    return run_stages([by_name[n] for n in names], Context(**ctx_args), outdir,
-                      on_done=_STAGE_QUEUE.put)
+    ctx = Context(**ctx_args)
+    results = run_stages([by_name[n] for n in names], ctx, outdir, on_done=_STAGE_QUEUE.put)
+    return results, {k: ctx.shared[k] for k in HANDED_BACK if k in ctx.shared}
 
 
 def _init_worker(stage_queue: Any) -> None:
@@ -109,8 +123,10 @@ def _init_worker(stage_queue: Any) -> None:
 
 
 def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, workers: int,
-                  on_stage: Callable[[StageResult], None] | None) -> list[StageResult]:
-    """The built-in stages in up to two processes; results in ``names``' order.
+                  on_stage: Callable[[StageResult], None] | None,
+                  shared: dict[str, Any] | None = None) -> list[StageResult]:
+    """The built-in stages in up to two processes; results in ``names``' order. The
+    lanes' :data:`HANDED_BACK` values go into ``shared`` (the first lane's first).
 
     On Ctrl-C (or any error) in the parent the worker processes are terminated at once.
     """
@@ -143,7 +159,11 @@ def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, work
             pending -= 1
             if on_stage is not None:
                 on_stage(res)
-        results = [r for j in jobs for r in j.get()]
+        done = [j.get() for j in jobs]
+        results = [r for rs, _ in done for r in rs]
+        if shared is not None:
+            for _, handed in reversed(done):
+                shared.update(handed)
         while pending:  # stages that finished after the last look at the queue
             res = q.get()
             pending -= 1
@@ -159,7 +179,8 @@ def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, work
 
 
 def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | None,
-                 seed: int, force_scale: float | str = 1.0):
+                 seed: int, force_scale: float | str = 1.0, ensemble: int = 0,
+                 ensemble_seed: int | None = None):
     """Everything a reproduction needs, checked before the first stage.
 
     The seed; the model file and the muscle in it (or the built-in library); the hardware
@@ -167,7 +188,8 @@ def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | 
     (the muscle's motion and its activation come from OpenSim: the fit range's sweep and
     Static Optimization). Raises the error of the first problem found; its field is the
     argument's name (``muscle``, ``seed``, ``osim``, ``profile``, ``force_scale``: a
-    number in (0, 1000] or "auto"). Returns the muscle,
+    number in (0, 1000] or "auto"; ``ensemble``: a number of plants ≥ 0;
+    ``ensemble_seed``: None or a seed). Returns the muscle,
     which the stages then use (the model file is read, and its notes shown, once).
     """
     from nseca.muscle import find_muscle
@@ -175,6 +197,14 @@ def check_inputs(*, muscle: str, osim: str | Path | None, profile: str | Path | 
 
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
         raise ParameterError("seed", seed, f"an integer in [0, {SEED_MAX}]")
+    if isinstance(ensemble, bool) or not isinstance(ensemble, int) or ensemble < 0:
+        raise ParameterError("ensemble", ensemble, "an integer ≥ 0 (drawn plants; 0 skips "
+                             "the ensemble stage)")
+    if ensemble_seed is not None and (isinstance(ensemble_seed, bool)
+                                      or not isinstance(ensemble_seed, int)
+                                      or not 0 <= ensemble_seed <= SEED_MAX):
+        raise ParameterError("ensemble_seed", ensemble_seed,
+                             f"None or an integer in [0, {SEED_MAX}]")
     if force_scale != "auto":
         from nseca.design.target import check_force_scale
 
@@ -207,6 +237,8 @@ def reproduce(
     workers: int = 2,
     force: bool = False,
     force_scale: float | str = 1.0,
+    ensemble: int = 16,
+    ensemble_seed: int | None = None,
 ) -> ReproduceResult:
     """Run every stage and write the report to ``out`` (replaced whole at the end).
 
@@ -223,41 +255,52 @@ def reproduce(
     ``force_scale``: the design's force scale S (the mechanism matches S·F_PE and every
     experiment emulates the muscle S times as strong), or ``"auto"``: the largest S the
     hardware matches to 3 % (:func:`nseca.design.scale.auto_force_scale`).
+
+    ``ensemble``: the drawn plants of the ``ensemble`` stage (0 skips it: the table then
+    has no nominal and p95 columns); ``ensemble_seed``: the seed of their draws (None:
+    ``seed``). Each drawn plant costs a few seconds per controller.
     """
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 2:
         raise ParameterError("workers", workers, "1 or 2")
     resolved = check_inputs(muscle=muscle, osim=osim, profile=profile, seed=seed,
-                            force_scale=force_scale)
+                            force_scale=force_scale, ensemble=ensemble,
+                            ensemble_seed=ensemble_seed)
     out = check_output(out, flag="out", kind="dir", force=force)
     with output_lock(out, flag="--out"):
         return _reproduce(out, muscle=muscle, osim=osim, profile=profile, seed=seed,
                           stages=stages, on_stage=on_stage, workers=workers,
-                          resolved=resolved, force_scale=force_scale)
+                          resolved=resolved, force_scale=force_scale, ensemble=ensemble,
+                          ensemble_seed=ensemble_seed)
 
 
 def _reproduce(out: Path, *, muscle: str, osim: str | Path | None,
                profile: str | Path | None, seed: int, stages: Sequence[Stage] | None,
                on_stage: Callable[[StageResult], None] | None,
-               workers: int, resolved: Any, force_scale: float | str = 1.0
-               ) -> ReproduceResult:
+               workers: int, resolved: Any, force_scale: float | str = 1.0,
+               ensemble: int = 0, ensemble_seed: int | None = None) -> ReproduceResult:
     from nseca.report.stages import STAGES, paper_table
 
     builtin = stages is None
     stages = list(STAGES if stages is None else stages)
     ctx_args = {"muscle": muscle, "osim": Path(osim) if osim else None,
                 "profile": Path(profile) if profile else None, "seed": seed,
-                "shared": {"muscle": resolved}, "force_scale": force_scale}
+                "shared": {"muscle": resolved}, "force_scale": force_scale,
+                "ensemble": ensemble, "ensemble_seed": ensemble_seed, "workers": workers}
     ctx = Context(**ctx_args)
     settings = {"muscle": muscle, "osim": str(osim) if osim else None,
                 "profile": str(profile) if profile else None, "seed": seed,
-                "workers": workers if builtin else 1, "force_scale": force_scale}
+                "workers": workers if builtin else 1, "force_scale": force_scale,
+                "ensemble": ensemble,
+                "ensemble_seed": seed if ensemble_seed is None else ensemble_seed}
     t0 = time.perf_counter()
     staged = StagedDirectory(out)
     tmp = staged.path
     try:
         if builtin and workers > 1:
-            results = _run_parallel([s.name for s in stages], ctx_args, tmp, workers,
-                                    on_stage)
+            after = [s for s in stages if s.name in AFTER_LANES]
+            results = _run_parallel([s.name for s in stages if s.name not in AFTER_LANES],
+                                    ctx_args, tmp, workers, on_stage, ctx.shared)
+            results += run_stages(after, ctx, tmp, on_done=on_stage)
         else:
             results = run_stages(stages, ctx, tmp, on_done=on_stage)
         table = paper_table(results)

@@ -10,7 +10,10 @@ twin beside the ``dissipative`` variant: :mod:`nseca.report.calibration_stage`),
 stage per entry of the experiment registry
 (:data:`nseca.sim.experiments.REGISTRY`): its title, paper reference, runs, table rows,
 variants and notes all come from the entry, its figures from the report's figure
-registry (:mod:`nseca.report.experiment_figures`).
+registry (:mod:`nseca.report.experiment_figures`). Last, the ``ensemble`` stage
+(:mod:`nseca.report.ensemble_stage`) runs step, sine, contraction and isometric for both
+controllers over plants drawn from the tolerances; when it ran, the table's rows of those
+experiments carry each controller's nominal value and p95 and the issue-13 goals.
 """
 
 from __future__ import annotations
@@ -21,7 +24,9 @@ from typing import Any
 
 from nseca.report.calibration_stage import PAPER_REF as CALIBRATION_REF
 from nseca.report.calibration_stage import TITLE as CALIBRATION_TITLE
-from nseca.report.pipeline import Context, Stage, StageOutput, StageResult
+from nseca.report.ensemble_stage import PAPER_REF as ENSEMBLE_REF
+from nseca.report.ensemble_stage import TITLE as ENSEMBLE_TITLE
+from nseca.report.pipeline import Context, Stage, StageOutput, StageResult, StageSkipped
 from nseca.sim.experiments.registry import REGISTRY
 from nseca.sim.experiments.spec import Experiment
 
@@ -306,6 +311,25 @@ def stage_calibration(ctx: Context, out: Path) -> StageOutput:
     return run(_setup(ctx), out, subject=_subject(ctx))
 
 
+def stage_ensemble(ctx: Context, out: Path) -> StageOutput:
+    """Issue 13: the headline metrics of step, sine, contraction and isometric for both
+    controllers, nominal and p95 over ``ctx.ensemble`` drawn plants
+    (:mod:`nseca.report.ensemble_stage`); skipped when ``ctx.ensemble`` is 0."""
+    from dataclasses import replace
+
+    from nseca.report.ensemble_stage import run_stage
+    from nseca.report.figures import subject
+
+    if not ctx.ensemble:
+        raise StageSkipped("skipped: --ensemble 0 (no drawn plants); the table shows this "
+                           "run's plant only")
+    setup = replace(_setup(ctx), activation=_activation(ctx))
+    seed = ctx.seed if ctx.ensemble_seed is None else ctx.ensemble_seed
+    with subject(_subject(ctx)):
+        return run_stage(setup, out, n=int(ctx.ensemble), seed=int(seed),
+                         workers=int(ctx.workers))
+
+
 def _experiment_stage(entry: Experiment) -> Stage:
     return Stage(entry.name, entry.title, entry.paper.ref, _experiment(entry))
 
@@ -320,6 +344,7 @@ STAGES: tuple[Stage, ...] = (
           "§3.2–3.3, Eq. 9–16, Table 1, Fig. 6, Fig. 13", stage_design),
     Stage("calibration", CALIBRATION_TITLE, CALIBRATION_REF, stage_calibration),
     *(_experiment_stage(e) for e in REGISTRY),
+    Stage("ensemble", ENSEMBLE_TITLE, ENSEMBLE_REF, stage_ensemble),
 )
 
 
@@ -335,15 +360,58 @@ def _metric(results: Sequence[StageResult], stage: str, *path: str) -> Any:
     return None
 
 
+#: Keys an ``ensemble`` stage adds to every row of the paper table (:func:`paper_table`).
+ENSEMBLE_KEYS = ("paper_nominal", "paper_p95", "paper_unmeasured", "improved_nominal",
+                 "improved_p95", "improved_unmeasured", "abs", "ensemble_n", "goal",
+                 "goal_unit", "goal_met")
+
+
+def _ensemble_columns(headline: dict[str, Any] | None, n: int | None, experiment: str,
+                      metric: str) -> dict[str, Any]:
+    """The ensemble's columns of one row (all None where it has none of that metric)."""
+    from nseca.sim.goals import goal_for
+
+    row: dict[str, Any] = dict.fromkeys(ENSEMBLE_KEYS)
+    row["abs"] = False
+    stats = (headline or {}).get(experiment, {}).get(metric)
+    if not stats:
+        return row
+    for c in ("paper", "improved"):
+        row[f"{c}_nominal"] = stats.get(c, {}).get("nominal")
+        row[f"{c}_p95"] = stats.get(c, {}).get("p95")
+        row[f"{c}_unmeasured"] = stats.get(c, {}).get("unmeasured")
+    row["abs"] = any(v.get("abs", False) for v in stats.values())
+    row["ensemble_n"] = n
+    goal = goal_for(experiment, metric)
+    if goal is not None:
+        row["goal"], row["goal_unit"] = goal.limit, goal.unit
+        row["goal_met"] = goal.met(row[f"{goal.controller}_{goal.statistic}"])
+    return row
+
+
 def paper_table(results: Sequence[StageResult]) -> list[dict[str, Any]]:
-    """The paper's reported numbers beside nseca's (``None`` where a stage failed)."""
+    """The paper's reported numbers beside nseca's (``None`` where a stage failed).
+
+    When the ``ensemble`` stage ran, every row also has :data:`ENSEMBLE_KEYS`: for the
+    headline metrics of its experiments each controller's value on the nominal plant and
+    its p95 over the drawn plants (``abs``: of the magnitude |x| of a signed metric;
+    ``CONTROLLER_unmeasured``: drawn plants where it could not be measured, the worst: a
+    p95 of None with some is one of them), the
+    issue-13 goal (``goal``, ``goal_unit``: the improved controller's p95 must be ≤ it) and
+    ``goal_met``; None elsewhere. Without it the rows are those of a run without an
+    ensemble.
+    """
     m = lambda *p: _metric(results, *p)  # noqa: E731
+    headline = m("ensemble", "headline")
+    n = m("ensemble", "n")
+    extra = (lambda exp, metric: _ensemble_columns(headline, n, exp, metric)) \
+        if headline is not None else (lambda exp, metric: {})
     rows = [
         {"quantity": "design: RMSE vs the muscle's passive curve (paper ctl column: best "
                      "L9 group; improved: optimizer)",
          "paper": None, "nseca_paper": m("design", "l9_best_rmse_n"),
          "nseca_improved": m("design", "optimized", "rmse"), "bound": None, "unit": "N",
-         "section": "§3.3, Table 1, Fig. 6"},
+         "section": "§3.3, Table 1, Fig. 6", **extra("design", "")},
     ]
     sections = {s.name: s.paper_ref for s in STAGES}
     for r in results:
@@ -355,5 +423,6 @@ def paper_table(results: Sequence[StageResult]) -> list[dict[str, Any]]:
                 "paper": t["paper_reported"], "nseca_paper": t["paper"],
                 "nseca_improved": t["improved"],
                 "bound": t["bound"], "unit": t["unit"], "section": sections.get(r.name, ""),
+                **extra(t["experiment"], t["metric"]),
             })
     return rows

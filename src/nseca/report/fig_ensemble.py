@@ -1,0 +1,118 @@
+"""Strip plots of an ensemble (issue 13): each headline metric over the drawn plants.
+
+One figure per experiment, one panel per headline metric (the experiment's table rows),
+both controllers side by side: every drawn plant a dot, the nominal plant a diamond, the
+nearest-rank p95 in the metric's bad direction a bar, the issue-13 goal of the improved
+controller's p95 (:data:`nseca.sim.goals.GOALS`) a dashed line where one exists. A signed
+metric (``better == "zero"``) is shown as its magnitude |x|, as the ensemble's statistics
+are. Plants where the metric could not be measured (NaN) are counted in the panel.
+
+The CSV holds what the dots show: a ``plant`` column (the index into ``ensemble.json``'s
+``plants`` of each controller, in plant order) and one column per controller and metric,
+``CONTROLLER:METRIC`` (``CONTROLLER:|METRIC|`` for a signed one), every drawn plant's value.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from nseca.report.figures import FigureFiles, save_figure  # selects the Agg backend
+from nseca.sim.goals import goal_for
+
+import matplotlib.pyplot as plt  # isort: skip
+
+#: Dot colours per controller.
+COLORS = {"paper": "C0", "improved": "C1"}
+
+
+def metric_label(name: str, summary: Mapping[str, Any]) -> str:
+    """``name``, or ``|name|`` when the ensemble's statistics are of its magnitude."""
+    return f"|{name}|" if summary.get("abs") else name
+
+
+def plant_values(doc: Mapping[str, Any], metric: str) -> np.ndarray:
+    """Every drawn plant's ``metric`` from an ensemble's ``to_dict(members=True)``, as the
+    statistics see it (the magnitude of a signed metric); NaN where unmeasured."""
+    x = np.array([math.nan if p["metrics"][metric] is None else p["metrics"][metric]
+                  for p in doc["plants"]], dtype=float)
+    return np.abs(x) if doc["metrics"][metric].get("abs") else x
+
+
+def _jitter(n: int) -> np.ndarray:
+    """Fixed horizontal offsets of ``n`` dots (the same picture on every run)."""
+    return np.random.default_rng(0).uniform(-0.16, 0.16, n)
+
+
+def plot_ensemble(experiment: str, docs: Mapping[str, Mapping[str, Any]],
+                  metrics: Sequence[str], directory: str | Path, stem: str | None = None
+                  ) -> FigureFiles:
+    """The strip plot of ``experiment`` (module docstring) from ``docs``: controller →
+    that controller's ``EnsembleResult.to_dict(members=True)`` for ``experiment``;
+    ``metrics``: the panels (headline metrics), in order."""
+    stem = stem or f"ensemble_{experiment}"
+    controllers = list(docs)
+    first = docs[controllers[0]]
+    n = int(first["n"])
+    ncols = min(3, len(metrics))
+    nrows = math.ceil(len(metrics) / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.3 * ncols, 3.4 * nrows),
+                             squeeze=False)
+    data: dict[str, Any] = {"plant": np.arange(n, dtype=float)}
+    jitter = _jitter(n)
+    handles: dict[str, Any] = {}
+    for k, metric in enumerate(metrics):
+        ax = axes[k // ncols][k % ncols]
+        s0 = first["metrics"][metric]
+        label = metric_label(metric, s0)
+        for i, c in enumerate(controllers):
+            s = docs[c]["metrics"][metric]
+            y = plant_values(docs[c], metric)
+            data[f"{c}:{label}"] = y
+            ok = np.isfinite(y)
+            ax.plot(i + jitter[ok], y[ok], "o", ms=4, alpha=0.55, color=COLORS.get(c, "C2"),
+                    label=f"drawn plant ({c})")
+            if s["nominal"] is not None:
+                ax.plot(i, s["nominal"], "D", ms=8, mfc="none", mec="k", mew=1.4,
+                        label="nominal plant")
+            if s["p95"] is not None:
+                ax.hlines(s["p95"], i - 0.3, i + 0.3, color="k", lw=2,
+                          label="p95 (nearest rank, bad direction)")
+            if s.get("unmeasured"):
+                ax.annotate(f"{s['unmeasured']} unmeasured", (i, 1.0), xycoords=("data",
+                            "axes fraction"), ha="center", va="top", fontsize=7, color="C3")
+        goal = goal_for(experiment, metric)
+        if goal is not None:
+            ax.axhline(goal.limit, color="C3", ls="--", lw=1,
+                       label="goal of the improved p95 (issue 13)")
+            ax.annotate(goal.label, (1.0, goal.limit), xycoords=("axes fraction", "data"),
+                        ha="right", va="bottom", fontsize=7, color="C3")
+        ax.set_xticks(range(len(controllers)), controllers)
+        ax.set_xlim(-0.6, len(controllers) - 0.4)
+        unit = s0.get("unit", "")
+        ax.set_title(label, fontsize=9)
+        ax.set_ylabel(f"[{unit}]" if unit else "ratio")
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(lab, h)
+    for k in range(len(metrics), nrows * ncols):
+        axes[k // ncols][k % ncols].set_visible(False)
+    # the title, then the legend, then the panels (margins in inches)
+    height = fig.get_figheight()
+    ncol = 5 if ncols > 1 else 2
+    top = 0.32 + 0.17 * math.ceil(len(handles) / ncol)
+    fig.suptitle(f"ensemble: {experiment} over {n} drawn plants (seed {first['seed']}) and "
+                 "the nominal plant", fontsize=10, y=1 - 0.05 / height, va="top")
+    fig.legend(list(handles.values()), list(handles), loc="upper center", ncol=ncol,
+               fontsize=7, frameon=False, bbox_to_anchor=(0.5, 1 - 0.3 / height))
+    fig.tight_layout(rect=(0, 0, 1, 1 - top / height))
+    return save_figure(
+        fig, directory, stem, data=data,
+        caption=f"{experiment}: each headline metric over {n} plants drawn from the "
+                "profile's tolerances, both controllers (each plant its own identification): "
+                "dots the drawn plants, diamond the nominal plant, bar the nearest-rank p95 "
+                "in the metric's bad direction, dashed the issue-13 goal of the improved "
+                "controller's p95. |x|: a signed metric's magnitude.")
