@@ -136,3 +136,20 @@ def test_cli_json(capsys):
 def test_cli_rejects_bad_n(capsys):
     assert main(["ensemble", "step", "--n", "0"]) == 2
     assert "--n" in capsys.readouterr().err
+
+
+def test_the_improved_plan_runs_at_the_identified_motors_no_load_speed():
+    # ω₀ = (V − R·τ_c/k_t)/(k_t + R·b/k_t) with the rig-identified k_t and motor friction:
+    # a plan at the nominal motor's speed would ask a strong-k_t motor for more than its
+    # voltage allows
+    s = member_setup(ExperimentSetup(), 5)
+    model = s.identified_model("improved")
+    prof = s.profile.replace(**{"motor.torque_constant": model.torque_constant,
+                                "motor.coulomb_friction": model.motor_coulomb,
+                                "motor.viscous_friction": model.motor_viscous})
+    assert model.max_motor_speed == pytest.approx(prof.no_load_speed, rel=1e-12)
+    true_speed = s.true_profile.no_load_speed
+    assert abs(model.max_motor_speed - true_speed) < 0.25 * abs(
+        s.profile.no_load_speed - true_speed) + 0.01 * true_speed
+    # the paper controller plans nothing: its model keeps the nominal values
+    assert s.identified_model("paper").max_motor_speed == s.profile.no_load_speed
