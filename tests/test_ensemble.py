@@ -153,3 +153,14 @@ def test_the_improved_plan_runs_at_the_identified_motors_no_load_speed():
         s.profile.no_load_speed - true_speed) + 0.01 * true_speed
     # the paper controller plans nothing: its model keeps the nominal values
     assert s.identified_model("paper").max_motor_speed == s.profile.no_load_speed
+
+
+def test_a_member_forgets_its_plants_identifications():
+    from nseca.sim.ensemble import Plan, run_member
+    from nseca.sim.experiments.identification import IDENTIFICATIONS
+
+    plan = Plan(("identification",), "paper", ExperimentSetup())
+    before = len(IDENTIFICATIONS)
+    run_member(plan, 21)
+    assert len(IDENTIFICATIONS) == before
+    assert member_setup(ExperimentSetup(), 21).key not in {k for k, _ in IDENTIFICATIONS}

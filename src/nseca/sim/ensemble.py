@@ -139,21 +139,26 @@ def run_member(plan: Plan, plant_seed: int | None) -> dict[str, dict[str, Any]]:
     setup = member_setup(plan.setup, plant_seed)
     options = dict(plan.options)
     out: dict[str, dict[str, Any]] = {}
-    for name in plan.experiments:
-        if name == "identification":
-            out[name] = _identification_member(setup)
-            continue
-        entry = REGISTRY[name]
-        result = entry.run(setup, plan.controller, **options.get(name, {}))
-        d = result.to_dict()
-        metrics = getattr(result, "metrics", d)
-        fault = d.get("fault") or {}
-        out[name] = {"metrics": {m.name: _number(metrics.get(m.name, d.get(m.name)))
-                                 for m in entry.metrics},
-                     "bound": {b.name: _number(d.get(b.name))
-                               for b in BOUND_KEYS.get(name, ())},
-                     "fault": str(fault.get("fault", "ok")) if isinstance(fault, dict)
-                     else "ok"}
+    try:
+        for name in plan.experiments:
+            if name == "identification":
+                out[name] = _identification_member(setup)
+                continue
+            entry = REGISTRY[name]
+            result = entry.run(setup, plan.controller, **options.get(name, {}))
+            d = result.to_dict()
+            metrics = getattr(result, "metrics", d)
+            fault = d.get("fault") or {}
+            out[name] = {"metrics": {m.name: _number(metrics.get(m.name, d.get(m.name)))
+                                     for m in entry.metrics},
+                         "bound": {b.name: _number(d.get(b.name))
+                                   for b in BOUND_KEYS.get(name, ())},
+                         "fault": str(fault.get("fault", "ok")) if isinstance(fault, dict)
+                         else "ok"}
+    finally:
+        # a drawn plant is used once: a worker running many keeps none of their logs
+        if plant_seed is not None:
+            setup.forget_identifications()
     return out
 
 

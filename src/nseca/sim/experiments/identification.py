@@ -321,6 +321,13 @@ class IdentificationCache:
         """Forget every identification (the next :meth:`get` computes again)."""
         self._items.clear()
 
+    def discard(self, setup_key: str) -> None:
+        """Forget the identifications of the setup with key ``setup_key`` (every
+        ``repeats``): what an ensemble does after each plant, so that a worker running
+        many plants does not keep each one's staircase logs."""
+        for key in [k for k in self._items if k[0] == setup_key]:
+            del self._items[key]
+
 
 #: The process's identification cache: :meth:`ExperimentSetup.identified_model
 #: <nseca.sim.experiments.setup.ExperimentSetup.identified_model>` and the ``friction``

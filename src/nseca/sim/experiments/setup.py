@@ -251,6 +251,12 @@ class ExperimentSetup:
             _RIG_CACHE[key] = run_identify_rig(self).identification
         return _RIG_CACHE[key]
 
+    def forget_identifications(self) -> None:
+        """Drop this setup's cached friction and rig identifications (the next use
+        identifies again, to the same numbers: the runs are seeded)."""
+        IDENTIFICATIONS.discard(self.key)
+        _RIG_CACHE.pop(self.key, None)
+
     def safety(self, **changes: Any) -> SafetyLimits:
         return SafetyLimits.for_profile(self.profile, self.mechanism, **changes)
 
