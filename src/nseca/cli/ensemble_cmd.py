@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     names = list(dict.fromkeys(args.experiment))
     results = run_ensemble(names, n=args.n, controller=args.controller, seed=args.seed,
                            setup=setup, scheduler=args.scheduler, workers=args.workers,
-                           progress=not args.json)
+                           progress=True)  # on stderr, a terminal only
     dicts = [results[name].to_dict(members=args.members) for name in names]
     if args.json:
         print_json(dicts[0] if len(dicts) == 1 else {"ensembles": dicts})
