@@ -448,7 +448,8 @@ EXPERIMENT = Experiment(
                "force–velocity, as the paper's, lies from this one)", better="none"),
         Metric("rmse_vs_isometric_reference_n", "N", "RMS of the tension sensor against the "
                "reference at v = 0 (force–velocity left out, as in the paper's §5.4; the "
-               "render still includes it)"),
+               "render still includes it): how far the rendered force is from a reference "
+               "it does not aim at, not a quality", better="none"),
         Metric("force_scale", "", "the muscle's force scale s_F", better="none"),
         Metric("time_scale", "", "how many times slower the motion is played", better="none"),
     ),
