@@ -137,18 +137,20 @@ def _run_parallel(names: list[str], ctx_args: dict[str, Any], outdir: Path, work
     lanes = _lanes(names, workers)
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
-    # Children inherit an ignored SIGINT through fork and exec (and Python then installs
-    # no KeyboardInterrupt handler), so a Ctrl-C while they boot cannot interrupt them
-    # mid-import. The parent ignores it only while it launches them: starting a spawn pool
-    # does not wait for the children to boot (the queue reaches them through the
-    # initializer: no manager process to wait for), so that window is milliseconds and a
-    # Ctrl-C during a slow start-up (a fresh clone compiling its bytecode) is not lost.
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Children inherit a blocked SIGINT through fork and exec, so a Ctrl-C while they
+    # boot cannot interrupt them mid-import (their initializer then ignores it: the parent
+    # stops them). The parent *blocks* it only while it launches them, never ignores it:
+    # a Ctrl-C that arrives in that window stays pending and is raised here as soon as the
+    # mask is restored, inside the try that terminates the pool — on a loaded machine the
+    # window is long enough for a Ctrl-C to land in it, and an ignored one was lost.
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         pool = ctx.Pool(len(lanes), initializer=_init_worker, initargs=(q,))
-    finally:
-        signal.signal(signal.SIGINT, old)
+    except BaseException:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        raise
     try:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a pending Ctrl-C is raised here
         jobs = [pool.apply_async(_run_lane, (lane, ctx_args, outdir)) for lane in lanes]
         pending = len(names)
         while pending and not all(j.ready() for j in jobs):
