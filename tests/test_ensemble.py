@@ -48,6 +48,17 @@ def test_an_unmeasured_plant_counts_as_the_worst():
     assert h["worst"] is None and h["median"] == 10.0
 
 
+def test_a_value_that_is_no_quality_has_a_range_not_a_worst():
+    s = summarize([3.0, 1.0, 2.0], nominal=2.5, better="none")
+    assert s["worst"] is None and s["min"] == 1.0 and s["max"] == 3.0 and s["p95"] == 3.0
+
+
+def _json(d):
+    from nseca.io.jsonout import to_jsonable
+
+    return json.dumps(to_jsonable(d), sort_keys=True)
+
+
 def test_summarize_rejects_no_values():
     with pytest.raises(ParameterError, match="values"):
         summarize([], 0.0)
@@ -76,7 +87,8 @@ def small():
 def test_the_same_seed_gives_the_same_numbers_on_one_worker_or_two(small):
     one, two = small
     for name in ("identification", "step"):
-        assert one[name].to_dict(members=True) == two[name].to_dict(members=True)
+        # as JSON: NaN (a step that never settles) is unequal to itself
+        assert _json(one[name].to_dict(members=True)) == _json(two[name].to_dict(members=True))
 
 
 def test_result_shape_and_per_plant_values(small):
@@ -164,3 +176,19 @@ def test_a_member_forgets_its_plants_identifications():
     run_member(plan, 21)
     assert len(IDENTIFICATIONS) == before
     assert member_setup(ExperimentSetup(), 21).key not in {k for k, _ in IDENTIFICATIONS}
+
+
+def test_a_goal_is_missed_when_its_p95_plant_was_unmeasured():
+    from nseca.sim.goals import GOALS
+
+    g = next(iter(GOALS.values()))
+    assert g.met(None, unmeasured=4) is False and g.met(None) is None
+    assert g.met(g.limit) is True and g.met(2 * g.limit + 1) is False
+
+
+def test_faults_of_every_run_count():
+    from nseca.sim.ensemble import _fault
+
+    assert _fault({"fault": {"fault": "ok"}}) == "ok"
+    assert _fault({"faults": [{"fault": "ok"}, {"fault": "slack_cable"}]}) == "slack_cable"
+    assert _fault({}) == "ok"

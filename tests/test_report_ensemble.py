@@ -101,7 +101,9 @@ def test_table_rows_carry_the_ensembles_nominal_and_p95(report):
             assert row["goal"] is None and row["goal_met"] is None
         else:
             assert row["goal"] == goal.limit
-            assert row["goal_met"] == goal.met(row["improved_p95"])
+            assert row["goal_met"] == goal.met(row["improved_p95"], row["improved_unmeasured"])
+            # a goal's metric is measured on these plants: not a None passing as equal
+            assert row["improved_nominal"] is not None and row["improved_p95"] is not None
     assert seen == {(e, m) for e in EXPERIMENTS for m in headline_metrics(e)}
     assert set(GOALS) <= seen  # every goal has its row (step's goal metrics included)
     by = {r["quantity"]: r for r in table}

@@ -65,10 +65,12 @@ def _goals(headline: dict[str, Any]) -> dict[str, Any]:
     for (exp, metric), g in GOALS.items():
         if exp not in headline or metric not in headline[exp]:
             continue
-        value = headline[exp][metric].get(g.controller, {}).get(g.statistic)
+        stats = headline[exp][metric].get(g.controller, {})
+        value = stats.get(g.statistic)
         out[f"{exp}.{metric}"] = {"goal": g.limit, "unit": g.unit,
                                   "controller": g.controller, "statistic": g.statistic,
-                                  "value": value, "met": g.met(value)}
+                                  "value": value,
+                                  "met": g.met(value, stats.get("unmeasured") or 0)}
     return out
 
 

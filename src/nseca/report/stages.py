@@ -385,7 +385,8 @@ def _ensemble_columns(headline: dict[str, Any] | None, n: int | None, experiment
     goal = goal_for(experiment, metric)
     if goal is not None:
         row["goal"], row["goal_unit"] = goal.limit, goal.unit
-        row["goal_met"] = goal.met(row[f"{goal.controller}_{goal.statistic}"])
+        row["goal_met"] = goal.met(row[f"{goal.controller}_{goal.statistic}"],
+                                   row[f"{goal.controller}_unmeasured"] or 0)
     return row
 
 

@@ -17,7 +17,9 @@ plant, and reports each metric's
   ⌈0.95·n⌉-th smallest |value| of a signed error ("zero": the statistics of |value|,
   marked ``"abs": true``). No interpolation, so a p95 is a value some plant produced; of
   64 plants, 3 are worse than it.
-* ``worst`` — the worst of the ``n`` drawn plants in that sense.
+* ``worst`` — the worst of the ``n`` drawn plants in that sense. A value that is not a
+  quality (``better="none"``: a physical bound, a scale, a fitted parameter) has no
+  worst: its ``p95`` is the upper 95th percentile and ``min`` and ``max`` give its range.
 
 A metric that could not be measured on a plant (NaN: a step that never settles) counts as
 the worst possible value (``unmeasured``: how many), so a p95 is never flattered by
@@ -35,9 +37,10 @@ workers nor on where they run: local processes or a Dask cluster (``scheduler``,
 :func:`nseca.sim.batch.run_batch`). All experiments of one plant run in one task, so its
 identification is computed once.
 
-Besides the registry's controlled experiments (step, sine, bode, passive, contraction,
-isometric, quick-release, friction), ``identification`` is an ensemble experiment of its
-own: the friction identification every controller is built on (its fits' residuals).
+Besides the registry's controlled experiments (friction, step, sine, bode, contraction,
+isometric, quick-release; not the controller-independent limits and passive runs),
+``identification`` is an ensemble experiment of its own: the friction identification
+every controller is built on (its fits' residuals).
 """
 
 from __future__ import annotations
@@ -133,6 +136,16 @@ def _identification_member(setup: ExperimentSetup) -> dict[str, Any]:
             "fault": "ok"}
 
 
+def _fault(d: Mapping[str, Any]) -> str:
+    """The first safety fault of a result's ``to_dict()`` (``"fault"``: one run's
+    summary; ``"faults"``: one per run), or ``"ok"``."""
+    runs = [d["fault"]] if isinstance(d.get("fault"), Mapping) else list(d.get("faults") or ())
+    for f in runs:
+        if isinstance(f, Mapping) and str(f.get("fault", "ok")) != "ok":
+            return str(f["fault"])
+    return "ok"
+
+
 def run_member(plan: Plan, plant_seed: int | None) -> dict[str, dict[str, Any]]:
     """Every experiment of ``plan`` on the plant ``plant_seed``: experiment →
     ``{"metrics": {name: float}, "bound": {name: float}, "fault": str}``."""
@@ -148,13 +161,11 @@ def run_member(plan: Plan, plant_seed: int | None) -> dict[str, dict[str, Any]]:
             result = entry.run(setup, plan.controller, **options.get(name, {}))
             d = result.to_dict()
             metrics = getattr(result, "metrics", d)
-            fault = d.get("fault") or {}
             out[name] = {"metrics": {m.name: _number(metrics.get(m.name, d.get(m.name)))
                                      for m in entry.metrics},
                          "bound": {b.name: _number(d.get(b.name))
                                    for b in BOUND_KEYS.get(name, ())},
-                         "fault": str(fault.get("fault", "ok")) if isinstance(fault, dict)
-                         else "ok"}
+                         "fault": _fault(d)}
     finally:
         # a drawn plant is used once: a worker running many keeps none of their logs
         if plant_seed is not None:
@@ -165,7 +176,11 @@ def run_member(plan: Plan, plant_seed: int | None) -> dict[str, dict[str, Any]]:
 def _task(variant: tuple[Plan, int | None], _seed: int) -> dict[str, dict[str, Any]]:
     """run_batch's task (top level: picklable): the plant seed is the variant's own."""
     plan, plant_seed = variant
-    return run_member(plan, plant_seed)
+    try:
+        return run_member(plan, plant_seed)
+    except Exception as exc:  # name the plant (the batch's own seed is not its seed)
+        plant = "the nominal plant" if plant_seed is None else f"plant_seed {plant_seed}"
+        raise RuntimeError(f"{plant}: {type(exc).__name__}: {exc}") from exc
 
 
 def _rank(n: int) -> int:
@@ -201,6 +216,9 @@ def summarize(values: Sequence[float], nominal: float, better: str = "lower"
                             else float(s[s.size // 2]))
     out["p95"] = _finite(float(s[_rank(s.size)]))
     out["worst"] = _finite(float(s[-1]))
+    if better == "none":  # a value, not a quality: its range, no worst
+        out["min"], out["max"] = _finite(float(s[0])), out.pop("worst")
+        out["worst"] = None
     return out
 
 

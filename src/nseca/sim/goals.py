@@ -43,11 +43,12 @@ class Goal:
         """The goal as text: ``"≤ 1.2"``, ``"≤ 0.5 N"``."""
         return f"≤ {self.limit:g}" + (f" {self.unit}" if self.unit else "")
 
-    def met(self, value: float | None) -> bool | None:
-        """Whether ``value`` meets the goal (None when there is no finite value: an
-        unmeasured statistic does not meet it, but it is not a measurement either)."""
+    def met(self, value: float | None, unmeasured: int = 0) -> bool | None:
+        """Whether ``value`` meets the goal. No finite value: False when plants were
+        ``unmeasured`` (the ensemble counts them as the worst values, so the statistic
+        lies beyond any limit), else None (nothing was measured)."""
         if value is None or not math.isfinite(value):
-            return None
+            return False if unmeasured > 0 else None
         return bool(value <= self.limit)
 
 
