@@ -29,6 +29,7 @@ import concurrent.futures as cf
 import contextlib
 import multiprocessing as mp
 import os
+import re
 import sys
 import uuid
 from collections.abc import Callable, Iterator, Sequence
@@ -47,6 +48,9 @@ DASK_EXTRA = "nseca[dask]"
 
 #: Seconds to wait for a Dask scheduler to answer before giving up.
 CONNECT_TIMEOUT = 10.0
+#: What a scheduler address looks like: ``[PROTOCOL://]HOST:PORT`` (``tcp://10.0.0.5:8786``).
+ADDRESS = re.compile(r"^(?:[a-z][a-z0-9+.-]*://)?[^\s:/]+(?:\.[^\s:/]+)*:\d{1,5}$|"
+                     r"^(?:[a-z][a-z0-9+.-]*://)?\[[0-9a-fA-F:]+\]:\d{1,5}$")
 
 
 def variant_seeds(seed: int, n: int) -> list[int]:
@@ -217,6 +221,10 @@ def dask_client(scheduler: Any, timeout: float = CONNECT_TIMEOUT) -> Iterator[An
     if not isinstance(scheduler, str):
         yield scheduler
         return
+    if not ADDRESS.match(scheduler):
+        raise SchedulerError(f"{scheduler!r} is not a Dask scheduler address: give "
+                             "[PROTOCOL://]HOST:PORT, e.g. tcp://127.0.0.1:8786 (what "
+                             "`dask scheduler` prints)")
     try:
         from distributed import Client
     except ImportError:

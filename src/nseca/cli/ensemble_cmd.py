@@ -19,7 +19,8 @@ from nseca.cli.common import print_json
 from nseca.sim.experiments.setup import CONTROLLERS
 
 FLAGS = {"seed": "--seed", "controller": "--controller", "n": "--n", "workers": "--workers",
-         "experiment": "EXPERIMENT", "experiments": "EXPERIMENT"}
+         "experiment": "EXPERIMENT", "experiments": "EXPERIMENT",
+         "run_batch.scheduler": "--scheduler", "osim": "--osim"}
 
 
 def _choices() -> tuple[str, ...]:
@@ -46,6 +47,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--profile", metavar="FILE", help="hardware profile: a TOML file, "
                    "'twin' (the default) or 'dissipative'")
     p.add_argument("--design", metavar="FILE", help="design file (mechanism, muscle)")
+    p.add_argument("--osim", metavar="MODEL",
+                   help="the model the design's muscle comes from (.osim file or a built-in "
+                        "model's name; with --design)")
     add_seed(p, "seed of the plant draws")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="a Dask scheduler's address (tcp://HOST:PORT): run the plants there")
@@ -71,22 +75,37 @@ def format_ensemble(d: dict) -> str:
              f"{'worst':>10s}"]
     for name, s in {**d["metrics"], **d["bound"]}.items():
         label = f"|{name}|" if s.get("abs") else name
+        worst = (_fmt(s["worst"]) if "max" not in s  # a value (better none): its range
+                 else f"{_fmt(s['min'])}–{_fmt(s['max'])}")
         lines.append(f"  {label:32s} {s.get('unit', ''):4s} {_fmt(s['nominal']):>10s} "
-                     f"{_fmt(s['median']):>10s} {_fmt(s['p95']):>10s} {_fmt(s['worst']):>10s}"
+                     f"{_fmt(s['median']):>10s} {_fmt(s['p95']):>10s} {worst:>10s}"
                      + (f"  ({s['unmeasured']} unmeasured)" if s.get("unmeasured") else ""))
     f = d["faults"]
     lines.append(f"  safety faults: {f['count']} of {d['n']} plants"
                  + (f" (plant seeds {f['plant_seeds'][:5]})" if f["count"] else ""))
-    lines.append("  — : not finite (a metric some plant could not produce)")
+    lines.append("  — : not finite (a metric some plant could not produce); a value that "
+                 "is not a quality (a bound, a scale) shows its range min–max as its worst")
     return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
+    from nseca.errors import ParameterError
     from nseca.sim.ensemble import run_ensemble
     from nseca.sim.experiments.setup import load_setup
 
-    setup = load_setup(args.profile, args.design)
+    if args.osim and not args.design:
+        raise ParameterError("--osim", args.osim, "given with --design (the design names the "
+                             "muscle of the model)")
+    setup = load_setup(args.profile, args.design, osim=args.osim)
     names = list(dict.fromkeys(args.experiment))
+    if "contraction" in names:
+        # the muscle's activation once, here: a worker needs neither OpenSim nor the model
+        from dataclasses import replace
+
+        from nseca.sim.experiments.contraction import resolve_profile
+
+        setup = replace(setup, activation=resolve_profile(setup.activation,
+                                                          setup.muscle_name, setup.osim))
     results = run_ensemble(names, n=args.n, controller=args.controller, seed=args.seed,
                            setup=setup, scheduler=args.scheduler, workers=args.workers,
                            progress=True)  # on stderr, a terminal only
