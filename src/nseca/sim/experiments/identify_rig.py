@@ -87,7 +87,7 @@ from nseca.layout import Layout
 from nseca.mechanism import TriangularSpringMechanism
 from nseca.sim.engine import register_loop, simulate, tick_loop
 from nseca.sim.experiments.gains import PAPER_GAINS
-from nseca.sim.experiments.spec import Experiment, Metric, PaperRef
+from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, values
 from nseca.sim.runlog import RunLog
 
 __all__ = ["PHASES", "PROTOCOL", "Nominal", "RigProtocolResult", "RigScript", "Segment",
@@ -840,6 +840,7 @@ PROTOCOL = Experiment(
     paper=PaperRef("§4.1, §5.2, Eq. 14, 17–23", answers="the constants a controller "
                    "needs, identified on the rig with its tension sensor"),
     metrics=(
+        *values(
         Metric("torque_constant", "N·m/A", "k_t (Eq. 23) from the taut current ramps"),
         Metric("efficiency", "", "the reducer's efficiency η (the plant's symmetric model)"),
         Metric("efficiency_winding_in", "", "η driving the load"),
@@ -852,6 +853,7 @@ PROTOCOL = Experiment(
         Metric("dissipative_share", "", "β: the pulley friction is β × the Eq. 20 fit"),
         Metric("rod_friction", "N", "the guide rod's Coulomb friction"),
         Metric("sensor_offset", "m", "the KSF50's zero error δ"),
+        ),
         Metric("duration_s", "s", "plant time of the protocol (all phases)"),
         Metric("wall_time_s", "s", "wall time of the simulation and the fits"),
     ),

@@ -13,7 +13,7 @@ from typing import Any
 
 from nseca.actuator.limits import physical_limits
 from nseca.sim.experiments.setup import ExperimentSetup
-from nseca.sim.experiments.spec import Bound, Experiment, Metric, PaperRef, Row
+from nseca.sim.experiments.spec import Bound, Experiment, Metric, PaperRef, Row, values
 
 PAPER_STEP_TIME = 0.82 - 0.17
 #: The step the bounds are computed for [N]: the paper's Fig. 11 step, preload → command.
@@ -88,7 +88,7 @@ EXPERIMENT = Experiment(
     result=LimitsResult, controlled=False,  # the bounds: one result, no controller
     paper=PaperRef("§3.1, §4.1 (docs/conventions.md: physical limits)",
                    answers="docs/conventions.md: physical limits"),
-    metrics=(
+    metrics=values(  # the bounds: values, not qualities
         Metric("max_motor_speed_rad_s", "rad/s", "the motor's no-load speed at the driver's "
                "supply voltage"),
         Metric("max_cable_speed_m_s", "m/s", "the cable speed at that motor speed"),

@@ -17,7 +17,7 @@ imports them.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 #: The notes of one run of an experiment: ``{run: result.to_dict()}`` → sentences. The
@@ -52,6 +52,12 @@ class Metric:
     def __post_init__(self) -> None:
         if self.better not in SENSES:
             raise ValueError(f"metric {self.name}: better={self.better!r}, not one of {SENSES}")
+
+
+def values(*metrics: Metric) -> tuple[Metric, ...]:
+    """``metrics`` declared as values, not qualities (``better="none"``: identified
+    constants, physical bounds), for an ``Experiment``'s ``metrics``."""
+    return tuple(replace(m, better="none") for m in metrics)
 
 
 @dataclass(frozen=True)
