@@ -111,6 +111,17 @@ def add_seed(p: argparse.ArgumentParser, help_: str = "random seed") -> None:
                    help=f"{help_}, an integer in [0, {SEED_MAX}] (default 0)")
 
 
+def add_plant(p: argparse.ArgumentParser) -> None:
+    """``--profile FILE``, ``--design FILE``, ``--osim MODEL``: the plant an experiment
+    runs on (:func:`nseca.sim.experiments.setup.load_setup`)."""
+    p.add_argument("--profile", metavar="FILE", help="hardware profile: a TOML file, "
+                   "'twin' (the default, docs/twin.md) or 'dissipative'")
+    p.add_argument("--design", metavar="FILE", help="design file (mechanism, muscle)")
+    p.add_argument("--osim", metavar="MODEL",
+                   help="the model the design's muscle comes from (.osim file or a built-in "
+                        "model's name; with --design; default: the built-in arm26 muscles)")
+
+
 def add_force(p: argparse.ArgumentParser) -> None:
     """``--force``: allow replacing an existing output that nseca did not write."""
     p.add_argument("--force", action="store_true",

@@ -14,7 +14,7 @@ import argparse
 import math
 import textwrap
 
-from nseca.cli.args import add_seed, int_in
+from nseca.cli.args import add_plant, add_seed, int_in
 from nseca.cli.common import print_json
 from nseca.sim.experiments.setup import CONTROLLERS
 
@@ -44,12 +44,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    metavar="N", help="drawn plants (default 64)")
     p.add_argument("--controller", choices=CONTROLLERS, default="improved",
                    help="controller configuration (default: improved)")
-    p.add_argument("--profile", metavar="FILE", help="hardware profile: a TOML file, "
-                   "'twin' (the default) or 'dissipative'")
-    p.add_argument("--design", metavar="FILE", help="design file (mechanism, muscle)")
-    p.add_argument("--osim", metavar="MODEL",
-                   help="the model the design's muscle comes from (.osim file or a built-in "
-                        "model's name; with --design)")
+    add_plant(p)
     add_seed(p, "seed of the plant draws")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="a Dask scheduler's address (tcp://HOST:PORT): run the plants there")

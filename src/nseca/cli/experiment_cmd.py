@@ -14,7 +14,7 @@ import sys
 import textwrap
 from pathlib import Path
 
-from nseca.cli.args import add_force, add_seed
+from nseca.cli.args import add_force, add_plant, add_seed
 from nseca.cli.common import print_json
 from nseca.errors import ParameterError
 from nseca.sim.experiments import REGISTRY
@@ -71,12 +71,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("name", choices=CHOICES, help="experiment (listed below)")
     p.add_argument("--controller", choices=CONTROLLERS, default="paper",
                    help="controller configuration (default: paper)")
-    p.add_argument("--profile", metavar="FILE", help="hardware profile: a TOML file, "
-                   "'twin' (the default, docs/twin.md) or 'dissipative'")
-    p.add_argument("--design", metavar="FILE", help="design file (mechanism, muscle)")
-    p.add_argument("--osim", metavar="MODEL",
-                   help="the model the design's muscle comes from (.osim file or a built-in "
-                        "model's name; default: the built-in arm26 muscles)")
+    add_plant(p)
     add_seed(p, "sensor-noise seed")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--plot", metavar="DIR", help="write figure (PNG, SVG, CSV) and logs into "
