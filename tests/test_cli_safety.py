@@ -163,11 +163,19 @@ def test_a_second_run_on_the_same_out_is_refused(home):
     assert snapshot(home) == before  # the lock file is gone once released
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_prints_interrupted_and_leaves_nothing(home):
     before = snapshot(home)
+    # a terminal's nseca starts with Ctrl-C at its default; this process may have inherited
+    # an ignored SIGINT (a background job, a test runner's worker), which exec would pass
+    # on, and Python then installs no KeyboardInterrupt handler: restore the default
     p = subprocess.Popen([NSECA, "reproduce", "--out", "good-report", "--workers", "2"],
                          cwd=home, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         start_new_session=True, stdin=subprocess.DEVNULL)
+                         start_new_session=True, stdin=subprocess.DEVNULL,
+                         preexec_fn=_default_sigint)
     try:
         deadline = time.monotonic() + 120
         # wait until the run has started its stages (its temporary folder exists)
