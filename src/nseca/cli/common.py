@@ -9,9 +9,16 @@ from typing import Any, TypeVar
 
 from nseca.io.jsonout import to_jsonable
 
-__all__ = ["print_json", "progress", "to_jsonable"]
+__all__ = ["fmt_number", "print_json", "progress", "to_jsonable"]
 
 T = TypeVar("T")
+
+
+def fmt_number(v: object) -> str:
+    """A table cell: ``—`` for no value, a float to 4 significant digits, else ``str``."""
+    if v is None:
+        return "—"
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
 def print_json(obj: Any) -> None:

@@ -11,11 +11,10 @@ a Dask cluster, otherwise ``--workers`` local processes; the numbers are the sam
 from __future__ import annotations
 
 import argparse
-import math
 import textwrap
 
 from nseca.cli.args import add_plant, add_seed, int_in
-from nseca.cli.common import print_json
+from nseca.cli.common import fmt_number, print_json
 from nseca.sim.experiments.setup import CONTROLLERS
 
 FLAGS = {"seed": "--seed", "controller": "--controller", "n": "--n", "workers": "--workers",
@@ -56,12 +55,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run, flags=FLAGS)
 
 
-def _fmt(v: float | None) -> str:
-    if v is None:
-        return "—"
-    return f"{v:.4g}" if math.isfinite(v) else str(v)
-
-
 def format_ensemble(d: dict) -> str:
     """The text table of one ensemble's ``to_dict()`` (fits 100 columns)."""
     lines = [f"ensemble {d['experiment']} — controller {d['controller']}, {d['n']} drawn "
@@ -70,10 +63,10 @@ def format_ensemble(d: dict) -> str:
              f"{'worst':>10s}"]
     for name, s in {**d["metrics"], **d["bound"]}.items():
         label = f"|{name}|" if s.get("abs") else name
-        worst = (_fmt(s["worst"]) if "max" not in s  # a value (better none): its range
-                 else f"{_fmt(s['min'])}–{_fmt(s['max'])}")
-        lines.append(f"  {label:32s} {s.get('unit', ''):4s} {_fmt(s['nominal']):>10s} "
-                     f"{_fmt(s['median']):>10s} {_fmt(s['p95']):>10s} {worst:>10s}"
+        worst = (fmt_number(s["worst"]) if "max" not in s  # a value (better none): its range
+                 else f"{fmt_number(s['min'])}–{fmt_number(s['max'])}")
+        lines.append(f"  {label:32s} {s.get('unit', ''):4s} {fmt_number(s['nominal']):>10s} "
+                     f"{fmt_number(s['median']):>10s} {fmt_number(s['p95']):>10s} {worst:>10s}"
                      + (f"  ({s['unmeasured']} unmeasured)" if s.get("unmeasured") else ""))
     f = d["faults"]
     lines.append(f"  safety faults: {f['count']} of {d['n']} plants"

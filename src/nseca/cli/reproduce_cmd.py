@@ -7,6 +7,7 @@ import sys
 import textwrap
 
 from nseca.cli.args import SEED_MAX, add_force, add_force_scale, add_seed, int_in, seed
+from nseca.cli.common import fmt_number as _fmt
 from nseca.cli.common import print_json
 
 #: Library field → the flag the user wrote (for error messages).
@@ -57,12 +58,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print summary.json's content")
     add_force(p)
     p.set_defaults(func=run, flags=FLAGS)
-
-
-def _fmt(v: object) -> str:
-    if v is None:
-        return "—"
-    return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
 def _goal(r: dict) -> str:

@@ -118,11 +118,9 @@ def member_setup(base: ExperimentSetup, plant_seed: int | None) -> ExperimentSet
 
 
 def _number(v: Any) -> float:
-    if isinstance(v, (bool, np.bool_)):
-        return float(v)
-    if isinstance(v, (int, float, np.integer, np.floating)):
-        return float(v)
-    return math.nan
+    """A metric's value as a float (a flag as 0/1); NaN for anything else (None, text)."""
+    return float(v) if isinstance(v, (int, float, np.bool_, np.integer, np.floating)) \
+        else math.nan
 
 
 def _identification_member(setup: ExperimentSetup) -> dict[str, Any]:
@@ -217,8 +215,7 @@ def summarize(values: Sequence[float], nominal: float, better: str = "lower"
     out["p95"] = _finite(float(s[_rank(s.size)]))
     out["worst"] = _finite(float(s[-1]))
     if better == "none":  # a value, not a quality: its range, no worst
-        out["min"], out["max"] = _finite(float(s[0])), out.pop("worst")
-        out["worst"] = None
+        out.update(min=_finite(float(s[0])), max=out["worst"], worst=None)
     return out
 
 
@@ -239,9 +236,11 @@ class EnsembleResult:
         """The metric on each drawn plant, in plant order."""
         return np.array([m["metrics"][metric] for m in self.members], dtype=float)
 
-    def summary(self, metric: str) -> dict[str, Any]:
-        better = next(m.better for m in self.metrics if m.name == metric)
-        return summarize(self.values(metric), self.nominal["metrics"][metric], better)
+    def summary(self, metric: str | Metric) -> dict[str, Any]:
+        """:func:`summarize` of ``metric`` (a name or one of :attr:`metrics`)."""
+        m = metric if isinstance(metric, Metric) else next(
+            x for x in self.metrics if x.name == metric)
+        return summarize(self.values(m.name), self.nominal["metrics"][m.name], m.better)
 
     @property
     def faults(self) -> dict[str, Any]:
@@ -254,7 +253,7 @@ class EnsembleResult:
         d: dict[str, Any] = {
             "experiment": self.experiment, "controller": self.controller, "n": self.n,
             "seed": self.seed,
-            "metrics": {m.name: {**self.summary(m.name), "unit": m.unit, "better": m.better}
+            "metrics": {m.name: {**self.summary(m), "unit": m.unit, "better": m.better}
                         for m in self.metrics},
             "bound": {b.name: {**summarize([m["bound"][b.name] for m in self.members],
                                            self.nominal["bound"][b.name], "none"),

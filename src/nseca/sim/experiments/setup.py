@@ -58,9 +58,8 @@ PAPER_TRACKING_MARGIN = 1.0e-3
 _RIG_MODEL_FIELDS = {"torque_constant": "torque_constant", "inertia": "inertia",
                      "coulomb_friction": "motor_coulomb", "viscous_friction": "motor_viscous",
                      "efficiency": "gear_efficiency", "cable_stiffness": "cable_stiffness"}
-#: Profile motor field → ControllerModel field: what the no-load speed depends on.
-_MOTOR_SPEED_FIELDS = {"torque_constant": "torque_constant",
-                       "coulomb_friction": "motor_coulomb", "viscous_friction": "motor_viscous"}
+#: The rig quantities (named as the profile's ``motor`` fields) the no-load speed depends on.
+_MOTOR_SPEED_FIELDS = ("torque_constant", "coulomb_friction", "viscous_friction")
 #: The rig identifications of this process, by setup key (one protocol run per plant).
 _RIG_CACHE: dict[str, Any] = {}
 
@@ -234,8 +233,8 @@ class ExperimentSetup:
         # the no-load speed the reference shaping plans with follows the identified
         # motor: ω₀ = (V − R·τ_c/k_t)/(k_t + R·b/k_t) (R nominal); a plan at the nominal
         # k_t's speed asks a motor with a higher k_t for more than its voltage allows
-        motor = {f"motor.{k}": changes[v] for k, v in _MOTOR_SPEED_FIELDS.items()
-                 if v in changes}
+        motor = {f"motor.{k}": changes[_RIG_MODEL_FIELDS[k]] for k in _MOTOR_SPEED_FIELDS
+                 if _RIG_MODEL_FIELDS[k] in changes}
         if motor:
             changes["max_motor_speed"] = self.profile.replace(**motor).no_load_speed
         return replace(model, **changes, notes=(*model.notes, "motor and cable constants "
