@@ -33,12 +33,24 @@ def _run(args: list[str]) -> str:
     return proc.stdout
 
 
-def dump_dom(page: Path) -> str:
-    """The page's DOM after its load event (scripts run)."""
-    return _run(["--dump-dom", page.resolve().as_uri()])
+def dump_dom(page: Path, size: str = "1280,1000") -> str:
+    """The page's DOM after its load event (scripts run), in a window of ``size``
+    (width,height in CSS pixels)."""
+    return _run([f"--window-size={size}", "--dump-dom", page.resolve().as_uri()])
 
 
 def screenshot(page: Path, png: Path, size: str = "1200,3000") -> Path:
     """Save a screenshot of ``page`` to ``png``."""
     _run([f"--screenshot={png.resolve()}", f"--window-size={size}", page.resolve().as_uri()])
     return png
+
+
+def page_facts(page: Path, size: str = "1280,1000") -> dict[str, str]:
+    """The ``data-*`` facts :data:`nseca.report.page_check.PAGE_CHECK_SCRIPT` records on
+    ``<body>`` after load (images loaded, overflowing elements, sections with key tables)."""
+    import re
+
+    dom = dump_dom(page, size)
+    body = re.search(r"<body([^>]*)>", dom)
+    assert body is not None, f"no <body> in the DOM of {page}"
+    return dict(re.findall(r'data-([a-z-]+)="([^"]*)"', body.group(1)))

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from nseca.report.page_check import PAGE_CHECK_SCRIPT
 from nseca.report.pipeline import StageResult
 
 _STYLE = """
@@ -21,19 +22,6 @@ figcaption{font-size:.95em;color:#444} .failed{color:#b00020;font-weight:bold}
 .ok{color:#176f2c} .skipped{color:#666} .goal-no{color:#b00020} .goal-yes{color:#176f2c}
 #paper-table{font-size:.9em} pre{background:#f7f7f7;padding:.6em;overflow-x:auto;font-size:.85em}
 """
-
-
-# Records on <body> how many images the browser actually decoded, so a headless-browser
-# test can check the report renders (data-images-loaded == data-images-total).
-_LOAD_CHECK = """<script>
-window.addEventListener('load', function () {
-  var imgs = Array.prototype.slice.call(document.images);
-  var ok = imgs.filter(function (i) { return i.complete && i.naturalWidth > 0; });
-  document.body.setAttribute('data-images-total', String(imgs.length));
-  document.body.setAttribute('data-images-loaded', String(ok.length));
-  document.body.setAttribute('data-tables', String(document.querySelectorAll('table').length));
-});
-</script>"""
 
 
 def _fmt(value: Any) -> str:
@@ -163,6 +151,6 @@ def build_index(
                          f"alt='{html.escape(fig.caption)}'>"
                          f"<figcaption><b>{html.escape(fig.paper_figure or fig.stem)}.</b> "
                          f"{html.escape(fig.caption)} [{links}]</figcaption></figure>")
-    parts.append(_LOAD_CHECK)
+    parts.append(PAGE_CHECK_SCRIPT)
     parts.append("</body></html>")
     return "\n".join(parts)
