@@ -299,27 +299,41 @@ def _notes(runs):
 
 EXPERIMENT = Experiment(
     name="bode", title="Closed-loop force frequency response", runner=run_bode,
-    result=BodeResult, paper=PaperRef("§5.2 (bandwidth)", answers="§5.2's bandwidth remark"),
+    result=BodeResult, paper=PaperRef(
+        "§5.2 (bandwidth)", answers="§5.2's bandwidth remark",
+        summary=(
+            "The paper measured no frequency response: from the 4 s sine of Fig. 12 it "
+            "argues that the force bandwidth meets the needs of an assist exoskeleton for "
+            "a slowly moving elderly wearer, and names the position loop's lag as the "
+            "limit.")),
     metrics=(
         Metric("bandwidth_hz", "Hz", f"small-signal sweep (≤ ±{SMALL_AMPLITUDE:g} N at "
                f"{BIAS:g} N): lowest frequency where the gain falls below −3 dB; the grid's "
-               "highest frequency (a lower bound) when it never does", better="higher"),
+               "highest frequency (a lower bound) when it never does", better="higher",
+               label="Bandwidth, small signal (−3 dB)"),
         Metric("bandwidth_reached", "", "1 if the small-signal gain falls below −3 dB on the "
-               "grid, 0 if bandwidth_hz is only a lower bound", better="none"),
+               "grid, 0 if bandwidth_hz is only a lower bound", better="none",
+               label="Small-signal gain fell below −3 dB"),
         Metric("peak_gain_db", "dB", "largest small-signal gain over the grid (including "
-               "frequencies where the response is not a linear gain)", better="none"),
+               "frequencies where the response is not a linear gain)", better="none",
+               label="Peak gain, small signal"),
         Metric("fundamental_fraction_min", "", "smallest share of the true tension's "
                "variance at the commanded frequency over the small-signal grid (1: a "
-               f"linear gain; < {LINEAR_FRACTION:g}: flagged)", better="higher"),
+               f"linear gain; < {LINEAR_FRACTION:g}: flagged)", better="higher",
+               label="Min fundamental share, small signal"),
         Metric("large_signal_bandwidth_hz", "Hz", f"the same for the large-signal sweep "
                f"(≤ ±{LARGE_AMPLITUDE:g} N at {LARGE_BIAS:g} N, the command's rate "
-               f"{100 * LARGE_RATE_SHARE:g} % of the tension-rate bound)", better="higher"),
+               f"{100 * LARGE_RATE_SHARE:g} % of the tension-rate bound)", better="higher",
+               label="Bandwidth, large signal (−3 dB)"),
         Metric("large_signal_bandwidth_reached", "", "1 if the large-signal gain falls below "
-               "−3 dB on the grid", better="none"),
+               "−3 dB on the grid", better="none",
+               label="Large-signal gain fell below −3 dB"),
         Metric("large_signal_peak_gain_db", "dB", "largest large-signal gain over the grid",
-               better="none"),
+               better="none",
+               label="Peak gain, large signal"),
         Metric("large_signal_fundamental_fraction_min", "", "smallest fundamental share "
-               "over the large-signal grid", better="higher"),
+               "over the large-signal grid", better="higher",
+               label="Min fundamental share, large signal"),
     ),
     rows=(Row("bandwidth_hz"), Row("large_signal_bandwidth_hz"), Row("peak_gain_db"),
           Row("large_signal_peak_gain_db")),

@@ -428,40 +428,57 @@ EXPERIMENT = Experiment(
     name="contraction",
     title="Active contraction: OpenSim activation in, muscle-like force out",
     runner=run_contraction, result=ContractionResult, virtual_muscle=True, activation=True,
-    paper=PaperRef("§5.4", figure="Fig. 14–15"),
+    paper=PaperRef(
+        "§5.4", figure="Fig. 14–15",
+        summary=(
+            "OpenSim gave the biceps' activation for the elbow moving 0° → 90° → 0° in "
+            "4 s (Fig. 14); the Hill model turned it into the force command, and the "
+            "rig's measured force–displacement points matched the Hill resultant with an "
+            "RMS error of 3.3483 N (Fig. 15). Force–velocity was left out.")),
     metrics=(
         Metric("rmse_n", "N", "RMS of the tension sensor against the reference "
                "force_scale·(a·f_l·f_v + f_PE)·F0 (force–velocity included) at the actuator's "
                "true length and velocity, the motion played time_scale× slower than the "
                "profile, after the preroll; not like-for-like with the paper's 3.3483 N "
-               "(no force–velocity, full speed, its own force scale)"),
-        Metric("max_error_n", "N", "largest |tension sensor − that reference|"),
-        Metric("rmse_true_tension_n", "N", "the RMS error of the true cable tension"),
+               "(no force–velocity, full speed, its own force scale)",
+               label="RMSE vs the Hill reference"),
+        Metric("max_error_n", "N", "largest |tension sensor − that reference|",
+               label="Max error vs the Hill reference"),
+        Metric("rmse_true_tension_n", "N", "the RMS error of the true cable tension",
+               label="RMSE of the true cable tension"),
         Metric("estimate_rmse_n", "N", "RMS of the controller's force estimate against the "
-               "true tension"),
-        Metric("length_estimate_rmse_m", "m", "RMS of the controller's length estimate"),
+               "true tension",
+               label="RMSE of the force estimate"),
+        Metric("length_estimate_rmse_m", "m", "RMS of the controller's length estimate",
+               label="RMSE of the length estimate"),
         Metric("velocity_estimate_rmse_m_s", "m/s", "RMS of the controller's velocity "
-               "estimate"),
-        Metric("peak_reference_n", "N", "the largest Hill force rendered", better="none"),
+               "estimate",
+               label="RMSE of the velocity estimate"),
+        Metric("peak_reference_n", "N", "the largest Hill force rendered", better="none",
+               label="Peak Hill force rendered"),
         Metric("reference_force_velocity_rms_n", "N", "RMS of the reference's force–velocity "
                "part: the reference minus the same at v = 0 (how far a reference without "
-               "force–velocity, as the paper's, lies from this one)", better="none"),
+               "force–velocity, as the paper's, lies from this one)", better="none",
+               label="Force–velocity part of the reference (RMS)"),
         Metric("rmse_vs_isometric_reference_n", "N", "RMS of the tension sensor against the "
                "reference at v = 0 (force–velocity left out, as in the paper's §5.4; the "
                "render still includes it): how far the rendered force is from a reference "
-               "it does not aim at, not a quality", better="none"),
-        Metric("force_scale", "", "the muscle's force scale s_F", better="none"),
-        Metric("time_scale", "", "how many times slower the motion is played", better="none"),
+               "it does not aim at, not a quality", better="none",
+               label="RMSE vs the v = 0 reference"),
+        Metric("force_scale", "", "the muscle's force scale s_F", better="none",
+               label="Force scale s_F"),
+        Metric("time_scale", "", "how many times slower the motion is played", better="none",
+               label="Motion played slower by"),
     ),
     rows=(Row("rmse_n", PAPER["rmse_n"]), Row("max_error_n")),
     variants=(
-        Variant("improved_reference_length", "rmse_n, told the planned length (Fig. 7a)",
+        Variant("improved_reference_length", "RMSE, told the planned length (Fig. 7a)",
                 "improved", lambda setup: run_contraction(setup, "improved",
                                                           length_source="reference")),
-        Variant("improved_eq18_only", "rmse_n, Eq. 18 only (no end observer)", "improved",
+        Variant("improved_eq18_only", "RMSE, Eq. 18 only (no end observer)", "improved",
                 lambda setup: run_contraction(setup, "improved", end_observer=False)),
         Variant("improved_motor_coulomb",
-                f"rmse_n, the model's motor Coulomb friction {100 * MOTOR_COULOMB_ERROR:g} % "
+                f"RMSE, the model's motor Coulomb friction {100 * MOTOR_COULOMB_ERROR:g} % "
                 "high", "improved", _motor_coulomb_off, row=False),
     ),
     notes=_notes)

@@ -132,21 +132,35 @@ def run_friction(setup: ExperimentSetup | None = None, controller: str = "paper"
 
 EXPERIMENT = Experiment(
     name="friction", title="Friction identification and compensation", runner=run_friction,
-    result=FrictionResult, paper=PaperRef("§4.1, §5.2, Eq. 19–21", figure="Fig. 9–10"),
+    result=FrictionResult, paper=PaperRef(
+        "§4.1, §5.2, Eq. 19–21", figure="Fig. 9–10",
+        summary=(
+            "Without compensation the cable's tension missed a staircase of commands by "
+            "up to 4.4629 N (17.19 %, the mean of 10 runs, Fig. 9). The paper fitted the "
+            "pulley loss with Eq. 19–20 (u = −0.4077, v = −0.603, w = 0.247, Fig. 10); "
+            "with Eq. 21's compensation the error stayed within 0.5 N.")),
     metrics=(
         Metric("u", "", "Eq. 20 fit of the loading staircase: k1(F) = u·F^v + w",
-               better="none"),
-        Metric("v", "", "Eq. 20 exponent", better="none"),
-        Metric("w", "", "Eq. 20 offset", better="none"),
+               better="none",
+               label="Eq. 20 fit: u"),
+        Metric("v", "", "Eq. 20 exponent", better="none",
+               label="Eq. 20 fit: v"),
+        Metric("w", "", "Eq. 20 offset", better="none",
+               label="Eq. 20 fit: w"),
         Metric("max_error_before_n", "N", "largest |tension − command| of the loading "
-               "staircase without compensation"),
-        Metric("max_error_before_pct", "%", "the same in % of the measured tension"),
+               "staircase without compensation",
+               label="Max error before compensation"),
+        Metric("max_error_before_pct", "%", "the same in % of the measured tension",
+               label="Max error before compensation, % of tension"),
         Metric("max_error_after_n", "N", "largest |tension − command| of the loading "
-               "staircase with the compensation"),
+               "staircase with the compensation",
+               label="Max error after compensation"),
         Metric("max_error_before_unloading_n", "N", "the same without compensation, "
-               "unloading branch"),
+               "unloading branch",
+               label="Max error before compensation, unloading"),
         Metric("max_error_after_unloading_n", "N", "the same with compensation, unloading "
-               "branch"),
+               "branch",
+               label="Max error after compensation, unloading"),
     ),
     rows=(Row("max_error_before_n", PAPER["max_error_before_n"]),
           Row("max_error_after_n", PAPER["max_error_after_n"]),

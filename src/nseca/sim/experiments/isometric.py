@@ -186,13 +186,21 @@ def run_isometric(setup: ExperimentSetup | None = None, controller: str = "paper
 EXPERIMENT = Experiment(
     name="isometric", title="Isometric contractions against the force–length curve",
     runner=run_isometric, result=IsometricResult, virtual_muscle=True,
-    paper=PaperRef("§6 (future work)", answers="§6, future work"),
+    paper=PaperRef(
+        "§6 (future work)", answers="§6, future work",
+        summary=(
+            "Not done in the paper: its conclusion names isometric contractions as "
+            "follow-up work.")),
     metrics=(
         Metric("rmse_n", "N", "RMS of the held tension against s_F·F0·(a·f_l + f_PE)·cos φ "
-               "over all (length, activation) points"),
-        Metric("max_error_n", "N", "the largest of those errors"),
-        Metric("force_scale", "", "the muscle's force scale s_F", better="none"),
+               "over all (length, activation) points",
+               label="RMSE vs the force–length curve"),
+        Metric("max_error_n", "N", "the largest of those errors",
+               label="Max error vs the force–length curve"),
+        Metric("force_scale", "", "the muscle's force scale s_F", better="none",
+               label="Force scale s_F"),
         Metric("peak_reference_n", "N", "the largest isometric force of the grid",
-               better="none"),
+               better="none",
+               label="Peak isometric force of the grid"),
     ),
     rows=(Row("rmse_n"),))

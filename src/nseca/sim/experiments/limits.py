@@ -87,25 +87,38 @@ EXPERIMENT = Experiment(
     name="limits", title="Physical limits of the hardware profile", runner=run_limits,
     result=LimitsResult, controlled=False,  # the bounds: one result, no controller
     paper=PaperRef("§3.1, §4.1 (docs/conventions.md: physical limits)",
-                   answers="docs/conventions.md: physical limits"),
+                   answers="docs/conventions.md: physical limits",
+                   summary="The paper gives no limits of its rig (motor speed, voltage, "
+                   "current). Its fastest reported move is the step of Fig. 11: 20 N "
+                   "reached 0.65 s after the command."),
     metrics=values(  # the bounds: values, not qualities
         Metric("max_motor_speed_rad_s", "rad/s", "the motor's no-load speed at the driver's "
-               "supply voltage"),
-        Metric("max_cable_speed_m_s", "m/s", "the cable speed at that motor speed"),
+               "supply voltage",
+               label="Max motor speed"),
+        Metric("max_cable_speed_m_s", "m/s", "the cable speed at that motor speed",
+               label="Max cable speed"),
         Metric("max_tension_rate_n_s", "N/s", "the largest tension rate at 20 N, fixed end, "
-               "true friction"),
+               "true friction",
+               label="Max tension rate at 20 N"),
         Metric("max_tension_rate_f0_n_s", "N/s", "the largest tension rate at the 0.6 N "
-               "preload"),
+               "preload",
+               label="Max tension rate at the 0.6 N preload"),
         Metric("min_step_time_s", "s", "the shortest 0.6 → 20 N step at a fixed end under the "
-               "motor's speed, voltage and current limits, true friction"),
+               "motor's speed, voltage and current limits, true friction",
+               label="Min 0.6 → 20 N step time"),
         Metric("min_step_time_frictionless_s", "s", "the same without the pulley and "
-               "guide-rod friction"),
-        Metric("travel_m", "m", "the cable the motor reels in during that step"),
+               "guide-rod friction",
+               label="Min step time without friction"),
+        Metric("travel_m", "m", "the cable the motor reels in during that step",
+               label="Cable reeled in during that step"),
         Metric("paper_step_time_s", "s", f"the paper's step: 20 N reached {PAPER_STEP_TIME:.2g} "
-               "s after the command (Fig. 11)"),
+               "s after the command (Fig. 11)",
+               label="Paper's step time"),
         Metric("paper_step_possible", "", "whether the paper's step time is at least the "
-               "minimum one"),
-        Metric("paper_step_ratio_to_bound", "", "the paper's step time over the minimum one"),
+               "minimum one",
+               label="Paper's step time physically possible"),
+        Metric("paper_step_ratio_to_bound", "", "the paper's step time over the minimum one",
+               label="Paper's step time ÷ min step time"),
     ),
     rows=(Row("max_cable_speed_m_s", bound=Bound("profile", lambda lim: lim.max_cable_speed_m_s),
               controllers=False),

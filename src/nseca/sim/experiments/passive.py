@@ -195,23 +195,38 @@ def _notes(runs):
 EXPERIMENT = Experiment(
     name="passive", title="Passive elasticity, motor held", runner=run_passive,
     result=PassiveResult, controlled=False,  # the motor is held: no force controller
-    paper=PaperRef("§5.3", figure="Fig. 13"),
+    paper=PaperRef(
+        "§5.3", figure="Fig. 13",
+        summary=(
+            "With the motor held, loads stretched the cable and its tension was plotted "
+            "against the displacement: the points follow the mechanism's theoretical "
+            "curve and the biceps' passive curve, the differences put down to friction "
+            "compensation, machining and measurement error (Fig. 13); no number is "
+            "given.")),
     metrics=(
         Metric("rmse_vs_mechanism_n", "N", "RMS of the tension sensor against the designed "
-               "mechanism's frictionless curve at the measured displacement, all points"),
+               "mechanism's frictionless curve at the measured displacement, all points",
+               label="RMSE vs the designed mechanism"),
         Metric("rmse_vs_mechanism_within_n", "N", "the same over the points whose spring-side "
                f"tension lies within the friction law's identified range (≤ "
-               f"{IDENTIFIED_RANGE_N[1]:g} N)"),
+               f"{IDENTIFIED_RANGE_N[1]:g} N)",
+               label="RMSE vs the mechanism, identified range"),
         Metric("rmse_vs_mechanism_beyond_n", "N", "the same over the points beyond it (the "
-               "friction law extrapolated; NaN if none)"),
+               "friction law extrapolated; NaN if none)",
+               label="RMSE vs the mechanism, beyond that range"),
         Metric("rmse_vs_eq21_n", "N", "RMS of the tension sensor against the mechanism's "
-               "curve through the paper's Eq. 21 (loading, the paper's fit), all points"),
-        Metric("rmse_vs_eq21_within_n", "N", "the same within the identified range"),
-        Metric("rmse_vs_eq21_beyond_n", "N", "the same beyond it (Eq. 21 extrapolated)"),
+               "curve through the paper's Eq. 21 (loading, the paper's fit), all points",
+               label="RMSE vs the Eq. 21 curve"),
+        Metric("rmse_vs_eq21_within_n", "N", "the same within the identified range",
+               label="RMSE vs the Eq. 21 curve, identified range"),
+        Metric("rmse_vs_eq21_beyond_n", "N", "the same beyond it (Eq. 21 extrapolated)",
+               label="RMSE vs the Eq. 21 curve, beyond that range"),
         Metric("rmse_vs_muscle_n", "N", "RMS of the tension sensor against the muscle's "
-               "passive curve (times the design's force scale S) at the measured displacement"),
+               "passive curve (times the design's force scale S) at the measured displacement",
+               label="RMSE vs the muscle's passive curve"),
         Metric("force_scale", "", "the design's force scale S of the muscle's curve",
-               better="none"),
+               better="none",
+               label="Force scale S"),
     ),
     rows=(Row("rmse_vs_mechanism_n"), Row("rmse_vs_mechanism_within_n"),
           Row("rmse_vs_mechanism_beyond_n"), Row("rmse_vs_eq21_within_n"),

@@ -216,21 +216,35 @@ def run_quick_release(setup: ExperimentSetup | None = None, controller: str = "p
 EXPERIMENT = Experiment(
     name="quick-release", title="Quick release against the force–velocity curve",
     runner=run_quick_release, result=QuickReleaseResult, virtual_muscle=True,
-    paper=PaperRef("§6 (future work)", answers="§6, future work"),
+    paper=PaperRef(
+        "§6 (future work)", answers="§6, future work",
+        summary=(
+            "Not done in the paper: its conclusion names the rapid-release test as "
+            "follow-up work, and §5.4 says the force–velocity behaviour was not "
+            "studied.")),
     metrics=(
         Metric("rmse_n", "N", "RMS of the plateau tension against the Hill force at the "
-               "measured plateau length and velocity, over the releases"),
-        Metric("max_error_n", "N", "the largest of those errors"),
+               "measured plateau length and velocity, over the releases",
+               label="RMSE vs the force–velocity curve"),
+        Metric("max_error_n", "N", "the largest of those errors",
+               label="Max error vs the force–velocity curve"),
         Metric("velocity_rmse_m_s", "m/s", "RMS of the plateau velocity against the Hill "
-               "velocity for the measured force"),
+               "velocity for the measured force",
+               label="RMSE of the plateau velocity"),
         Metric("isometric_rmse_n", "N", "RMS of the tension before each release against the "
-               "isometric force"),
+               "isometric force",
+               label="RMSE of the isometric tension before release"),
         Metric("plateau_velocity_std_m_s", "m/s", "the velocity's ringing in the plateau "
-               "window (mean standard deviation)"),
-        Metric("plateau_tension_std_n", "N", "the tension's ringing in the plateau window"),
+               "window (mean standard deviation)",
+               label="Velocity ringing in the plateau"),
+        Metric("plateau_tension_std_n", "N", "the tension's ringing in the plateau window",
+               label="Tension ringing in the plateau"),
         Metric("isometric_force_n", "N", "the isometric force before the releases",
-               better="none"),
-        Metric("force_scale", "", "the muscle's force scale s_F", better="none"),
-        Metric("time_scale", "", "how many times slower the muscle is", better="none"),
+               better="none",
+               label="Isometric force before release"),
+        Metric("force_scale", "", "the muscle's force scale s_F", better="none",
+               label="Force scale s_F"),
+        Metric("time_scale", "", "how many times slower the muscle is", better="none",
+               label="Muscle slowed by"),
     ),
     rows=(Row("rmse_n"),))

@@ -123,25 +123,37 @@ def _notes(runs):
 
 EXPERIMENT = Experiment(
     name="sine", title="Sinusoidal force tracking", runner=run_sine, result=SineResult,
-    paper=PaperRef("§5.2", figure="Fig. 12"),
+    paper=PaperRef(
+        "§5.2", figure="Fig. 12",
+        summary=(
+            "A sine command of amplitude 22 N and period 4 s, after a 2.5 N preset, was "
+            "followed with an error peaking within 1.5 N (Fig. 12); the paper puts the "
+            "phase lag down to the PID position inner loop and suggests feed-forward.")),
     metrics=(
         Metric("peak_error_n", "N", "largest |tension sensor − command| after the first "
-               "period, raw record"),
+               "period, raw record",
+               label="Peak error"),
         Metric("rms_error_n", "N", "RMS of tension sensor − command after the first period, "
-               "raw record"),
+               "raw record",
+               label="RMS error"),
         Metric("peak_error_smoothed_n", "N", f"peak_error_n after a {SMOOTH_SAMPLES}-sample "
                "centred moving average of the tension sensor (beside the raw one: the "
-               "sensor noise's share)"),
+               "sensor noise's share)",
+               label="Peak error, smoothed"),
         Metric("phase_lag_s", "s", "lag of the tension's fundamental behind the command's "
                "(least-squares sine fit at the command's frequency over the last two whole "
-               "periods; positive: the tension lags)", better="zero"),
+               "periods; positive: the tension lags)", better="zero",
+               label="Lag of the fundamental"),
         Metric("fundamental_gain", "", "amplitude of the tension's fundamental over the "
-               "command's (same fit)", better="none"),
+               "command's (same fit)", better="none",
+               label="Gain of the fundamental"),
         Metric("rising_half_lag_s", "s", "time the tension crosses the command's mid value "
                "on the rising half minus the command's, mean over the last two periods",
-               better="zero"),
+               better="zero",
+               label="Lag at mid value, rising half"),
         Metric("falling_half_lag_s", "s", "the same on the falling half (rising minus "
-               "falling: the friction hysteresis)", better="zero"),
+               "falling: the friction hysteresis)", better="zero",
+               label="Lag at mid value, falling half"),
     ),
     rows=(Row("peak_error_n", PAPER["peak_error_n"]), Row("rms_error_n"), Row("phase_lag_s"),
           Row("rising_half_lag_s"), Row("falling_half_lag_s")),

@@ -37,21 +37,45 @@ def no_notes(runs: Mapping[str, Mapping[str, Any]]) -> list[str]:
 SENSES = ("lower", "higher", "zero", "none")
 
 
+#: Unit suffixes of metric keys, longest first: what :func:`default_label` drops.
+_UNIT_SUFFIXES = ("_rad_s", "_m_s", "_n_s", "_pct", "_hz", "_db", "_n", "_s", "_m")
+
+
+def default_label(name: str) -> str:
+    """A readable label from a metric key when none is declared: the unit suffix dropped,
+    underscores as spaces, the first letter capitalized (``"max_error_n"`` → ``"Max
+    error"``)."""
+    base = name
+    for suffix in _UNIT_SUFFIXES:
+        if base.endswith(suffix) and len(base) > len(suffix):
+            base = base[: -len(suffix)]
+            break
+    text = base.replace("_", " ").strip()
+    return text[:1].upper() + text[1:]
+
+
 @dataclass(frozen=True)
 class Metric:
     """One number of an experiment's ``metrics``: its key, unit (SI symbol; ``""`` for a
     dimensionless number or a flag), what it means, and which way it is better
     (:data:`SENSES`): what an ensemble's ``p95`` and ``worst`` mean for it
-    (:mod:`nseca.sim.ensemble`)."""
+    (:mod:`nseca.sim.ensemble`).
+
+    ``label`` is the short human name the report's tables show (within the experiment:
+    "Settling time (2 % band)"); without one it is derived from the key
+    (:func:`default_label`)."""
 
     name: str
     unit: str
     meaning: str
     better: str = "lower"
+    label: str = ""
 
     def __post_init__(self) -> None:
         if self.better not in SENSES:
             raise ValueError(f"metric {self.name}: better={self.better!r}, not one of {SENSES}")
+        if not self.label:
+            object.__setattr__(self, "label", default_label(self.name))
 
 
 def values(*metrics: Metric) -> tuple[Metric, ...]:
@@ -106,11 +130,14 @@ class Variant:
 @dataclass(frozen=True)
 class PaperRef:
     """Where an experiment belongs in the paper: ``section`` (sections and equations) and
-    either the ``figure`` it reproduces or, when it has no figure, what it ``answers``."""
+    either the ``figure`` it reproduces or, when it has no figure, what it ``answers``;
+    ``summary``: what the paper did there and what it found, in one to three sentences
+    (the report's "What the paper did and found")."""
 
     section: str
     figure: str | None = None
     answers: str | None = None
+    summary: str = ""
 
     def __post_init__(self) -> None:
         if (self.figure is None) == (self.answers is None):
@@ -125,6 +152,14 @@ class PaperRef:
     def label(self) -> str:
         """The figure label of a figure caption: ``"Fig. 11"``, or what it answers."""
         return self.figure if self.figure is not None else f"{self.answers} (no paper figure)"
+
+    @property
+    def short(self) -> str:
+        """The shortest reference, for a table cell's link: the figure, else the first
+        section (``"Fig. 11"``, ``"§6"``)."""
+        if self.figure is not None:
+            return self.figure
+        return self.section.split(" (")[0].split(",")[0].strip()
 
 
 @dataclass(frozen=True, eq=False)

@@ -113,33 +113,52 @@ def _notes(runs):
 
 EXPERIMENT = Experiment(
     name="step", title="Force step response", runner=run_step, result=StepResult,
-    paper=PaperRef("§5.2", figure="Fig. 11"),
+    paper=PaperRef(
+        "§5.2", figure="Fig. 11",
+        summary=(
+            "From a 0.6 N preload the actuator got a 20 N command at 0.17 s and reached "
+            "20 N at 0.82 s, 0.65 s after it; the settling (\"adjustment\") time was "
+            "about 0.7 s and the overshoot 0.166 N (Fig. 11).")),
     metrics=(
-        Metric("rise_time_s", "s", "10 % → 90 % of the step (tension sensor, raw)"),
+        Metric("rise_time_s", "s", "10 % → 90 % of the step (tension sensor, raw)",
+               label="Rise time 10 → 90 %"),
         Metric("time_to_target_s", "s", "from the command to the first entry into the 2 % "
-               "band"),
+               "band",
+               label="Time to the 2 % band"),
         Metric("first_reach_s", "s", "from the command to the first sample at or past the "
-               "command (T ≥ 20 N): the paper's \"reaches 20 N\" (0.65 s)"),
+               "command (T ≥ 20 N): the paper's \"reaches 20 N\" (0.65 s)",
+               label="First reach of 20 N"),
         Metric("settling_time_s", "s", "from the command until the tension stays in the "
-               "2 % band (raw record)"),
+               "2 % band (raw record)",
+               label="Settling time (2 % band)"),
         Metric("overshoot_n", "N", "the largest tension above the command (raw record, "
-               "sensor noise included)"),
+               "sensor noise included)",
+               label="Overshoot"),
         Metric("steady_state_error_n", "N", "mean tension minus the command over the last "
-               "0.3 s", better="zero"),
-        Metric("peak_n", "N", "the largest tension after the command", better="none"),
+               "0.3 s", better="zero",
+               label="Steady-state error"),
+        Metric("peak_n", "N", "the largest tension after the command", better="none",
+               label="Peak tension"),
         Metric("overshoot_vs_final_pct", "%", "the overshoot over the response's own final "
-               "value, in % of the step to it"),
+               "value, in % of the step to it",
+               label="Overshoot over the final value"),
         Metric("overshoot_smoothed_n", "N", "the overshoot of the record smoothed over "
-               "±5 ms (most of the sensor noise removed)"),
+               "±5 ms (most of the sensor noise removed)",
+               label="Overshoot, smoothed ±5 ms"),
         Metric("settling_over_bound", "", "settling time over this plant's minimum step "
-               "time (its physical bound)"),
+               "time (its physical bound)",
+               label="Settling time ÷ min step time"),
         Metric("time_to_target_over_bound", "", "time to target over this plant's minimum "
-               "step time"),
+               "step time",
+               label="Time to the band ÷ min step time"),
         Metric("first_reach_over_bound", "", "first reach over this plant's minimum step "
-               "time"),
+               "time",
+               label="First reach ÷ min step time"),
         Metric("overshoot_pct_of_step", "%", "the overshoot against the command, in % of "
-               "the step"),
-        Metric("steady_state_error_pct", "%", "|steady-state error| in % of the command"),
+               "the step",
+               label="Overshoot, % of the step"),
+        Metric("steady_state_error_pct", "%", "|steady-state error| in % of the command",
+               label="Steady-state error, % of the command"),
     ),
     rows=(Row("time_to_target_s", PAPER["time_to_target_s"], MIN_STEP_TIME),
           Row("first_reach_s", PAPER["first_reach_s"], MIN_STEP_TIME),
