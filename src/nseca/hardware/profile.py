@@ -405,6 +405,45 @@ class PaperControllerParams(_Group):
                    "8.5e-3–1.14e-2)")
 
 
+@dataclass(frozen=True)
+class ThermalParams(_Group):
+    """Motor winding thermal model: winding and housing, two nodes to ambient
+    (:mod:`nseca.hardware.thermal`). The defaults are typical of a 24 V, 22–25 mm motor of
+    the paper's size class, not the CBL2453's own (its datasheet gives none): replace them
+    with your motor's datasheet values."""
+
+    winding_housing_resistance: float = _f(
+        4.0, "K/W", 0.01, 1000.0,
+        "R_th1, winding to housing; 22–25 mm motors' datasheets give 2–5 K/W (typical, not "
+        "the CBL2453's: replace with your motor's datasheet value)", lo_open=True)
+    housing_ambient_resistance: float = _f(
+        16.0, "K/W", 0.01, 1000.0,
+        "R_th2, housing to ambient in still air, unmounted; 22–25 mm motors give 10–20 K/W; "
+        "with R_th1 it puts the continuous current (≈ 1.37 A, hot winding) near the rated "
+        "torque's 1.27 A (typical: replace with your motor's datasheet value)", lo_open=True)
+    winding_time_constant: float = _f(
+        12.0, "s", 0.01, 1e4,
+        "τ_w = C_w·R_th1, the winding's thermal time constant; 22–25 mm motors give 5–20 s "
+        "(typical: replace with your motor's datasheet value)")
+    housing_time_constant: float = _f(
+        700.0, "s", 1.0, 1e5,
+        "τ_h = C_h·R_th2, the housing's (motor's) thermal time constant; 22–25 mm motors "
+        "give 400–900 s (typical: replace with your motor's datasheet value)")
+    max_winding_temperature: float = _f(
+        125.0, "°C", 60.0, 250.0,
+        "the winding's temperature limit: 125 °C is the usual rating of small motors' "
+        "class-B insulation and magnets (typical: replace with your motor's datasheet value)")
+    ambient_temperature: float = _f(
+        25.0, "°C", -40.0, 55.0, "the ambient (and starting) temperature of the motor")
+    resistance_temperature: float = _f(
+        25.0, "°C", -40.0, 55.0,
+        "the temperature at which motor.resistance is given (datasheets: 25 °C)")
+    copper_coefficient: float = _f(
+        0.00393, "1/K", 0.0, 0.01,
+        "α of the winding resistance R(T) = R·(1 + α·(T − resistance_temperature)): copper, "
+        "0.393 %/K; 0 holds the resistance at its given value")
+
+
 def _build_group(gname: str, build: Any, source: str | None = None) -> Any:
     """``build()`` a group; a range error is re-raised naming ``group.field`` (the key a
     user writes in ``replace`` or in the TOML file): a ParameterError, or with a
@@ -435,6 +474,7 @@ _GROUPS: dict[str, type] = {
     "path": CablePathParams,
     "tolerance": ToleranceParams,
     "paper_controller": PaperControllerParams,
+    "thermal": ThermalParams,
 }
 
 
@@ -446,8 +486,9 @@ class HardwareProfile:
     Groups (each a frozen, validated dataclass): ``motor``, ``reducer``, ``wheel``,
     ``driver``, ``cable``, ``pulley``, ``spring_sensor`` (KSF50), ``encoder``,
     ``current_sensor``, ``tension_sensor`` (BSLS-1), ``mcu``, ``rig``; ``path`` (the
-    true cable path's loss split and sheath) and ``tolerance`` (what the true plant is
-    drawn within). SI units.
+    true cable path's loss split and sheath), ``tolerance`` (what the true plant is
+    drawn within), ``paper_controller`` and ``thermal`` (the winding's thermal model).
+    SI units, temperatures in °C.
     """
 
     motor: MotorParams = field(default_factory=MotorParams)
@@ -465,6 +506,7 @@ class HardwareProfile:
     path: CablePathParams = field(default_factory=CablePathParams)
     tolerance: ToleranceParams = field(default_factory=ToleranceParams)
     paper_controller: PaperControllerParams = field(default_factory=PaperControllerParams)
+    thermal: ThermalParams = field(default_factory=ThermalParams)
     #: the record of ``nseca calibrate`` (``{"source", "provenance", "parameters":
     #: {key: {"value", "low", "high", "note"}}, "residuals": [...], ...}``) or None
     calibration: dict[str, Any] | None = field(default=None, compare=False)
