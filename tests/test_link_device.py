@@ -63,6 +63,7 @@ def test_handshake_and_heartbeat():
     dev = _device()
     [hello] = _messages(dev.receive(encode_message(HelloRequest()), 10))
     assert hello == Hello(1, 0, 0x1234, 4096, 1000, 20, "test-board")
+    assert dev.hello_requests == 1
     assert _messages(dev.receive(encode_message(Heartbeat(1)), 77)) == [DeviceHeartbeat(77)]
 
 

@@ -92,6 +92,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         "nl_device_motor_current": (ctypes.c_float, [vp]),
         "nl_device_status": (ctypes.c_uint16, [vp]),
         "nl_device_fault_code": (ctypes.c_uint8, [vp]),
+        "nl_device_hello_requests": (u32, [vp]),
     }
     for name, (res, args) in sigs.items():
         fn = getattr(lib, name)
@@ -217,6 +218,11 @@ class Device:
     def status(self) -> int:
         """``SAMPLE.status`` bits of the device's state (sensor bits 0)."""
         return int(self._lib.nl_device_status(self._dev))
+
+    @property
+    def hello_requests(self) -> int:
+        """HELLO_REQUESTs received so far (a host that (re)connects sends one)."""
+        return int(self._lib.nl_device_hello_requests(self._dev))
 
     @property
     def fault_code(self) -> int:

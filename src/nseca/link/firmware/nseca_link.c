@@ -354,6 +354,7 @@ static size_t handle(nl_device_t *dev, const nl_frame_t *fr, uint32_t now_us, ui
             dev->malformed++;
             return 0;
         }
+        dev->hello_requests++;
         return emit(NL_HELLO, p, nl_pack_hello(&dev->hello, p), tx, cap, used);
     case NL_CONFIG: {
         nl_config_t c;
@@ -475,6 +476,10 @@ uint16_t nl_device_status(const nl_device_t *dev) {
 
 uint8_t nl_device_fault_code(const nl_device_t *dev) {
     return dev->fault;
+}
+
+uint32_t nl_device_hello_requests(const nl_device_t *dev) {
+    return dev->hello_requests;
 }
 
 size_t nl_device_sizeof(void) {

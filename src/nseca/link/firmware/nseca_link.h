@@ -175,6 +175,7 @@ typedef struct {
     /* link */
     nl_decoder_t rx;
     uint32_t unknown_types, malformed;
+    uint32_t hello_requests; /* HELLO_REQUESTs received: a host (re)connected */
     uint32_t bad_frames_seen; /* rx errors already reported in a BAD_FRAMES fault */
     /* configuration */
     int configured;
@@ -223,6 +224,8 @@ float nl_device_motor_current(const nl_device_t *dev);
  * latched fault code (0 none). */
 uint16_t nl_device_status(const nl_device_t *dev);
 uint8_t nl_device_fault_code(const nl_device_t *dev);
+/* HELLO_REQUESTs received so far (a host that (re)connects sends one). */
+uint32_t nl_device_hello_requests(const nl_device_t *dev);
 
 /* For bindings that treat the structs as opaque (the host's ctypes tests). */
 size_t nl_device_sizeof(void);
