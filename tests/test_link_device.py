@@ -157,6 +157,9 @@ def test_a_burst_of_bad_frames_latches_a_fault():
     assert out == [] and dev.motor_current == pytest.approx(1.0)  # 9: below the burst
     out = _messages(dev.receive(bytes(good), 200))
     assert out == [Fault(200, FaultCode.BAD_FRAMES, 10)] and dev.motor_current == 0.0
+    assert dev.rx_stats == {"frames": 2, "cobs_errors": 10, "crc_errors": 0,
+                            "short_frames": 0, "overflows": 0, "unknown_types": 0,
+                            "malformed": 0}
 
 
 def test_first_fault_is_kept():
@@ -174,3 +177,5 @@ def test_malformed_and_unknown_messages_change_nothing():
     dev.receive(encode_frame(MotorCommandMsg.TYPE, b"\x01\x02"), 0)  # short payload
     dev.receive(encode_frame(0x7F, b"\x01"), 0)
     assert dev.motor_current == 0.0 and dev.fault_code == 0
+    stats = dev.rx_stats
+    assert (stats["frames"], stats["malformed"], stats["unknown_types"]) == (3, 1, 1)

@@ -93,6 +93,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         "nl_device_status": (ctypes.c_uint16, [vp]),
         "nl_device_fault_code": (ctypes.c_uint8, [vp]),
         "nl_device_hello_requests": (u32, [vp]),
+        "nl_device_rx_stats": (None, [vp, vp]),
     }
     for name, (res, args) in sigs.items():
         fn = getattr(lib, name)
@@ -126,6 +127,10 @@ class _Hello(ctypes.Structure):
                 ("sample_rate_hz", ctypes.c_uint16), ("watchdog_ms", ctypes.c_uint16),
                 ("name", ctypes.c_char * 16)]
 
+
+#: The names of :attr:`Device.rx_stats`, in ``nl_device_rx_stats``'s order.
+RX_STATS = ("frames", "cobs_errors", "crc_errors", "short_frames", "overflows",
+            "unknown_types", "malformed")
 
 _TX_CAP = 8 * 67  # room for several replies of one call, each a whole frame
 
@@ -223,6 +228,15 @@ class Device:
     def hello_requests(self) -> int:
         """HELLO_REQUESTs received so far (a host that (re)connects sends one)."""
         return int(self._lib.nl_device_hello_requests(self._dev))
+
+    @property
+    def rx_stats(self) -> dict[str, int]:
+        """The board's receiver counters (``nl_device_rx_stats``): its decoder's frames,
+        cobs_errors, crc_errors, short_frames and overflows, then unknown_types and
+        malformed (docs/protocol.md, "Framing" and "Versioning")."""
+        arr = (ctypes.c_uint32 * 7)()
+        self._lib.nl_device_rx_stats(self._dev, arr)
+        return dict(zip(RX_STATS, arr, strict=True))
 
     @property
     def fault_code(self) -> int:

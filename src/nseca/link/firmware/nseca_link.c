@@ -497,3 +497,9 @@ void nl_decoder_stats(const nl_decoder_t *d, uint32_t out[5]) {
     out[3] = d->short_frames;
     out[4] = d->overflows;
 }
+
+void nl_device_rx_stats(const nl_device_t *dev, uint32_t out[7]) {
+    nl_decoder_stats(&dev->rx, out);
+    out[5] = dev->unknown_types;
+    out[6] = dev->malformed;
+}

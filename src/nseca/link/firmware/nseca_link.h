@@ -232,6 +232,9 @@ size_t nl_device_sizeof(void);
 size_t nl_decoder_sizeof(void);
 /* The decoder's counters: frames, cobs_errors, crc_errors, short_frames, overflows. */
 void nl_decoder_stats(const nl_decoder_t *d, uint32_t out[5]);
+/* The device's receiver counters: its decoder's five (as nl_decoder_stats), then the
+ * frames of an unknown type and the malformed (short) payloads it dropped. */
+void nl_device_rx_stats(const nl_device_t *dev, uint32_t out[7]);
 
 #ifdef __cplusplus
 }
