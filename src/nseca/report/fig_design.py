@@ -5,7 +5,13 @@ Each function draws with matplotlib (Agg), saves ``STEM.png`` and ``STEM.svg`` a
 it plotted as ``STEM.csv`` in ``directory`` (each file atomically, through
 :func:`nseca.report.figures.save_figure`) and returns the :class:`FigureFiles`.
 Extensions beyond a mechanism's stroke (its hard stop) have no force: NaN in the CSV, and
-the curve ends there with a marker.
+the curve ends there; Fig. 6 marks each hard stop with an ``x`` (on the curve, or at the
+plot's top edge when the curve has left the plot before its stroke ends).
+
+Drawn in the report's one style (:mod:`nseca.report.figures`): the muscle in the
+reference colour, the paper's stated set in the paper-value colour, legends outside the
+axes. The paper gives no RMSE per L9 group (Table 1 lists the levels only), so none is
+drawn.
 """
 
 from __future__ import annotations
@@ -19,15 +25,26 @@ from nseca.design.orthogonal import L9Result
 from nseca.design.result import DesignResult
 from nseca.design.target import passive_force, rest_length
 from nseca.design.tradeoff import TradeoffResult
-from nseca.report.figures import FigureFiles, save_figure  # selects the Agg backend
+from nseca.report.figures import (
+    COLORS,
+    PAPER_LINE,
+    FigureFiles,
+    legend_right,
+    new_figure,
+    save_figure,
+    styled,
+)
 
-import matplotlib.pyplot as plt  # isort: skip
+#: The nine L9 groups' colours: tab10 without its red (the muscle's colour).
+GROUP_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2",
+                "#7f7f7f", "#bcbd22", "#17becf")
 
 
 def _curve_grid(hi: float, n: int = 301) -> np.ndarray:
     return np.linspace(0.0, 1.1 * hi, n)
 
 
+@styled
 def plot_l9(result: L9Result, directory: str | Path, stem: str = "fig6_l9_curves",
             muscle=None) -> FigureFiles:
     """Fig. 6: the nine L9 groups' passive curves and the paper's stated set over the
@@ -37,46 +54,62 @@ def plot_l9(result: L9Result, directory: str | Path, stem: str = "fig6_l9_curves
     data: dict[str, np.ndarray] = {"extension_m": dl}
     if muscle is not None:
         data["muscle_N"] = passive_force(muscle, dl, result.target)
-    fig, ax = plt.subplots(figsize=(7.5, 5.0))
+    fig, ax = new_figure(height=4.6)
     x_mm = dl * 1e3
-    cmap = plt.get_cmap("tab10")
+    ymax = max(1.6 * float(np.max(result.target_force)), 1.0)
+    ax.set_ylim(0.0, ymax)
+    stops: list[tuple[float, float, str]] = []
     for g in result.groups:
         f = mechanism_force(g.mechanism, dl)
         data[f"group{g.group}_N"] = f
-        style = "-" if g.group == result.best else "--"
-        lw = 2.2 if g.group == result.best else 1.0
+        best = g.group == result.best
         m = g.mechanism
-        label = (f"{g.group}: k={m.k:.0f}, a={m.a * 1e3:.0f}, b={m.b * 1e3:.0f} mm"
+        colour = "black" if best else GROUP_COLORS[g.group - 1]
+        label = (f"{g.group}: k={m.k:.0f} N/m, a={m.a * 1e3:.0f}, b={m.b * 1e3:.0f} mm"
                  + ("" if g.metrics.covers_range else " (stroke short)")
-                 + (" best" if g.group == result.best else ""))
-        ax.plot(x_mm, f, style, lw=lw, color=cmap(g.group - 1), label=label)
+                 + (" — best" if best else ""))
+        ax.plot(x_mm, f, "-" if best else "--", lw=2.2 if best else 1.0, color=colour,
+                label=label)
         if not g.metrics.covers_range:
-            ax.plot(g.metrics.stroke * 1e3, m.peak_tension, "x", color=cmap(g.group - 1))
+            stops.append((g.metrics.stroke * 1e3, m.peak_tension, colour))
     ps = result.paper_stated
     f = mechanism_force(ps.mechanism, dl)
     data["paper_stated_N"] = f
-    ax.plot(x_mm, f, ":", color="0.3", lw=1.5, label="paper's stated set (4250, 25, 25 mm)")
+    ax.plot(x_mm, f, label="paper: stated set (k=4250 N/m, a=25, b=25 mm)",
+            **{**PAPER_LINE, "ls": ":", "lw": 1.8})
     if not ps.metrics.covers_range:
-        ax.plot(ps.metrics.stroke * 1e3, ps.mechanism.peak_tension, "x", color="0.3")
+        stops.append((ps.metrics.stroke * 1e3, ps.mechanism.peak_tension,
+                      COLORS["paper_value"]))
+    for k, (xs, fs, colour) in enumerate(stops):
+        ax.plot([xs], [min(fs, 0.985 * ymax)], "x", ms=7, mew=1.6, color=colour,
+                clip_on=False, label="hard stop (end of the stroke)" if k == 0 else None)
     if muscle is not None:
-        ax.plot(x_mm, data["muscle_N"], color="red", lw=2.5, label=f"{result.muscle} passive")
+        ax.plot(x_mm, data["muscle_N"], color=COLORS["reference"], lw=2.5,
+                label=f"{result.muscle} passive (Hill)")
     else:
-        ax.plot(result.extension * 1e3, result.target_force, color="red", lw=2.5,
-                label=f"{result.muscle} passive")
-    ax.axvspan(result.fit_range.lo * 1e3, result.fit_range.hi * 1e3, color="0.92", zorder=0)
+        ax.plot(result.extension * 1e3, result.target_force, color=COLORS["reference"],
+                lw=2.5, label=f"{result.muscle} passive (Hill)")
+    ax.axvspan(result.fit_range.lo * 1e3, result.fit_range.hi * 1e3, color="0.93", zorder=0,
+               label="fit range")
     ax.set_xlabel("actuator extension beyond rest length Δl [mm]")
     ax.set_ylabel("passive force [N]")
-    ymax = 1.6 * float(np.max(result.target_force))
-    ax.set_ylim(0.0, max(ymax, 1.0))
     ax.set_title(f"L9(3⁴) orthogonal test, {result.muscle} ({result.target}); "
                  f"best: group {result.best}")
-    ax.legend(fontsize=7, loc="upper left")
+    legend_right(ax)
+    short = "the stated set and " if not ps.metrics.covers_range else ""
     return save_figure(fig, directory, stem, paper_figure="Fig. 6", data=data,
                        caption=f"Passive force–extension curves of the nine L9 groups of "
-                               f"Table 1 and the paper's stated set against {result.muscle}'s "
-                               f"passive curve; shaded: fit range; x: hard stop at the stroke.")
+                               f"Table 1 (dashed; the best group {result.best} solid black) "
+                               f"and the paper's stated set (purple dotted) against "
+                               f"{result.muscle}'s passive curve (red); shaded: the fit "
+                               f"range. x: the hard stop at the end of the stroke of "
+                               f"{short}each group whose stroke is shorter than the fit "
+                               "range, on its curve, or at the top edge (at the stroke's "
+                               "extension) where the curve has left the plot before. The "
+                               "paper gives no RMSE per group, so none is drawn.")
 
 
+@styled
 def plot_design(design: DesignResult, muscle, directory: str | Path,
                 stem: str = "fig13_passive_design") -> FigureFiles:
     """Fig. 13: the muscle's passive force and the designed mechanism's cable tension
@@ -89,25 +122,29 @@ def plot_design(design: DesignResult, muscle, directory: str | Path,
     mech_f = mechanism_force(design.mechanism, dl)
     data = {"length_m": l_rest + dl, "extension_m": dl, "muscle_N": muscle_f,
             "mechanism_N": mech_f}
-    fig, ax = plt.subplots(figsize=(7.0, 4.5))
-    ax.plot(l_rest + dl, muscle_f, color="red", lw=2.0, label=f"{design.muscle} passive (Hill)")
+    fig, ax = new_figure(height=3.8)
+    ax.plot(l_rest + dl, muscle_f, color=COLORS["reference"], lw=2.0,
+            label=f"{design.muscle} passive (Hill)")
     m = design.mechanism
     ax.plot(l_rest + dl, mech_f, color="black", lw=1.5,
-            label=f"mechanism k={m.k:.0f} N/m, a={m.a * 1e3:.1f}, b={m.b * 1e3:.1f}, "
+            label=f"mechanism k={m.k:.0f} N/m,\na={m.a * 1e3:.1f}, b={m.b * 1e3:.1f}, "
                   f"c={m.c * 1e3:.1f} mm")
-    ax.axvspan(l_rest + design.fit_range.lo, l_rest + hi, color="0.92", zorder=0)
-    ax.axvline(l_rest, color="0.5", lw=0.8)
+    ax.axvspan(l_rest + design.fit_range.lo, l_rest + hi, color="0.93", zorder=0,
+               label="fit range")
+    ax.axvline(l_rest, color="0.5", lw=0.8, label=f"rest length {l_rest:.4f} m")
     ax.set_xlabel("actuator length [m]")
     ax.set_ylabel("passive force [N]")
     ax.set_title(f"{design.method}: RMSE {design.rmse:.3g} N, max error "
                  f"{design.max_error:.3g} N over the fit range")
-    ax.legend(fontsize=8, loc="upper left")
+    legend_right(ax)
     return save_figure(fig, directory, stem, paper_figure="Fig. 13", data=data,
-                       caption=f"{design.muscle}'s passive force and the designed mechanism's "
-                               f"tension against actuator length (rest length {l_rest:.4f} m);"
-                               " shaded: fit range.")
+                       caption=f"{design.muscle}'s passive force (red) and the designed "
+                               f"mechanism's tension (black) against actuator length; grey "
+                               f"vertical line: the rest length ({l_rest:.4f} m), below "
+                               "which the cable is slack; shaded: the fit range.")
 
 
+@styled
 def plot_tradeoff(result: TradeoffResult, directory: str | Path,
                   stem: str = "design_tradeoff") -> FigureFiles:
     """The size–accuracy trade-off: best RMSE (and max error) against the envelope size."""
@@ -119,18 +156,21 @@ def plot_tradeoff(result: TradeoffResult, directory: str | Path,
             "rmse_N": np.where(feas, rmse, np.nan), "max_error_N": np.where(feas, maxe, np.nan),
             **{f"{p}{u}": np.array([getattr(r, p) for r in result.rows])
                for p, u in (("k", "_N_per_m"), ("a", "_m"), ("b", "_m"), ("c", "_m"))}}
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    fig, ax = new_figure(height=3.6)
     ax.plot(size[feas] * 1e3, rmse[feas], "o-", color="black", label="RMSE")
-    ax.plot(size[feas] * 1e3, maxe[feas], "s--", color="0.5", label="max error")
+    ax.plot(size[feas] * 1e3, maxe[feas], "s--", color=COLORS["secondary"], label="max error")
     if np.any(~feas):
-        ax.plot(size[~feas] * 1e3, np.zeros(int(np.sum(~feas))), "x", color="red",
-                label="infeasible (stroke < range)")
+        ax.plot(size[~feas] * 1e3, np.zeros(int(np.sum(~feas))), "x", ms=7, mew=1.6,
+                color="black", clip_on=False, label="infeasible (stroke < fit range)")
     ax.set_xlabel("envelope size s [mm] (a ≤ s, b + c ≤ s)")
     ax.set_ylabel("error over the fit range [N]")
     ax.set_ylim(bottom=0.0)
     ax.set_title(f"{result.muscle}: size–accuracy trade-off")
-    ax.legend(fontsize=8)
+    legend_right(ax)
+    infeasible = ("; x at zero: no mechanism in the envelope reaches the fit range"
+                  if np.any(~feas) else "")
     return save_figure(fig, directory, stem, data=data,
-                       caption=f"Best RMSE and maximum error of a mechanism matched to "
-                               f"{result.muscle}'s passive curve as the square size envelope "
-                               "grows; x: no mechanism in the envelope reaches the fit range.")
+                       caption=f"Best RMSE (circles) and maximum error (squares, dashed) "
+                               f"of a mechanism matched to {result.muscle}'s passive curve "
+                               f"as the square size envelope grows{infeasible}. The paper "
+                               "gives no number for this trade-off.")

@@ -3,7 +3,9 @@
 One figure per experiment, one panel per headline metric (the experiment's table rows),
 both controllers side by side: every drawn plant a dot, the nominal plant a diamond, the
 nearest-rank p95 in the metric's bad direction a bar, the issue-13 goal of the improved
-controller's p95 (:data:`nseca.sim.goals.GOALS`) a dashed line where one exists. A signed
+controller's p95 (:data:`nseca.sim.goals.GOALS`) a dashed line where one exists, and the
+paper's reported value (the experiment's table row, ``Row.paper`` in
+:mod:`nseca.sim.experiments`) a purple dashed line where the paper gives one. A signed
 metric (``better == "zero"``) is shown as its magnitude |x|, as the ensemble's statistics
 are. Plants where the metric could not be measured (NaN) are counted in the panel.
 
@@ -21,13 +23,24 @@ from typing import Any
 
 import numpy as np
 
-from nseca.report.figures import FigureFiles, save_figure  # selects the Agg backend
+from nseca.report.figures import (
+    COLORS as ROLE_COLORS,
+)
+from nseca.report.figures import (
+    FigureFiles,
+    controller_color,
+    legend_below,
+    new_figure,
+    paper_hline,
+    quantity_label,
+    save_figure,
+    styled,
+)
+from nseca.sim.experiments.registry import REGISTRY
 from nseca.sim.goals import goal_for
 
-import matplotlib.pyplot as plt  # isort: skip
-
-#: Dot colours per controller.
-COLORS = {"paper": "C0", "improved": "C1"}
+#: Dot colours per controller (the report's one colour per controller).
+COLORS = {"paper": ROLE_COLORS["paper"], "improved": ROLE_COLORS["improved"]}
 
 
 def metric_label(name: str, summary: Mapping[str, Any]) -> str:
@@ -48,6 +61,17 @@ def _jitter(n: int) -> np.ndarray:
     return np.random.default_rng(0).uniform(-0.16, 0.16, n)
 
 
+def paper_values(experiment: str) -> dict[str, float]:
+    """The paper's reported value of each of ``experiment``'s table rows that has one
+    (``Row.paper``); empty for an experiment the registry does not know."""
+    try:
+        rows = REGISTRY[experiment].rows
+    except KeyError:
+        return {}
+    return {r.metric: float(r.paper) for r in rows if r.paper is not None}
+
+
+@styled
 def plot_ensemble(experiment: str, docs: Mapping[str, Mapping[str, Any]],
                   metrics: Sequence[str], directory: str | Path, stem: str | None = None
                   ) -> FigureFiles:
@@ -60,11 +84,10 @@ def plot_ensemble(experiment: str, docs: Mapping[str, Mapping[str, Any]],
     n = int(first["n"])
     ncols = min(3, len(metrics))
     nrows = math.ceil(len(metrics) / ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(4.3 * ncols, 3.4 * nrows),
-                             squeeze=False)
+    fig, axes = new_figure(nrows, ncols, height=0.9 + 2.6 * nrows, squeeze=False)
     data: dict[str, Any] = {"plant": np.arange(n, dtype=float)}
     jitter = _jitter(n)
-    handles: dict[str, Any] = {}
+    paper = paper_values(experiment)
     for k, metric in enumerate(metrics):
         ax = axes[k // ncols][k % ncols]
         s0 = first["metrics"][metric]
@@ -74,7 +97,7 @@ def plot_ensemble(experiment: str, docs: Mapping[str, Mapping[str, Any]],
             y = plant_values(docs[c], metric)
             data[f"{c}:{label}"] = y
             ok = np.isfinite(y)
-            ax.plot(i + jitter[ok], y[ok], "o", ms=4, alpha=0.55, color=COLORS.get(c, "C2"),
+            ax.plot(i + jitter[ok], y[ok], "o", ms=4, alpha=0.6, color=controller_color(c),
                     label=f"drawn plant ({c})")
             if s["nominal"] is not None:
                 ax.plot(i, s["nominal"], "D", ms=8, mfc="none", mec="k", mew=1.4,
@@ -84,35 +107,37 @@ def plot_ensemble(experiment: str, docs: Mapping[str, Mapping[str, Any]],
                           label="p95 (nearest rank, bad direction)")
             if s.get("unmeasured"):
                 ax.annotate(f"{s['unmeasured']} unmeasured", (i, 1.0), xycoords=("data",
-                            "axes fraction"), ha="center", va="top", fontsize=7, color="C3")
+                            "axes fraction"), ha="center", va="top", fontsize=7,
+                            color="0.3")
         goal = goal_for(experiment, metric)
         if goal is not None:
-            ax.axhline(goal.limit, color="C3", ls="--", lw=1,
+            ax.axhline(goal.limit, color=ROLE_COLORS["goal"], ls="--", lw=1.1,
                        label="goal of the improved p95 (issue 13)")
             ax.annotate(goal.label, (1.0, goal.limit), xycoords=("axes fraction", "data"),
-                        ha="right", va="bottom", fontsize=7, color="C3")
+                        ha="right", va="bottom", fontsize=7, color=ROLE_COLORS["goal"])
+        if metric in paper:
+            v = abs(paper[metric]) if s0.get("abs") else paper[metric]
+            paper_hline(ax, v, "reported value")
+            ax.annotate(f"paper {v:g}", (0.0, v), xycoords=("axes fraction", "data"),
+                        ha="left", va="bottom", fontsize=7, color=ROLE_COLORS["paper_value"])
         ax.set_xticks(range(len(controllers)), controllers)
         ax.set_xlim(-0.6, len(controllers) - 0.4)
+        ax.grid(False, axis="x")
         unit = s0.get("unit", "")
-        ax.set_title(label, fontsize=9)
-        ax.set_ylabel(f"[{unit}]" if unit else "ratio")
-        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
-            handles.setdefault(lab, h)
+        ax.set_ylabel(quantity_label(label, unit))
     for k in range(len(metrics), nrows * ncols):
         axes[k // ncols][k % ncols].set_visible(False)
-    # the title, then the legend, then the panels (margins in inches)
-    height = fig.get_figheight()
-    ncol = 5 if ncols > 1 else 2
-    top = 0.32 + 0.17 * math.ceil(len(handles) / ncol)
     fig.suptitle(f"ensemble: {experiment} over {n} drawn plants (seed {first['seed']}) and "
-                 "the nominal plant", fontsize=10, y=1 - 0.05 / height, va="top")
-    fig.legend(list(handles.values()), list(handles), loc="upper center", ncol=ncol,
-               fontsize=7, frameon=False, bbox_to_anchor=(0.5, 1 - 0.3 / height))
-    fig.tight_layout(rect=(0, 0, 1, 1 - top / height))
+                 "the nominal plant")
+    legend_below(fig, ncol=3)
+    drawn = [m for m in metrics if m in paper]
+    paper_note = (f" Purple dashed: the paper's reported value ({', '.join(drawn)})."
+                  if drawn else " The paper reports none of these metrics.")
     return save_figure(
         fig, directory, stem, data=data,
         caption=f"{experiment}: each headline metric over {n} plants drawn from the "
                 "profile's tolerances, both controllers (each plant its own identification): "
                 "dots the drawn plants, diamond the nominal plant, bar the nearest-rank p95 "
-                "in the metric's bad direction, dashed the issue-13 goal of the improved "
-                "controller's p95. |x|: a signed metric's magnitude.")
+                "in the metric's bad direction, gold dashed the issue-13 goal of the improved "
+                f"controller's p95 where one exists.{paper_note} |x|: a signed metric's "
+                "magnitude.")

@@ -9,7 +9,7 @@ from nseca.io.atomic import atomic_write
 from nseca.io.outguard import png_metadata
 from nseca.muscle.composition import ForceComposition, force_composition
 from nseca.muscle.model import Muscle
-from nseca.report.figures import FigureFiles, save_figure
+from nseca.report.figures import HILL, FigureFiles, legend_right, new_figure, save_figure, styled
 
 
 def _composition(muscle: Muscle | ForceComposition, points: int) -> ForceComposition:
@@ -18,6 +18,7 @@ def _composition(muscle: Muscle | ForceComposition, points: int) -> ForceComposi
     return force_composition(muscle, points=points)
 
 
+@styled
 def save_force_composition(muscle: Muscle | ForceComposition, directory: str | os.PathLike[str],
                            stem: str = "fig2_force_composition", *,
                            points: int = 261) -> FigureFiles:
@@ -28,11 +29,14 @@ def save_force_composition(muscle: Muscle | ForceComposition, directory: str | o
             "passive_force_N": comp.passive_force, "total_force_N": comp.total_force}
     return save_figure(_draw(comp), directory, stem, paper_figure="Fig. 2", data=data,
                        caption=f"{comp.muscle}'s force composition at activation "
-                               f"{comp.activation:g} and v_n = {comp.normalized_velocity:g}: "
-                               "active F_CE (Eq. 3), passive F_PE (Eq. 7 with Thelen's "
-                               "corrected Eq. 8) and their sum.")
+                               f"{comp.activation:g} and v_n = {comp.normalized_velocity:g} "
+                               "against the normalized fiber length: active F_CE (Eq. 3, "
+                               "dashed), passive F_PE (Eq. 7 with Thelen's corrected Eq. 8, "
+                               "dotted) and their sum (solid); grey vertical line: the "
+                               "optimal fiber length (l_m/l_opt = 1).")
 
 
+@styled
 def plot_force_composition(muscle: Muscle | ForceComposition, path: str | os.PathLike[str], *,
                            points: int = 261, dpi: int = 150) -> Path:
     """Write the Fig. 2 plot of ``muscle`` (activation 1, v_n = −0.01) as a PNG at ``path``.
@@ -50,25 +54,19 @@ def plot_force_composition(muscle: Muscle | ForceComposition, path: str | os.Pat
 
 
 def _draw(comp: ForceComposition):
-    """The Fig. 2 figure (a Matplotlib Figure on an Agg canvas, no pyplot state)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(6.4, 4.4))
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
+    """The Fig. 2 figure (a Matplotlib Figure on an Agg canvas, no pyplot state), in the
+    report's style (call it inside :func:`nseca.report.figures.style`)."""
+    fig, ax = new_figure(height=3.8)
     x = comp.normalized_length
-    ax.plot(x, comp.active_force, label="active $F_{CE}$", color="tab:red")
-    ax.plot(x, comp.passive_force, label="passive $F_{PE}$", color="tab:blue")
-    ax.plot(x, comp.total_force, label="total $F_{CE}+F_{PE}$", color="black", lw=2)
-    ax.axvline(1.0, color="0.7", lw=0.8, ls="--")
-    ax.set_xlabel("normalized fiber length $l_m/l_{opt}$")
+    ax.plot(x, comp.active_force, label="active $F_{CE}$ (Eq. 3)", **HILL["active"])
+    ax.plot(x, comp.passive_force, label="passive $F_{PE}$ (Eq. 7–8)", **HILL["passive"])
+    ax.plot(x, comp.total_force, label="total $F_{CE}+F_{PE}$", **HILL["total"])
+    ax.axvline(1.0, color="0.6", lw=0.8, ls="--", label="$l_{opt}$")
+    ax.set_xlabel("normalized fiber length $l_m/l_{opt}$ [-]")
     ax.set_ylabel("force [N]")
     ax.set_title(f"{comp.muscle}: force composition (a = {comp.activation:g}, "
                  f"$v_n$ = {comp.normalized_velocity:g})")
     ax.set_xlim(float(x.min()), float(x.max()))
     ax.set_ylim(bottom=0.0)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left")
-    fig.tight_layout()
+    legend_right(ax)
     return fig
