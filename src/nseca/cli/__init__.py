@@ -19,7 +19,8 @@ from nseca.io.notes import show_warnings_as_notes
 
 #: Subcommand modules, in the order ``nseca --help`` lists them.
 SUBCOMMANDS: tuple[str, ...] = ("muscle", "activation", "design", "reproduce", "simulate",
-                                "experiment", "ensemble", "identify", "calibrate")
+                                "experiment", "ensemble", "identify", "calibrate", "datasheet",
+                                "emulate")
 
 
 class Parser(argparse.ArgumentParser):
