@@ -54,3 +54,30 @@ def page_facts(page: Path, size: str = "1280,1000") -> dict[str, str]:
     body = re.search(r"<body([^>]*)>", dom)
     assert body is not None, f"no <body> in the DOM of {page}"
     return dict(re.findall(r'data-([a-z-]+)="([^"]*)"', body.group(1)))
+
+
+def visible_text(dom: str) -> str:
+    """The text a reader sees of ``dom`` without opening anything: the page's text outside
+    ``<details>`` (folded away), ``<code>``, ``<script>`` and ``<style>``, tags removed."""
+    import html
+    import re
+
+    text = dom
+    for tag in ("script", "style", "details", "code"):
+        # innermost first, so nested elements of the same tag go too
+        pattern = re.compile(rf"<{tag}\b[^>]*>(?:(?!<{tag}\b).)*?</{tag}>", re.S | re.I)
+        while True:
+            text, n = pattern.subn(" ", text)
+            if not n:
+                break
+    return html.unescape(re.sub(r"<[^>]+>", " ", text))
+
+
+def artifacts_dir(default: Path) -> Path:
+    """Where a test keeps its screenshots: ``$NSECA_TEST_ARTIFACTS`` when set, else
+    ``default`` (the test's ``tmp_path``); created if missing."""
+    import os
+
+    path = Path(os.environ.get("NSECA_TEST_ARTIFACTS") or default)
+    path.mkdir(parents=True, exist_ok=True)
+    return path

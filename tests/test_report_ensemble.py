@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -27,6 +28,8 @@ from nseca.sim.goals import GOALS, Goal, goal_for
 
 ENSEMBLE = next(s for s in STAGES if s.name == "ensemble")
 N = 2
+#: A raw metric key (``max_error_before_n``), never in the visible text.
+RAW_KEY = r"[a-z]+_[a-z_]+_(n|s|pct|hz)\b"
 
 
 def _stand_in(name: str) -> Stage:
@@ -148,15 +151,17 @@ def test_the_terminal_table_fits_100_columns(report, capsys):
     assert max(len(line) for line in lines) <= 100
     head = lines[0].split()
     assert head[:2] == ["quantity", "paper"] and "I p95" in lines[0] and "goal" in head
-    assert "—" in text.split("\n", len(ens["_table"]) + 1)[-1]  # the legend explains it
-    row = next(line for line in lines if line.startswith("step: settling_over_bound"))
+    assert "—: no value" in " ".join(lines)  # the legend explains it
+    # the headline rows by their human labels, no raw key
+    row = next(line for line in lines if line.startswith("Step: settling time ÷ min step"))
     p95 = summary["paper_table"]
     want = next(r for r in p95 if r["quantity"] == "step: settling_over_bound")
     assert f"{want['improved_p95']:.4g}" in row and ("✓" in row or "✗" in row)
-    assert any(line.startswith("step: |steady_state_error_n|") for line in lines)
-    # without the ensemble: today's table
+    assert not any(re.search(RAW_KEY, line) for line in lines)
+    # without the ensemble: one column per controller, still within 100 columns
     _print_table(paper_table([]))
-    assert capsys.readouterr().out.startswith("quantity")
+    text = capsys.readouterr().out
+    assert text.startswith("quantity") and max(map(len, text.splitlines())) <= 100
 
 
 def test_goals_are_issue_13s():

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
 
-from browser import dump_dom, screenshot
+from browser import artifacts_dir, dump_dom, page_facts, screenshot, visible_text
 from nseca.cli import main
+from nseca.cli.reproduce_cmd import format_table
 from nseca.errors import ParameterError
 from nseca.report.pipeline import Context, Stage, StageOutput, run_stages
 from nseca.report.reproduce import reproduce
@@ -59,6 +61,56 @@ def test_report_renders_in_chromium(report):
             assert f'id="metrics-{name}"' in dom
     shot = screenshot(out / "index.html", out / "screenshot.png")
     assert shot.stat().st_size > 10_000
+
+
+#: A raw metric key (``max_error_before_n``), never in the visible text.
+RAW_KEY = re.compile(r"[a-z]+_[a-z_]+_(n|s|pct|hz)\b")
+
+
+@pytest.mark.parametrize("size", ["1280,1000", "900,1000"])
+def test_the_front_page_answers_on_one_screen(report, size, tmp_path):
+    # issue 15: every image loads, nothing is wider than the window, every stage has its
+    # section and every ok one its key numbers, the at-a-glance table above the fold
+    out, summary = report
+    facts = page_facts(out / "index.html", size)
+    n_fig = sum(len(s["figures"]) for s in summary["stages"].values())
+    assert facts["images-total"] == facts["images-loaded"] == str(n_fig)
+    assert facts["overflow"] == "0", facts["overflow-what"]
+    assert facts["sections"] == str(len(summary["stages"]))
+    ok = [n for n, st in summary["stages"].items() if st["status"] == "ok"]
+    assert facts["sections-with-keys"] == str(len(ok))
+    assert 0 < int(facts["glance-bottom"]) <= 1000, facts["glance-bottom"]
+    shot = artifacts_dir(tmp_path) / f"reproduce_index_{size.replace(',', 'x')}.png"
+    screenshot(out / "index.html", shot, size)
+    print(f"screenshot of the first screen: {shot}")
+    assert shot.stat().st_size > 10_000
+
+
+def test_no_raw_key_in_the_visible_page(report):
+    out, summary = report
+    dom = dump_dom(out / "index.html")
+    visible = visible_text(dom)
+    raw = RAW_KEY.search(visible)
+    assert raw is None, visible[max(0, raw.start() - 200):raw.end() + 200]
+    # each note once: the paper-step note of the limits only in the limits section
+    sections = dict(re.findall(r'<section class="stage" id="([^"]+)">(.*?)</section>', dom,
+                               re.S))
+    assert set(sections) == set(summary["stages"])
+    paper_step = [n for n, body in sections.items()
+                  if "paper step: 20 N reached" in visible_text(body)]
+    assert paper_step == ["limits"]
+    for name, body in sections.items():
+        assert 'class="key-numbers"' in body or summary["stages"][name]["status"] != "ok"
+
+
+def test_the_terminal_table_fits_100_columns(report):
+    _, summary = report
+    text = format_table(summary["paper_table"], seed=0)
+    lines = text.splitlines()
+    assert max(len(line) for line in lines) <= 100
+    assert not any(RAW_KEY.search(line) for line in lines)
+    assert any(line.startswith("Step: settling time (2 % band)") for line in lines)
+    assert "—: no value" in " ".join(lines)
 
 
 def test_failed_stage_is_reported_and_others_still_run(tmp_path):

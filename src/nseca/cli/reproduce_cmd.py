@@ -61,43 +61,78 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _goal(r: dict) -> str:
-    if r.get("goal") is None:
-        return ""
-    return f"≤{r['goal']:g} " + {True: "✓", False: "✗"}.get(r.get("goal_met"), "?")
+    """A row's goal cell: ``≤1.2 ✓``; a goal no ensemble assessed ``≤1.2 ?``."""
+    goal, met = r.get("goal"), r.get("goal_met")
+    if goal is None:
+        from nseca.sim.goals import goal_for
+
+        g = goal_for(str(r.get("experiment", "")), str(r.get("metric", "")))
+        if g is None:
+            return ""
+        goal, met = g.limit, None
+    return f"≤{goal:g} " + {True: "✓", False: "✗"}.get(met, "?")
 
 
-def format_ensemble_table(table: list[dict], *, seed: int | None = None,
-                          width: int = WIDTH) -> str:
-    """The terminal table of a run with the ensemble stage (its rows carry
-    ``paper_p95``…): per controller the nominal plant's value and the p95; rows without an
-    ensemble show this run's value, marked ``*``. Within ``width`` columns (a long quantity
-    wraps onto lines of its own), a legend below."""
-    heads = ("quantity", "paper", "P nom", "P p95", "I nom", "I p95", "goal", "bound",
-             "unit")
-    rows = []
-    n = next((r["ensemble_n"] for r in table if r.get("ensemble_n")), None)
-    for r in table:
-        quantity = str(r.get("quantity", ""))
-        if r.get("ensemble_n") is not None:
-            if r.get("abs"):
-                head, _, metric = quantity.rpartition(": ")
-                quantity = f"{head}: |{metric}|" if head else f"|{quantity}|"
-            vals = []
-            for c in ("paper", "improved"):
-                p95 = r.get(f"{c}_p95")
-                vals += [_fmt(r.get(f"{c}_nominal")),
-                         "n/m" if p95 is None and r.get(f"{c}_unmeasured") else _fmt(p95)]
+def _value(v: object, *, at_least: bool = False, star: bool = False) -> str:
+    text = _fmt(v)
+    if isinstance(v, float) and v != v:  # NaN: not measured
+        text = "—"
+    if text == "—":
+        return text
+    return (">" if at_least else "") + text + ("*" if star else "")
+
+
+def format_table(table: list[dict], *, seed: int | None = None, width: int = WIDTH) -> str:
+    """The terminal table: the at-a-glance rows of the report
+    (:func:`nseca.report.stages.headline_rows`) with their human labels; with the
+    ensemble's columns (per controller the nominal plant's value and the p95; a row
+    without an ensemble shows this run's value, marked ``*``) when the rows carry them.
+    Within ``width`` columns (a long label wraps onto lines of its own), a legend below."""
+    from nseca.report.stages import headline_rows
+
+    rows_in = headline_rows(table) or list(table)
+    ens = any(r.get("ensemble_n") is not None for r in rows_in)
+    n = next((r["ensemble_n"] for r in rows_in if r.get("ensemble_n")), None)
+    heads = (("quantity", "paper", "P nom", "P p95", "I nom", "I p95", "goal", "bound", "unit")
+             if ens else ("quantity", "paper", "P", "I", "goal", "bound", "unit"))
+    rows, marks = [], set()
+    for r in rows_in:
+        label = str(r.get("label") or r.get("quantity", ""))
+        if r.get("abs"):
+            label += " |x|"
+            marks.add("abs")
+        paper = r.get("paper_text") or _fmt(r.get("paper"))
+        if r.get("paper_caveat") and paper != "—":
+            paper += "†"
+            marks.add("caveat")
+        vals = []
+        if r.get("controller_independent"):
+            v = r.get("nseca_paper") if r.get("nseca_paper") is not None else r.get(
+                "nseca_improved")
+            vals = [_value(v), "—", _value(v), "—"] if ens else [_value(v), _value(v)]
+            marks.add("independent")
         else:
-            vals = [_fmt(r.get("nseca_paper")), "—", _fmt(r.get("nseca_improved")), "—"]
-            vals = [v if v == "—" or k % 2 else f"{v}*" for k, v in enumerate(vals)]
-        rows.append([quantity, _fmt(r.get("paper")), *vals, _goal(r), _fmt(r.get("bound")),
-                     str(r.get("unit", ""))])
+            for c in ("paper", "improved"):
+                at_least = bool(r.get(f"nseca_{c}_at_least"))
+                marks.update({"at_least"} if at_least else set())
+                if not ens:
+                    vals.append(_value(r.get(f"nseca_{c}"), at_least=at_least))
+                elif r.get("ensemble_n") is not None:
+                    p95 = r.get(f"{c}_p95")
+                    lost = p95 is None and r.get(f"{c}_unmeasured")
+                    marks.update({"n/m"} if lost else set())
+                    vals += [_value(r.get(f"{c}_nominal")), "n/m" if lost else _value(p95)]
+                else:
+                    vals += [_value(r.get(f"nseca_{c}"), at_least=at_least, star=True), "—"]
+                    marks.add("star")
+        unit = "" if r.get("unit") == "1" else str(r.get("unit", ""))
+        rows.append([label, paper, *vals, _goal(r), _fmt(r.get("bound")), unit])
     widths = [max(len(h), *(len(x[i]) for x in rows)) if rows else len(h)
               for i, h in enumerate(heads)]
-    # two spaces after the quantity, one between the right-aligned numbers; a quantity
-    # wider than the room left wraps onto lines of its own below its numbers
+    # two spaces after the label, one between the right-aligned numbers; a label wider
+    # than the room left wraps onto lines of its own below its numbers
     widths[0] = min(widths[0], max(width - (sum(widths[1:]) + len(heads)), len(heads[0])))
-    right = {1, 2, 3, 4, 5, 7}
+    right = set(range(1, len(heads) - 2)) | {len(heads) - 2}
 
     def line(x: list[str]) -> str:
         cells = [c.rjust(w) if i in right else c.ljust(w)
@@ -110,31 +145,38 @@ def format_ensemble_table(table: list[dict], *, seed: int | None = None,
                               break_on_hyphens=False) or [""]
         lines.append(line([parts[0], *x[1:]]))
         lines += parts[1:]
-    where = f"{n} drawn plants" + (f" (seed {seed})" if seed is not None else "")
-    legend = (f"P, I: the paper and improved controllers. nom: on the nominal plant (the "
-              f"profile itself); p95: nearest-rank 95th percentile over {where}, in the "
-              "metric's bad direction; |x|: of the magnitude. goal: issue 13's bound on the "
-              "improved p95, ✓ met, ✗ not. n/m: the p95 falls on a plant where the metric "
-              "could not be measured (a step that never settles). *: no ensemble for this "
-              "row, this run's value (the report's one plant). —: no value (not "
-              "applicable, not measured or its stage failed). Every column in index.html "
-              "and summary.json.")
-    return "\n".join(lines + textwrap.wrap(legend, width))
+    legend = ["P, I: the paper's and nseca's improved controllers."]
+    if ens:
+        where = f"{n} drawn plants" + (f" (seed {seed})" if seed is not None else "")
+        legend.append(f"nom: on the nominal plant (the profile itself); p95: nearest-rank "
+                      f"95th percentile over {where}, in the metric's bad direction.")
+    else:
+        legend.append("Values on this run's plant (no ensemble ran: --ensemble 0).")
+    notes = {
+        "star": "*: no ensemble for this row, this run's value (the report's one plant).",
+        "abs": "|x|: of the magnitude.",
+        "n/m": "n/m: the p95 falls on a plant where the metric could not be measured (a "
+               "step that never settles).",
+        "independent": "Design and passive rows need no controller: one value under both.",
+        "at_least": ">x: a lower bound (the gain never fell below −3 dB up to x).",
+        "caveat": "†: not like-for-like with the paper (see the report's section).",
+    }
+    legend += [text for key, text in notes.items() if key in marks]
+    legend.append("paper ≤x: the paper gives an upper bound. goal: issue 13's bound on "
+                  "the improved p95, ✓ met, ✗ not, ? not assessed (no ensemble). bound: "
+                  "the plant's minimum 0.6 → 20 N step time. ÷ min step time: a ratio to "
+                  "that bound. —: no value (not applicable, not measured or its stage "
+                  f"failed). The headline rows; all {len(table)} rows and every column in "
+                  "index.html and summary.json.")
+    return "\n".join(lines + textwrap.wrap(" ".join(legend), width))
+
+
+#: The table with the ensemble's columns (the name of earlier versions).
+format_ensemble_table = format_table
 
 
 def _print_table(table: list[dict], *, seed: int | None = None) -> None:
-    if any(r.get("ensemble_n") is not None for r in table):
-        print(format_ensemble_table(table, seed=seed))
-        return
-    fmt = _fmt
-    cols = ("quantity", "paper", "nseca_paper", "nseca_improved", "bound", "unit")
-    heads = ("quantity", "paper", "nseca (paper ctl)", "nseca (improved)", "bound", "unit")
-    rows = [[fmt(r.get(c)) for c in cols] for r in table]
-    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h)
-              for i, h in enumerate(heads)]
-    print("  ".join(h.ljust(w) for h, w in zip(heads, widths, strict=True)))
-    for r in rows:
-        print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
+    print(format_table(table, seed=seed))
 
 
 def run(args: argparse.Namespace) -> int:

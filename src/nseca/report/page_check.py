@@ -7,7 +7,10 @@ After the page's load event the script records on ``<body>``:
 * ``data-overflow`` — elements whose right edge passes the viewport's width (0 on a page
   that fits), and ``data-overflow-what`` naming up to five of them (``tag#id.class``);
 * ``data-sections`` / ``data-sections-with-keys`` — ``<section class="stage">`` elements
-  and those holding a ``table.key-numbers``.
+  and those holding a ``table.key-numbers``;
+* ``data-glance-bottom`` — the bottom of the at-a-glance table and its legend
+  (``#glance``) in CSS pixels from the top of the page (absent without one): within the
+  window's height, it is above the fold.
 
 :func:`tests.browser.page_facts` reads them back from the DOM Chromium dumps.
 """
@@ -40,5 +43,10 @@ window.addEventListener('load', function () {
   });
   b.setAttribute('data-sections', String(sections.length));
   b.setAttribute('data-sections-with-keys', String(keyed.length));
+  var glance = document.getElementById('glance');
+  if (glance !== null) {
+    var g = glance.getBoundingClientRect();
+    b.setAttribute('data-glance-bottom', String(Math.ceil(g.bottom + window.scrollY)));
+  }
 });
 </script>"""

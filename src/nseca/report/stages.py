@@ -26,9 +26,37 @@ from nseca.report.calibration_stage import PAPER_REF as CALIBRATION_REF
 from nseca.report.calibration_stage import TITLE as CALIBRATION_TITLE
 from nseca.report.ensemble_stage import PAPER_REF as ENSEMBLE_REF
 from nseca.report.ensemble_stage import TITLE as ENSEMBLE_TITLE
-from nseca.report.pipeline import Context, Stage, StageOutput, StageResult, StageSkipped
+from nseca.report.pipeline import (
+    Context,
+    KeyNumber,
+    KeyTable,
+    Stage,
+    StageOutput,
+    StageResult,
+    StageSkipped,
+)
 from nseca.sim.experiments.registry import REGISTRY
 from nseca.sim.experiments.spec import Experiment
+
+#: What the paper did and found in the parts answered by the stages that are not
+#: experiments (the experiments' own are their ``paper.summary``).
+PAPER_SUMMARIES = {
+    "muscle": "The paper models the long head of the biceps brachii with an improved Hill "
+              "model (series and parallel elastic elements, a contraction element, "
+              "pennation; Eq. 1–8) and shows its active, passive and total force against "
+              "the fiber length (Fig. 2).",
+    "design": "Three factors of the spring mechanism (k, a, b; c fixed at 0.01 m) at three "
+              "levels (Table 1) were compared in an L9 orthogonal test (Fig. 6). The "
+              "paper picked group 7 as closest to the biceps' passive curve and states it "
+              "as k = 4250 N/m, a = 0.025 m, b = 0.025 m — not group 7 of the standard "
+              "array (docs/conventions.md); its fit is shown in Fig. 13.",
+    "calibration": "The paper reports its rig's results only (§5.2: the friction errors of "
+                   "Fig. 9, the loss law of Fig. 10, the step of Fig. 11, the sine's peak "
+                   "error of Fig. 12); it identifies nothing of the rig beyond Eq. 20's "
+                   "loss law.",
+    "ensemble": "The paper tested one rig, each experiment once; it reports no spread "
+                "between rigs or runs.",
+}
 
 
 def _muscle(ctx: Context):
@@ -58,7 +86,16 @@ def stage_muscle(ctx: Context, out: Path) -> StageOutput:
         "peak_total_force_n": float(comp.total_force[i]),
         "peak_total_at_l_norm": float(comp.normalized_length[i]),
     }
-    return StageOutput(metrics, [save_force_composition(comp, out / "figures")])
+    keys = KeyTable(("nseca",), (
+        KeyNumber("Max isometric force F0", (p.max_isometric_force,), "N"),
+        KeyNumber("Optimal fiber length", (p.optimal_fiber_length,), "m"),
+        KeyNumber("Tendon slack length", (p.tendon_slack_length,), "m"),
+        KeyNumber("Peak active force", (metrics["peak_active_force_n"],), "N"),
+        KeyNumber("Passive force at 1.5 × optimal length",
+                  (metrics["passive_force_at_1_5_lopt_n"],), "N"),
+    ), legend=f"{m.name}'s Thelen 2003 parameters; the paper states none of them.")
+    return StageOutput(metrics, [save_force_composition(comp, out / "figures")],
+                       key_numbers=keys)
 
 
 #: What the design stage's size trade-off answers (it has no paper figure).
@@ -200,7 +237,35 @@ def stage_design(ctx: Context, out: Path) -> StageOutput:
         + ("which covers" if stated.metrics.covers_range else "short of")
         + f" the fit range ({l9.fit_range.hi * 1e3:.1f} mm).",
     ]
-    return StageOutput(metrics, figs, notes)
+    return StageOutput(metrics, figs, notes, key_numbers=design_key_numbers(metrics))
+
+
+def design_key_numbers(metrics: dict[str, Any]) -> KeyTable:
+    """The design stage's key numbers from its ``metrics`` (:func:`stage_design`)."""
+    opt = metrics.get("optimized") or {}
+    fit = metrics.get("fit_range_m") or [None, None]
+
+    def mech(d: dict[str, Any]) -> str | None:
+        if not all(isinstance(d.get(k), (int, float)) for k in "kabc"):
+            return None
+        return f"{d['k']:.4g} N/m, {d['a']:.3g} m, {d['b']:.3g} m, {d['c']:.3g} m"
+
+    hi = fit[1] if isinstance(fit, (list, tuple)) and len(fit) > 1 else None
+    return KeyTable(("nseca",), (
+        KeyNumber("Fit range (the muscle's fiber span)",
+                  (None if hi is None else 1e3 * hi,), "mm"),
+        KeyNumber("Best L9 group", (metrics.get("l9_best_group"),), "", 7),
+        KeyNumber("Passive-curve RMSE, best L9 group", (metrics.get("l9_best_rmse_n"),), "N"),
+        KeyNumber("Passive-curve RMSE, L9 group 7", (metrics.get("group7_rmse_n"),), "N"),
+        KeyNumber("Passive-curve RMSE, optimizer", (opt.get("rmse"),), "N"),
+        KeyNumber("Optimizer's RMSE gain over the best L9 group",
+                  (metrics.get("improvement_vs_best_l9"),), "×"),
+        KeyNumber("Mechanism k, a, b, c (optimizer)", (mech(opt),), "",
+                  "4250 N/m, 0.025 m, 0.025 m, 0.01 m"),
+        KeyNumber("Force scale S", (metrics.get("force_scale"),), ""),
+    ), legend="Passive-curve RMSE: the mechanism's tension against the muscle's passive "
+       "force over the fit range. The paper's mechanism is its stated set; it gives no "
+       "RMSE.")
 
 
 def _setup(ctx: Context):
@@ -292,14 +357,196 @@ def _run_experiment(entry: Experiment, ctx: Context, setup: Any, out: Path) -> S
             rows.append(variant_row(entry, v, res))
     metrics["table_rows"] = [r.to_dict() for r in rows]
     metrics.update(variants)
-    return StageOutput(metrics, figs, [_subject(ctx), *entry.notes(docs)])
+    return StageOutput(metrics, figs, [_subject(ctx), *entry.notes(docs)],
+                       key_numbers=experiment_key_numbers(entry, docs, variants))
+
+
+#: Display names of the experiments in table labels ("Step: settling time (2 % band)").
+EXPERIMENT_LABELS = {"limits": "Limits", "friction": "Friction", "step": "Step",
+                     "sine": "Sine", "bode": "Frequency response", "passive": "Passive",
+                     "contraction": "Contraction", "isometric": "Isometric",
+                     "quick-release": "Quick release"}
+#: Metrics whose paper value is an upper bound (the paper's "within 0.5 N", "within 1.5 N").
+PAPER_WITHIN = frozenset({("friction", "max_error_after_n"), ("sine", "peak_error_n")})
+#: Paper values that are not like-for-like with nseca's, and why (a table marks them).
+PAPER_CAVEATS = {
+    ("contraction", "rmse_n"): "the paper's reference leaves force–velocity out and its "
+                               "motion ran at full speed with an unstated force scale",
+}
+#: Metrics that are a lower bound where a flag says the sweep never crossed −3 dB.
+AT_LEAST = {("bode", "bandwidth_hz"): "bandwidth_reached",
+            ("bode", "large_signal_bandwidth_hz"): "large_signal_bandwidth_reached"}
+#: The key numbers of a stage's section, where they are not its table rows' metrics.
+KEY_METRICS = {
+    "limits": ("max_motor_speed_rad_s", "max_cable_speed_m_s", "max_tension_rate_n_s",
+               "min_step_time_s", "min_step_time_frictionless_s",
+               "paper_step_ratio_to_bound"),
+    "friction": ("max_error_before_n", "max_error_before_pct", "max_error_after_n",
+                 "max_error_after_unloading_n", "u", "v", "w"),
+    "step": ("first_reach_s", "settling_time_s", "rise_time_s", "overshoot_n",
+             "overshoot_pct_of_step", "steady_state_error_n", "steady_state_error_pct",
+             "settling_over_bound"),
+    "sine": ("peak_error_n", "peak_error_smoothed_n", "rms_error_n", "phase_lag_s",
+             "rising_half_lag_s", "falling_half_lag_s"),
+    "contraction": ("rmse_n", "max_error_n", "estimate_rmse_n", "peak_reference_n",
+                    "reference_force_velocity_rms_n"),
+    "isometric": ("rmse_n", "max_error_n", "peak_reference_n"),
+    "quick-release": ("rmse_n", "max_error_n", "velocity_rmse_m_s", "isometric_rmse_n"),
+}
+#: Most rows a key-number table shows.
+MAX_KEY_NUMBERS = 8
+
+
+def paper_value(experiment: str, metric: str) -> float | None:
+    """The paper's value of ``experiment``'s ``metric``: its table row's, else the
+    experiment module's ``PAPER`` table's (friction's Eq. 20 fit), else None."""
+    import importlib
+
+    if experiment not in REGISTRY:
+        return None
+    entry = REGISTRY[experiment]
+    for row in entry.rows:
+        if row.metric == metric and row.paper is not None:
+            return float(row.paper)
+    table = getattr(importlib.import_module(entry.runner.__module__), "PAPER", {})
+    value = table.get(metric) if isinstance(table, dict) else None
+    return None if value is None else float(value)
+
+
+def paper_text(experiment: str, metric: str, value: float | None) -> str | None:
+    """The paper's ``value`` as a table shows it: ``"≤ 0.5"`` for an upper bound
+    (:data:`PAPER_WITHIN`), None without one."""
+    if value is None:
+        return None
+    return f"≤ {value:g}" if (experiment, metric) in PAPER_WITHIN else f"{value:.4g}"
+
+
+def metric_label(experiment: str, metric: str) -> str:
+    """``metric``'s label within ``experiment`` (its declared
+    :attr:`~nseca.sim.experiments.spec.Metric.label`; the key made readable when it is not
+    a declared metric)."""
+    from nseca.sim.experiments.spec import default_label
+
+    if experiment in REGISTRY:
+        try:
+            return REGISTRY[experiment].metric(metric).label
+        except KeyError:
+            pass
+    return default_label(metric)
+
+
+def row_label(experiment: str, metric: str) -> str:
+    """A table row's label: ``"Step: settling time (2 % band)"``."""
+    label = metric_label(experiment, metric)
+    head = EXPERIMENT_LABELS.get(experiment, experiment.capitalize())
+    return f"{head}: {label[:1].lower() + label[1:] if not label[:2].isupper() else label}"
+
+
+def _value(doc: dict[str, Any] | None, experiment: str, metric: str) -> Any:
+    """``metric``'s value in a run's ``doc``, as ``"> 50"`` where it is a lower bound
+    (:data:`AT_LEAST`)."""
+    if doc is None:
+        return None
+    v = doc.get(metric)
+    flag = AT_LEAST.get((experiment, metric))
+    if flag is not None and isinstance(v, (int, float)) and doc.get(flag) in (0, False):
+        return f"> {v:.4g}"
+    return v
+
+
+def experiment_key_numbers(entry: Experiment, docs: dict[str, dict[str, Any]],
+                           variants: dict[str, dict[str, Any]] | None = None) -> KeyTable:
+    """An experiment stage's key numbers: :data:`KEY_METRICS` (else its table rows'
+    metrics), one column per controller (one when a run serves both), the paper's value,
+    and the variants' table rows (their controller's column)."""
+    from nseca.sim.experiments.setup import CONTROLLERS
+
+    names = KEY_METRICS.get(entry.name) or tuple(dict.fromkeys(r.metric for r in entry.rows))
+    if entry.controlled:
+        columns = tuple(f"{c} controller" for c in CONTROLLERS)
+        runs = [docs.get(c) for c in CONTROLLERS]
+    else:
+        columns, runs = ("nseca",), [docs.get(entry.name)]
+    rows = []
+    for name in names[:MAX_KEY_NUMBERS]:
+        m = entry.metric(name)
+        rows.append(KeyNumber(m.label, tuple(_value(d, entry.name, name) for d in runs),
+                              m.unit, paper_text(entry.name, name,
+                                                 paper_value(entry.name, name))))
+    for v in entry.variants:
+        if not v.row or len(rows) >= MAX_KEY_NUMBERS or v.key not in (variants or {}):
+            continue
+        value = (variants or {})[v.key].get(v.keep[0])
+        cells = tuple(value if col == f"{v.controller} controller" else None
+                      for col in columns)
+        rows.append(KeyNumber(v.label, cells, entry.metric(v.keep[0]).unit))
+    caveat = [f"Paper's {metric_label(e, m).lower()}: {why}." for (e, m), why
+              in PAPER_CAVEATS.items() if e == entry.name]
+    legend = " ".join([*caveat, "≤: the paper gives an upper bound."
+                       if any((entry.name, n) in PAPER_WITHIN for n in names) else "",
+                       "> x: a lower bound (the gain never fell below −3 dB up to x)."
+                       if any(isinstance(c, str) for r in rows for c in r.values) else ""])
+    return KeyTable(columns, tuple(rows), legend=legend.strip())
+
+
+#: The calibration's compared metrics that are not an experiment's declared metric.
+CALIBRATION_LABELS = {"friction.k1_rms_to_eq20": "Friction: loading loss k1 against "
+                                                 "Eq. 20 (RMS)"}
+
+
+def calibration_key_numbers(metrics: dict[str, Any]) -> KeyTable:
+    """The calibration stage's key numbers: per compared metric the twin's and the
+    dissipative variant's values for both controllers and the paper's target, then χ²."""
+    from nseca.report.calibration_stage import COMPARED, VARIANT, unit_of
+
+    plants = ("twin", VARIANT)
+    ctls = ("paper", "improved")
+    rows = []
+    for name in COMPARED:
+        exp, _, metric = name.partition(".")
+        kind = metrics.get(f"target.{name}.kind")
+        target = metrics.get(f"target.{name}.value")
+        ref = None if target is None else (f"≤ {target:g}" if kind == "upper"
+                                           else f"{target:.4g}")
+        rows.append(KeyNumber(CALIBRATION_LABELS.get(name) or row_label(exp, metric),
+                              tuple(metrics.get(f"{p}.{c}.{name}") for p in plants
+                                    for c in ctls), unit_of(name), ref))
+    rows.append(KeyNumber("χ² to the paper's targets (paper controller)",
+                          (metrics.get("twin.paper.chi2_to_targets"), None,
+                           metrics.get(f"{VARIANT}.paper.chi2_to_targets"), None), ""))
+    return KeyTable(tuple(f"{p}, {c[0].upper()}" for p in plants for c in ctls),
+                    tuple(rows), legend=f"twin: this run's calibrated profile; {VARIANT}: "
+                    "all of the pulley loss as friction (β = 1). P, I: the paper and "
+                    "improved controllers. ≤: the paper gives an upper bound.")
+
+
+def ensemble_key_numbers(metrics: dict[str, Any]) -> KeyTable:
+    """The ensemble stage's key numbers: every goal's metric, both controllers' nominal
+    value and p95, the goal and whether it is met."""
+    headline = metrics.get("headline") or {}
+    rows = []
+    for key, g in (metrics.get("goals") or {}).items():
+        exp, _, metric = key.partition(".")
+        stats = headline.get(exp, {}).get(metric, {})
+        mark = {True: "✓", False: "✗"}.get(g.get("met"), "?")
+        rows.append(KeyNumber(row_label(exp, metric),
+                              tuple(stats.get(c, {}).get(s) for c in ("paper", "improved")
+                                    for s in ("nominal", "p95")),
+                              g.get("unit") or "", f"≤ {g['goal']:g} {mark}"))
+    n = metrics.get("n")
+    return KeyTable(("P nominal", "P p95", "I nominal", "I p95"), tuple(rows),
+                    reference="goal (I p95)",
+                    legend=f"P, I: the paper and improved controllers. nominal: the "
+                    f"profile's own plant; p95: nearest-rank 95th percentile over {n} "
+                    "drawn plants in the metric's bad direction. ✓ met, ✗ not, ? not "
+                    "measured.")
 
 
 def _captioned(fig: Any, controller: str) -> Any:
     """``fig`` with a caption naming its controller."""
     from dataclasses import replace
 
-    who = f"`{controller}` controller. " if controller else ""
+    who = f"{controller.capitalize()} controller. " if controller else ""
     return replace(fig, caption=f"{who}{fig.caption}")
 
 
@@ -308,7 +555,9 @@ def stage_calibration(ctx: Context, out: Path) -> StageOutput:
     variant, on the run's setup (:func:`nseca.report.calibration_stage.stage_calibration`)."""
     from nseca.report.calibration_stage import stage_calibration as run
 
-    return run(_setup(ctx), out, subject=_subject(ctx))
+    res = run(_setup(ctx), out, subject=_subject(ctx))
+    res.key_numbers = calibration_key_numbers(res.metrics)
+    return res
 
 
 def stage_ensemble(ctx: Context, out: Path) -> StageOutput:
@@ -326,12 +575,15 @@ def stage_ensemble(ctx: Context, out: Path) -> StageOutput:
     setup = replace(_setup(ctx), activation=_activation(ctx))
     seed = ctx.seed if ctx.ensemble_seed is None else ctx.ensemble_seed
     with subject(_subject(ctx)):
-        return run_stage(setup, out, n=int(ctx.ensemble), seed=int(seed),
-                         workers=int(ctx.workers))
+        res = run_stage(setup, out, n=int(ctx.ensemble), seed=int(seed),
+                        workers=int(ctx.workers))
+    res.key_numbers = ensemble_key_numbers(res.metrics)
+    return res
 
 
 def _experiment_stage(entry: Experiment) -> Stage:
-    return Stage(entry.name, entry.title, entry.paper.ref, _experiment(entry))
+    return Stage(entry.name, entry.title, entry.paper.ref, _experiment(entry),
+                 paper_summary=entry.paper.summary)
 
 
 #: The stages of ``nseca reproduce``: the muscle and the design, the calibration of the
@@ -339,12 +591,15 @@ def _experiment_stage(entry: Experiment) -> Stage:
 #: registry's (the paper's) order.
 STAGES: tuple[Stage, ...] = (
     Stage("muscle", "Hill muscle model: force composition", "§2, Eq. 1–8, Fig. 2",
-          stage_muscle),
+          stage_muscle, PAPER_SUMMARIES["muscle"]),
     Stage("design", "Spring mechanism design: L9 test and optimizer",
-          "§3.2–3.3, Eq. 9–16, Table 1, Fig. 6, Fig. 13", stage_design),
-    Stage("calibration", CALIBRATION_TITLE, CALIBRATION_REF, stage_calibration),
+          "§3.2–3.3, Eq. 9–16, Table 1, Fig. 6, Fig. 13", stage_design,
+          PAPER_SUMMARIES["design"]),
+    Stage("calibration", CALIBRATION_TITLE, CALIBRATION_REF, stage_calibration,
+          PAPER_SUMMARIES["calibration"]),
     *(_experiment_stage(e) for e in REGISTRY),
-    Stage("ensemble", ENSEMBLE_TITLE, ENSEMBLE_REF, stage_ensemble),
+    Stage("ensemble", ENSEMBLE_TITLE, ENSEMBLE_REF, stage_ensemble,
+          PAPER_SUMMARIES["ensemble"]),
 )
 
 
@@ -390,8 +645,63 @@ def _ensemble_columns(headline: dict[str, Any] | None, n: int | None, experiment
     return row
 
 
+#: The rows of the front page's at-a-glance table (and of the terminal's table), in the
+#: paper's order: ``(stage, metric)`` of :func:`paper_table`'s rows (``metric`` as in its
+#: ``metric`` key).
+HEADLINE: tuple[tuple[str, str], ...] = (
+    ("design", "l9_best_rmse_n"), ("design", "optimized_rmse_n"),
+    ("friction", "max_error_after_n"),
+    ("step", "first_reach_s"), ("step", "settling_time_s"), ("step", "settling_over_bound"),
+    ("step", "overshoot_n"), ("step", "overshoot_pct_of_step"),
+    ("step", "steady_state_error_pct"),
+    ("sine", "peak_error_n"), ("bode", "bandwidth_hz"), ("passive", "rmse_vs_muscle_n"),
+    ("contraction", "rmse_n"), ("isometric", "rmse_n"), ("quick-release", "rmse_n"),
+)
+#: The design's rows: (metric, quantity, label, the design stage's metric path).
+_DESIGN_ROWS = (
+    ("l9_best_rmse_n", "design: passive-curve RMSE, best L9 group",
+     "Design: passive-curve RMSE, best L9 group", ("l9_best_rmse_n",)),
+    ("optimized_rmse_n", "design: passive-curve RMSE, optimizer",
+     "Design: passive-curve RMSE, optimizer", ("optimized", "rmse")),
+)
+
+
+def _short_ref(stage: str) -> str:
+    """The shortest paper reference of a stage, for a table's link to its section."""
+    if stage in REGISTRY:
+        return REGISTRY[stage].paper.short
+    return {"design": "Fig. 6", "calibration": "Fig. 9–12", "muscle": "Fig. 2"}.get(stage, "")
+
+
+def _at_least(results: Sequence[StageResult], stage: str, controller: str,
+              metric: str) -> bool:
+    """Whether ``metric`` of ``stage``'s ``controller`` run is a lower bound
+    (:data:`AT_LEAST`)."""
+    flag = AT_LEAST.get((stage, metric))
+    return flag is not None and _metric(results, stage, controller, flag) in (0, False)
+
+
+def _calibration_label(experiment: str, metric: str) -> tuple[str, str]:
+    """(label, base metric) of a calibration row (``experiment``: ``"step (dissipative
+    variant)"``, ``metric``: ``"peak_error_n (paper: ≤ 1.5)"``)."""
+    exp, _, plant = experiment.partition(" (")
+    base = metric.split(" (")[0]
+    label = CALIBRATION_LABELS.get(f"{exp}.{base}") or row_label(exp, base)
+    return f"{plant.rstrip(')').capitalize()}, {label[:1].lower()}{label[1:]}", base
+
+
 def paper_table(results: Sequence[StageResult]) -> list[dict[str, Any]]:
     """The paper's reported numbers beside nseca's (``None`` where a stage failed).
+
+    Every row: ``quantity`` (``"experiment: metric"``), ``paper``, ``nseca_paper``,
+    ``nseca_improved``, ``bound``, ``unit``, ``section``, and for the report's pages:
+    ``stage`` (the section it links to), ``experiment`` and ``metric`` (the keys),
+    ``label`` (human: ``"Step: settling time (2 % band)"``), ``ref`` (the shortest paper
+    reference), ``paper_text`` (the paper's value as shown: ``"≤ 0.5"`` for an upper
+    bound), ``paper_caveat`` (why the paper's value is not like-for-like, or None),
+    ``controller_independent`` (one value serves both controllers: the design, the passive
+    test, the limits), ``nseca_paper_at_least`` / ``nseca_improved_at_least`` (the value
+    is a lower bound), ``bound_name`` and ``headline`` (a row of :data:`HEADLINE`).
 
     When the ``ensemble`` stage ran, every row also has :data:`ENSEMBLE_KEYS`: for the
     headline metrics of its experiments each controller's value on the nominal plant and
@@ -407,23 +717,55 @@ def paper_table(results: Sequence[StageResult]) -> list[dict[str, Any]]:
     n = m("ensemble", "n")
     extra = (lambda exp, metric: _ensemble_columns(headline, n, exp, metric)) \
         if headline is not None else (lambda exp, metric: {})
-    rows = [
-        {"quantity": "design: RMSE vs the muscle's passive curve (paper ctl column: best "
-                     "L9 group; improved: optimizer)",
-         "paper": None, "nseca_paper": m("design", "l9_best_rmse_n"),
-         "nseca_improved": m("design", "optimized", "rmse"), "bound": None, "unit": "N",
-         "section": "§3.3, Table 1, Fig. 6", **extra("design", "")},
-    ]
+    heads = set(HEADLINE)
+    rows = []
+    for metric, quantity, label, path in _DESIGN_ROWS:
+        value = m("design", *path)
+        rows.append({
+            "quantity": quantity, "paper": None, "nseca_paper": value,
+            "nseca_improved": value, "bound": None, "unit": "N",
+            "section": "§3.3, Table 1, Fig. 6", "stage": "design", "experiment": "design",
+            "metric": metric, "label": label, "ref": "Table 1, Fig. 6", "paper_text": None,
+            "paper_caveat": None, "controller_independent": True,
+            "nseca_paper_at_least": False, "nseca_improved_at_least": False,
+            "bound_name": "", "headline": ("design", metric) in heads,
+            **extra("design", "")})
     sections = {s.name: s.paper_ref for s in STAGES}
     for r in results:
         if r.status != "ok":
             continue
         for t in r.metrics.get("table_rows", ()):
+            exp, metric = t["experiment"], t["metric"]
+            if r.name == "calibration":
+                label, base = _calibration_label(exp, metric)
+                upper = "(paper: ≤" in metric
+                independent = False
+            else:
+                label, base, upper = row_label(exp, metric), metric, False
+                independent = exp in REGISTRY and not REGISTRY[exp].controlled
+            ptext = paper_text(exp, base, t["paper_reported"])
+            if upper:
+                ptext = metric.split("(paper: ", 1)[1].rstrip(")")
             rows.append({
-                "quantity": f"{t['experiment']}: {t['metric']}",
+                "quantity": f"{exp}: {metric}",
                 "paper": t["paper_reported"], "nseca_paper": t["paper"],
                 "nseca_improved": t["improved"],
                 "bound": t["bound"], "unit": t["unit"], "section": sections.get(r.name, ""),
-                **extra(t["experiment"], t["metric"]),
+                "stage": r.name, "experiment": exp, "metric": metric, "label": label,
+                "ref": _short_ref(r.name), "paper_text": ptext,
+                "paper_caveat": PAPER_CAVEATS.get((exp, metric)),
+                "controller_independent": independent,
+                "nseca_paper_at_least": _at_least(results, r.name, "paper", metric),
+                "nseca_improved_at_least": _at_least(results, r.name, "improved", metric),
+                "bound_name": t.get("bound_name", ""),
+                "headline": (r.name, metric) in heads,
+                **extra(exp, metric),
             })
     return rows
+
+
+def headline_rows(table: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows of :data:`HEADLINE` in ``table`` (:func:`paper_table`), in its order
+    (a row whose stage failed is left out)."""
+    by = {(r.get("stage"), r.get("metric")): r for r in table}
+    return [by[k] for k in HEADLINE if k in by]
