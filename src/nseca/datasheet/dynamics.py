@@ -128,15 +128,19 @@ class StepTimes:
         return asdict(self)
 
 
+#: The step sizes [N] of the table (those below the largest force, then the largest).
+STEP_SIZES = (1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 50.0, 100.0, 200.0, 500.0)
+
+
 def step_times(profile: HardwareProfile, mech: TriangularSpringMechanism,
                friction: PulleyFriction | None, rod_friction: float,
-               largest_force: float, n_sizes: int = 9) -> StepTimes:
-    """Minimum step times from :data:`STEP_F0` for ``n_sizes`` step sizes from 1 N to
-    ``largest_force`` − f0 [N] (geometric), the paper's 19.4 N step among them."""
+               largest_force: float) -> StepTimes:
+    """Minimum step times from :data:`STEP_F0` for the step sizes :data:`STEP_SIZES` below
+    ``largest_force`` − f0 [N], that largest step and the paper's 19.4 N step."""
     f0 = STEP_F0
     hi = largest_force - f0
-    sizes = np.unique(np.concatenate([np.geomspace(1.0, hi, n_sizes),
-                                      [STEP_F1 - f0] if largest_force > STEP_F1 else []]))
+    sizes = np.unique(np.array([*(s for s in STEP_SIZES if s < 0.98 * hi), hi,
+                                *([STEP_F1 - f0] if largest_force > STEP_F1 else [])]))
     bounds = [min_step_time(profile, mech, f0, f0 + s, friction, rod_friction) for s in sizes]
     times = np.array([b.min_step_time for b in bounds])
     paper = times[np.isclose(sizes, STEP_F1 - f0, rtol=0, atol=1e-12)]

@@ -159,19 +159,24 @@ class _Pages:
         self.y -= h
 
     def table(self, t: Table) -> None:
+        key = len(t.columns) == 3
+        widths = (0.55, 0.33, 0.12) if key else None
+        wrap = (62, 36, 10) if key else None
+        n = len(t.columns)
         head = [textwrap.fill(c.header, 18) for c in t.columns]
-        rows = [[textwrap.fill(fmt(v), 46 if j == 0 else 22) for j, v in enumerate(r)]
-                for r in t.rows]
+        rows = [[textwrap.fill(fmt(v), wrap[j] if wrap else (40 if j == 0 else 16))
+                 for j, v in enumerate(r)] for r in t.rows]
         lines = [max(c.count("\n") + 1 for c in r) for r in [head, *rows]]
         h = _ROW * (sum(lines) + 0.3 * len(lines)) * 0.75 + 0.025
         fig = self.need(h + (_LINE if t.note else 0.0))
         fig.text(_MARGIN, self.y, t.title, fontsize=9, weight="bold", va="top")
         ax = fig.add_axes((_MARGIN, self.y - h, 1 - 2 * _MARGIN, h - 0.02))
         ax.axis("off")
-        first = 0.42 if len(t.columns) <= 3 else 0.3
-        rest = (1.0 - first) / max(1, len(t.columns) - 1)
-        tab = ax.table(cellText=rows, colLabels=head, loc="upper left",
-                       colWidths=[first] + [rest] * (len(t.columns) - 1), cellLoc="left")
+        if widths is None:
+            first = 0.3
+            widths = (first, *([(1.0 - first) / max(1, n - 1)] * (n - 1)))
+        tab = ax.table(cellText=rows, colLabels=head, loc="upper left", colWidths=list(widths),
+                       cellLoc="left")
         tab.auto_set_font_size(False)
         tab.set_fontsize(7)
         total = sum(lines)
@@ -179,9 +184,9 @@ class _Pages:
             cell.set_height(lines[r] / total * 0.98)
             if r == 0:
                 cell.set_facecolor("#eeeeee")
-        self.y -= h
+        self.y -= h + 0.008
         if t.note:
-            self.text(t.note, size=7.5, width=125)
+            self.text(t.note, size=7.5, width=125, gap=0.008)
 
     def image(self, png: Path, caption: str) -> None:
         img = mpimg.imread(png)
