@@ -1,0 +1,159 @@
+"""``nseca emulate``: the NSECA's board emulated on a pseudo-terminal (docs/emulator.md).
+
+Prints ``pty: /dev/pts/N`` as its first line, then serves the device side of the link
+(docs/protocol.md) through the board's own C state machine, with the simulated rig in
+real time behind it, until ``--duration``, SIGTERM or Ctrl-C; then its statistics
+(``--json``: one JSON object) and, with ``--log``, the rig's true state per period.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import textwrap
+
+from nseca.cli.args import add_force, add_plant, add_seed, float_in
+from nseca.emulator.faults import ACCEPTED, parse_spec
+from nseca.errors import ParameterError
+
+#: ``--duration`` [s].
+DURATION_S = (1e-3, 1e6)
+#: ``--initial-tension`` [N] (the plant refuses one above its mechanism's peak).
+TENSION_N = (0.0, 1e4)
+
+FLAGS = {"seed": "--seed", "osim": "--osim", "muscle": "--design",
+         "Plant.initial_state.tension": "--initial-tension", "tension": "--initial-tension"}
+
+
+def _fault(text: str) -> str:
+    """``--fault SPEC``: checked here, parsed again into the plan by the command."""
+    try:
+        parse_spec(text)
+    except ParameterError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: must be {ACCEPTED}"
+                                         ) from None
+    return text
+
+
+_fault.__name__ = "fault"
+
+
+def _description() -> str:
+    text = ("Emulate the actuator's board on a pseudo-terminal: print its path ('pty: "
+            "/dev/pts/N', the first line), run the simulated rig (the true, imperfect "
+            "plant of the experiments, cable end fixed) in real time behind it and speak "
+            "the device side of the link (docs/protocol.md) through the board's own C "
+            "state machine (nseca/link/firmware/nseca_link.c via ctypes: its codec, the "
+            "20 ms watchdog and the fault latch). A host opens the path like the board's "
+            "USB CDC port. Each HELLO_REQUEST starts a new run with a fresh rig at rest. "
+            "Faults are injected on request (--fault, repeated). Ends after --duration, "
+            "on SIGTERM or on Ctrl-C (exit 130). See docs/emulator.md.")
+    return textwrap.fill(text, 79)
+
+
+_EPILOG = """faults (--fault SPEC; times in seconds since the run began, i.e. the HELLO_REQUEST):
+  drop=P[@T0[-T1]]       drop each outgoing frame with probability P
+  corrupt=P[@T0[-T1]]    change one byte of a frame (the host's CRC/COBS check fails)
+  duplicate=P[@T0[-T1]]  send a frame twice
+  delay=MS[@T0[-T1]]     hold outgoing frames MS ms (in order)
+  disconnect@T           close the pty: the host's port vanishes; the emulator ends
+  stuck-sensor@T         the spring ADC stops converting (reading frozen); the board
+                         latches SPRING_SENSOR_STUCK after 3 periods
+  unplug-sensor@T        spring reading NaN; the board latches SPRING_SENSOR_UNPLUGGED
+                         while the motor is enabled
+  seize-motor@T          the rotor locks; the driver latches MOTOR_SEIZED after 10 ms
+                         without encoder motion at |current| > 25 % of its limit"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "emulate", help="emulate the actuator's board on a pseudo-terminal (real time)",
+        description=_description(), epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_plant(p)
+    add_seed(p, "sensor-noise and fault seed")
+    p.add_argument("--initial-tension", type=float_in(*TENSION_N, "N"), default=0.6,
+                   metavar="F", help="cable tension of the rig at rest at each run's start "
+                   "[N] (default 0.6, the step's preload)")
+    p.add_argument("--duration", type=float_in(*DURATION_S, "s"), metavar="S",
+                   help="stop after S real seconds (default: run until SIGTERM or Ctrl-C)")
+    p.add_argument("--fault", type=_fault, action="append", default=[], metavar="SPEC",
+                   help="inject a fault (repeatable; forms below)")
+    p.add_argument("--json", action="store_true",
+                   help="print the emulator's statistics as one JSON object at the end")
+    p.add_argument("--log", metavar="FILE.csv",
+                   help="write the rig's true state per period (CSV, written at the end)")
+    add_force(p)
+    p.set_defaults(func=run, flags=FLAGS)
+
+
+def _print_text(d: dict) -> None:
+    t = d["timing"] or {}
+
+    def us(v: float | None) -> str:
+        return "—" if v is None or v != v else f"{v * 1e6:.0f} µs"
+
+    print(f"stopped: {d['stopped']} after {d['periods']} periods, {d['runs']} run(s)")
+    print(f"  frames sent {d['frames_sent']} ({d['bytes_sent']} B), dropped "
+          f"{d['frames_dropped']} ({d['bytes_dropped']} B)")
+    print(f"  lateness p50 {us(t.get('p50_late_s'))}, p99 {us(t.get('p99_late_s'))}, max "
+          f"{us(t.get('max_late_s'))}, late by > 1 period: {t.get('late_periods')}")
+    for f in d["faults"]:
+        print(f"  fault {f['name']} at {f['time_us']} µs")
+    if any(d["injected"].values()):
+        print("  injected: " + ", ".join(f"{k} {v}" for k, v in d["injected"].items()))
+    rx = d["rx"]
+    print(f"  received {rx.get('frames', 0)} frames, errors: " + ", ".join(
+        f"{k} {v}" for k, v in rx.items() if k != "frames"))
+
+
+def _write_log(path: str, emu) -> None:
+    import numpy as np
+
+    from nseca.emulator.server import LOG_COLUMNS
+    from nseca.io.atomic import atomic_write
+
+    data = emu.log_array()
+    with atomic_write(path, newline="") as fh:
+        fh.write("# nseca emulate log 1: the emulated rig's true state per control period\n")
+        fh.write(f"# pty: {emu.path}\n")
+        fh.write(",".join(LOG_COLUMNS) + "\n")
+        np.savetxt(fh, data, delimiter=",", fmt="%.17g")
+
+
+def run(args: argparse.Namespace) -> int:
+    from nseca.cli.common import print_json
+    from nseca.emulator import Emulator, FaultPlan
+    from nseca.io.outguard import check_output
+    from nseca.sim.experiments.setup import load_setup
+
+    if args.osim and not args.design:
+        raise ParameterError("--osim", args.osim, "given with --design (the design names the "
+                             "muscle of the model)")
+    if args.log is not None:
+        check_output(args.log, flag="--log", kind="file", force=args.force)
+    plan = FaultPlan.parse(args.fault, seed=args.seed)
+    setup = load_setup(args.profile, args.design, seed=args.seed, osim=args.osim)
+    plant = setup.plant()
+    hint = 60.0 if args.duration is None else min(args.duration, 120.0) + 1.0
+    emu = Emulator(plant, faults=plan, initial_tension=args.initial_tension, seed=args.seed,
+                   current_limit_a=plant.profile.driver.current_limit,
+                   duration_hint=hint, log=args.log is not None)
+    path = emu.open()
+    try:
+        print(f"pty: {path}", flush=True)
+        stats = emu.run(args.duration)
+    finally:
+        emu.close()
+    if args.log is not None:
+        _write_log(args.log, emu)
+        print(f"wrote {args.log}", file=sys.stderr)
+    d = stats.to_dict()
+    if args.json:
+        print_json(d)
+    else:
+        _print_text(d)
+    sys.stdout.flush()
+    if stats.stopped == "interrupt":
+        raise KeyboardInterrupt
+    return 0
