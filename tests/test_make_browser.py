@@ -1,5 +1,6 @@
-"""``make test``'s browser step (scripts/ensure_browser.sh): present → nothing to do; missing
-and no way to install it → one line saying what to install, exit 1 (make stops there)."""
+"""``make test``'s browser step (scripts/ensure_browser.sh: headless Chromium and pdftoppm):
+present → nothing to do; missing and no way to install them → one line saying what to
+install, exit 1 (make stops there)."""
 
 from __future__ import annotations
 
@@ -32,11 +33,27 @@ def test_missing_browser_without_apt_is_one_line(tmp_path):
     assert proc.stdout == ""
 
 
-def test_present_browser_is_left_alone(tmp_path):
-    path = _bin_with(tmp_path, "id")
-    fake = path / "chromium"
+def _fake(path: Path, name: str) -> None:
+    fake = path / name
     fake.write_text("#!/bin/sh\nexit 0\n")
     fake.chmod(0o755)
+
+
+def test_present_browser_is_left_alone(tmp_path):
+    path = _bin_with(tmp_path, "id")
+    _fake(path, "chromium")
+    _fake(path, "pdftoppm")
     proc = subprocess.run([BASH, str(SCRIPT)], env={"PATH": str(path)}, capture_output=True,
                           text=True, timeout=60)
     assert proc.returncode == 0 and proc.stdout == "" and proc.stderr == ""
+
+
+def test_missing_pdftoppm_without_apt_is_one_line(tmp_path):
+    path = _bin_with(tmp_path, "id")
+    _fake(path, "chromium")
+    proc = subprocess.run([BASH, str(SCRIPT)], env={"PATH": str(path)}, capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 1 and proc.stdout == ""
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and "poppler-utils" in lines[0] and "install" in lines[0]
+    assert "apt-get install poppler-utils" in lines[0]
