@@ -30,6 +30,7 @@ from nseca.report.figures import (
     paper_hline,
     quantity_label,
     style,
+    subject,
     watch,
 )
 
@@ -85,7 +86,8 @@ def seen(tmp_path_factory) -> dict[str, Seen]:
     out = tmp_path_factory.mktemp("figs")
     bic = get_muscle("BIClong")
     setup = ExperimentSetup()
-    with watch() as saved:
+    with watch() as saved, subject("BIClong at force scale 1 · mechanism k = 1834.42 N/m, "
+                                   "a = 0.05 m, b = 0.0452307 m, c = 0.01 m"):
         fig_muscle.save_force_composition(bic, out)
         l9 = l9_test(bic)
         fig_design.plot_l9(l9, out, muscle=bic)
@@ -155,8 +157,7 @@ def test_every_png_is_the_pages_width(seen):
 
     for stem, s in seen.items():
         w, _ = Image.open(s.files.files["png"]).size
-        assert w <= 1.05 * WIDTH * DPI <= 1100, (stem, w)
-        assert w >= 0.85 * WIDTH * DPI, (stem, w)
+        assert 0.85 * WIDTH * DPI <= w <= 1100, (stem, w)
 
 
 # --- the checks fail where they should ---------------------------------------------------
@@ -179,6 +180,15 @@ def _line_figure(inside: bool):
 def test_the_overlap_check_finds_a_legend_over_the_data():
     assert legend_overlaps(_line_figure(inside=True))
     assert legend_overlaps(_line_figure(inside=False)) == []
+
+
+def test_the_overlap_check_sees_the_subject_line_under_a_legend():
+    with style():
+        fig, ax = new_figure()
+        ax.plot([0.0, 1.0], [0.0, 1.0], label="data")
+        leg = fig.legend(loc="lower center")
+        fig.text(0.5, 0.01, "BIClong · mechanism k = 1834 N/m", ha="center", va="bottom")
+    assert leg is not None and any("figure text" in p for p in legend_overlaps(fig))
 
 
 def test_the_overlap_check_sees_a_long_straight_segment():

@@ -183,7 +183,7 @@ def plot_sine(result: Any, directory: str | Path, stem: str = "fig12_sine") -> F
     m = result.metrics
     ax.set_title(f"Fig. 12: sine tracking ({result.controller}); peak error "
                  f"{m['peak_error_n']:.3f} N raw ({m['peak_error_smoothed_n']:.3f} N "
-                 f"smoothed); lag {1e3 * m['phase_lag_s']:.0f} ms (fundamental), "
+                 f"smoothed);\nlag {1e3 * m['phase_lag_s']:.0f} ms (fundamental), "
                  f"{1e3 * m['rising_half_lag_s']:.0f}/{1e3 * m['falling_half_lag_s']:.0f} ms "
                  "(rising/falling half)")
     bx.plot(t, y - cmd, color=colour, lw=0.9, label="error (tension sensor − command)")

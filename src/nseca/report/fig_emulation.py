@@ -53,7 +53,7 @@ def plot_contraction(result: Any, directory: str | Path, stem: str | None = None
               else result.fiber_length_m)
     fig, axd = _contraction_axes()
     ax, tx, ex, bx = axd["act"], axd["force"], axd["err"], axd["fl"]
-    ax.plot(result.t, result.activation, color=COLORS["secondary"], label="activation")
+    ax.plot(result.t, result.activation, color=COLORS["secondary"])
     ax.set_ylabel("activation [-]")
     ax.set_title(f"Fig. 14: activation of {result.muscle['muscle']}")
     tx.plot(result.t, result.hill_total_n, label="Hill total (reference)", **HILL["total"])
@@ -62,14 +62,15 @@ def plot_contraction(result: Any, directory: str | Path, stem: str | None = None
     tx.set_ylabel("force [N]")
     tx.set_title(f"max error {m['max_error_n']:.3f} N; length from {result.length_source}")
     err = result.measured_n - result.hill_total_n
-    ex.plot(result.t, err, color=colour, lw=0.8, label="error (sensor − Hill total)")
+    ex.plot(result.t, err, color=colour, lw=0.8)
     ex.axhline(m["rmse_n"], color=colour, ls=(0, (1, 1.5)), lw=1.3,
                label=f"± this run's RMSE {m['rmse_n']:.3f} N")
     ex.axhline(-m["rmse_n"], color=colour, ls=(0, (1, 1.5)), lw=1.3)
-    paper_hline(ex, PAPER["rmse_n"], f"± RMSE {PAPER['rmse_n']:g} N (Fig. 15; no "
-                "force–velocity, full speed: not like-for-like)")
+    paper_hline(ex, PAPER["rmse_n"], f"± RMSE {PAPER['rmse_n']:g} N (Fig. 15; not "
+                "like-for-like)")
     paper_hline(ex, -PAPER["rmse_n"], None)
     ex.set_ylabel("error [N]")
+    ex.set_title("error: tension sensor − Hill total")
     ex.set_xlabel(f"time [s] (motion played {m['time_scale']:g}× slower)")
     step = max(1, result.t.size // 120)
     bx.plot(length, result.hill_active_n, label="Hill active F_CE", **HILL["active"])
@@ -79,10 +80,9 @@ def plot_contraction(result: Any, directory: str | Path, stem: str | None = None
     bx.axvline(lopt, color="0.6", ls=":", lw=0.8, label=f"l_opt = {lopt:.4g} m")
     bx.set_xlabel("fiber length the actuator stands for [m]")
     bx.set_ylabel(f"force [N] (muscle scaled ×{m['force_scale']:.3g})")
-    bx.set_title(f"Fig. 15: {result.controller}, RMSE {m['rmse_n']:.3f} N vs Hill with "
-                 f"force–velocity at {m['force_scale']:.3g}·F0,\nmotion {m['time_scale']:g}× "
-                 f"slower (paper {PAPER['rmse_n']:g} N: no force–velocity, full speed — "
-                 "not like-for-like)", fontsize=8.5)
+    bx.set_title(f"Fig. 15: {result.controller}, RMSE {m['rmse_n']:.3f} N vs Hill\nwith "
+                 f"force–velocity at {m['force_scale']:.3g}·F0, motion {m['time_scale']:g}× "
+                 "slower")
     legend_below(fig, ncol=2)
     data = {"t_s": result.t, "length_m": length, "activation": result.activation,
             "measured_n": result.measured_n, "hill_active_n": result.hill_active_n,

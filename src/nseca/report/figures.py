@@ -131,7 +131,6 @@ STYLE: dict[str, Any] = {
     "axes.titlelocation": "left",
     "figure.dpi": DPI,
     "savefig.dpi": DPI,
-    "svg.fonttype": "none",
 }
 
 #: One colour per role, the same in every figure.
@@ -213,15 +212,19 @@ def legend_right(ax: Axes, **kw: Any) -> Legend:
 
 def legend_below(fig: Figure, handles: Sequence[Any] | None = None,
                  labels: Sequence[str] | None = None, *, ncol: int = 3, **kw: Any) -> Legend:
-    """One legend for the whole figure, outside the axes below them (every axes' labelled
-    artists, the first of each label, unless ``handles`` and ``labels`` are given)."""
+    """One legend for the whole figure, below the canvas (every axes' labelled artists,
+    the first of each label, unless ``handles`` and ``labels`` are given). It is placed in
+    figure coordinates under the figure's bottom edge (the saved picture's tight box takes
+    it in, and :func:`save_figure` puts the subject line under it): the constrained
+    layout's "outside lower" legend would sit where the subject line goes."""
     if handles is None or labels is None:
         seen: dict[str, Any] = {}
         for ax in fig.axes:
             for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
                 seen.setdefault(lab, h)
         handles, labels = list(seen.values()), list(seen)
-    return fig.legend(list(handles), list(labels), loc="outside lower center", ncol=ncol,
+    return fig.legend(list(handles), list(labels), loc="upper center",
+                      bbox_to_anchor=(0.5, 0.0), bbox_transform=fig.transFigure, ncol=ncol,
                       **kw)
 
 
@@ -306,6 +309,12 @@ def _segment_points(xy: np.ndarray, joined: bool) -> np.ndarray:
     return np.concatenate(parts)
 
 
+def _box_points(e: Bbox) -> np.ndarray:
+    """A box's corners, edge midpoints and centre (a text's window extent)."""
+    xs, ys = (e.x0, (e.x0 + e.x1) / 2, e.x1), (e.y0, (e.y0 + e.y1) / 2, e.y1)
+    return np.array([(x, y) for x in xs for y in ys])
+
+
 def _artist_points(ax: Axes) -> list[tuple[str, np.ndarray]]:
     """Display-space points of what ``ax`` draws: its lines (their segments sampled), the
     offsets and segments of its collections, the corners and centres of its bars, the
@@ -337,10 +346,7 @@ def _artist_points(ax: Axes) -> list[tuple[str, np.ndarray]]:
             out.append(("bar", np.array([(x, y) for x in xs for y in ys])))
     for text in ax.texts:
         if text.get_visible() and text.get_text().strip():
-            e = text.get_window_extent()
-            out.append((f"text {text.get_text()!r}",
-                        np.array([(e.x0, e.y0), (e.x1, e.y0), (e.x0, e.y1), (e.x1, e.y1),
-                                  ((e.x0 + e.x1) / 2, (e.y0 + e.y1) / 2)])))
+            out.append((f"text {text.get_text()!r}", _box_points(text.get_window_extent())))
     box = ax.bbox
     kept = []
     for name, p in out:
@@ -361,18 +367,21 @@ def legend_overlaps(fig: Figure) -> list[str]:
     """Where a legend of ``fig`` covers what it plots: one line per (legend, artist) with
     the number of the artist's display points inside the legend's window extent (line
     points with their segments sampled every 2 px, scatter points, bars, texts; only
-    points inside their axes). Draws the figure first. Empty: every legend is clear."""
+    points inside their axes; and the figure's own texts, e.g. the subject line). Draws the
+    figure first. Empty: every legend is clear."""
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
     problems = []
+    texts = [(f"figure text {t.get_text()!r}", _box_points(t.get_window_extent(renderer)))
+             for t in fig.texts if t.get_visible() and t.get_text().strip()]
     for leg in legends_of(fig):
         box: Bbox = leg.get_window_extent(renderer)
-        for k, ax in enumerate(fig.axes):
-            for name, p in _artist_points(ax):
+        for k, ax in [*enumerate(fig.axes), (-1, None)]:
+            for name, p in (_artist_points(ax) if ax is not None else texts):
                 n = int(np.count_nonzero((p[:, 0] > box.x0) & (p[:, 0] < box.x1)
                                          & (p[:, 1] > box.y0) & (p[:, 1] < box.y1)))
                 if n:
-                    title = _title(ax)
+                    title = _title(ax) if ax is not None else "the figure"
                     problems.append(f"legend {[t.get_text() for t in leg.get_texts()][:2]}… "
                                     f"covers {n} points of {name} in axes {k} ({title!r})")
     return problems
@@ -478,6 +487,15 @@ def write_csv(path: str | Path, columns: Mapping[str, Sequence[float] | np.ndarr
     return Path(path)
 
 
+def _below_legends(fig: Figure) -> float:
+    """The figure-fraction height just under the figure and its figure legends (those of
+    :func:`legend_below` hang under the canvas): where the subject line goes."""
+    fig.canvas.draw()
+    height = fig.bbox.height
+    bottom = min([0.0, *(leg.get_window_extent().y0 / height for leg in fig.legends)])
+    return bottom - (2.0 / height if bottom < 0.0 else 0.0)
+
+
 def save_figure(
     fig: Figure,
     directory: str | Path,
@@ -501,8 +519,8 @@ def save_figure(
     try:
         with style():
             if current_subject():
-                fig.text(0.5, 0.0, current_subject(), ha="center", va="top", fontsize=7.5,
-                         color="0.35")
+                fig.text(0.5, _below_legends(fig), current_subject(), ha="center", va="top",
+                         fontsize=7.5, color="0.35")
             checked = None
             if watching is not None:
                 checked = (figure_problems(fig),
