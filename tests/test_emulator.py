@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
+import signal
 import subprocess
 import sys
 import time
@@ -230,12 +230,17 @@ class Host:
         return [m for _, m in self.got[self.start:] if isinstance(m, Fault)]
 
     def finish(self) -> dict:
-        """Close the port, wait for the emulator's end and read its statistics."""
+        """Close the port, stop the emulator (SIGTERM: a clean stop, exit 0) and read its
+        statistics."""
         if self.port.is_open:
             self.port.close()
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
         out, err = self.proc.communicate(timeout=30)
         assert self.proc.returncode == 0, err
-        return json.loads(out)
+        stats = json.loads(out)
+        assert stats["stopped"] in ("signal", "disconnect", "duration")
+        return stats
 
     def kill(self) -> None:
         if self.proc.poll() is None:
@@ -282,8 +287,9 @@ def _drive(h: Host, current_of_t, until: float, stop_on=None) -> None:
                 h.command(current_of_t(t))
 
 
-def test_handshake_samples_motor_watchdog_and_disconnect(host_factory):
-    h = host_factory("--fault", "disconnect@1.5", duration=6.0)
+def test_handshake_samples_motor_watchdog_and_disconnect(host_factory, tmp_path):
+    log = tmp_path / "emu.csv"
+    h = host_factory("--fault", "disconnect@1.5", "--log", str(log), duration=6.0)
     hello, ack = h.handshake()
     assert hello == Hello(1, 0, 0x31554D45, 4000, 1000, 20, "nseca-emulator")
     assert ack == ConfigAck(HASH, 0)
@@ -330,6 +336,12 @@ def test_handshake_samples_motor_watchdog_and_disconnect(host_factory):
     assert stats["rx"]["frames"] >= last_seq + 2 and stats["rx"]["crc_errors"] == 0
     t = stats["timing"]
     assert t["periods"] == stats["periods"] > 1000 and t["p50_late_s"] >= 0.0
+    # the rig's true state per period, written whole at the end
+    lines = log.read_text().splitlines()
+    assert lines[0].startswith("# nseca emulate log") and lines[2].startswith("time_us,run,")
+    rows = np.loadtxt(log, delimiter=",", skiprows=3, ndmin=2)
+    assert len(rows) == stats["periods"] and np.all(np.diff(rows[:, 0]) == 1000)
+    assert set(rows[:, 1]) == {0.0, 1.0}  # before the HELLO_REQUEST, then run 1
 
 
 def test_link_faults_seen_from_the_host(host_factory):
@@ -391,8 +403,14 @@ def _event_run(host_factory, event: str, drive=None, stop_on=None) -> tuple[Host
 
 def _check_fault(h: Host, stats: dict, code: FaultCode) -> Fault:
     [ev] = stats["events"]
+    t_ev = ev["time_us"]
     fault = next(f for f in h.faults() if f.code == code)
-    assert ev["time_us"] <= fault.time_us <= ev["time_us"] + 20_000
+    # A watchdog just before (the test process, or the emulator on a busy machine, stalled
+    # more than 20 ms) released the motor: the fault then comes once _drive has cleared
+    # it and the motor runs again. Otherwise: within 20 ms of the injection.
+    stalled = any(f.code == FaultCode.WATCHDOG and t_ev - 100_000 <= f.time_us <= fault.time_us
+                  for f in h.faults())
+    assert t_ev <= fault.time_us <= t_ev + (500_000 if stalled else 20_000)
     assert stats["faults"][-1]["code"] == code
     assert abs((ev["time_us"] - stats["run_starts_us"][-1]) * 1e-6 - 0.3) < 1.5e-3
     after = [s for s in h.samples() if s.time_us >= fault.time_us]
@@ -432,9 +450,9 @@ def test_seized_motor(host_factory):
     assert len(enc) == 1
 
 
-def test_emulate_help_names_the_c_state_machine():
-    out = subprocess.run([sys.executable, "-c", "import sys; from nseca.cli import main; "
-                          "sys.exit(main())", "emulate", "--help"], capture_output=True,
-                         text=True, env={**os.environ, "COLUMNS": "100"}, check=True).stdout
-    text = " ".join(out.split())
+def test_emulate_help_names_the_c_state_machine(capsys):
+    from nseca.cli import main
+
+    assert main(["emulate", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
     assert "C state machine" in text and "nseca_link.c" in text and "seize-motor@T" in text

@@ -79,6 +79,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="stop after S real seconds (default: run until SIGTERM or Ctrl-C)")
     p.add_argument("--fault", type=_fault, action="append", default=[], metavar="SPEC",
                    help="inject a fault (repeatable; forms below)")
+    p.add_argument("--no-realtime", action="store_true",
+                   help="run the loop at normal priority (default: SCHED_FIFO where the OS "
+                   "allows it)")
     p.add_argument("--json", action="store_true",
                    help="print the emulator's statistics as one JSON object at the end")
     p.add_argument("--log", metavar="FILE.csv",
@@ -142,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     path = emu.open()
     try:
         print(f"pty: {path}", flush=True)
-        stats = emu.run(args.duration)
+        stats = emu.run(args.duration, realtime=not args.no_realtime)
     finally:
         emu.close()
     if args.log is not None:

@@ -30,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import ctypes.util
+import gc
 import math
 import os
 import signal
@@ -96,6 +97,24 @@ def reduce_timer_slack() -> bool:
         return False
 
 
+def request_realtime(priority: int = 50) -> bool:
+    """Run this thread under ``SCHED_FIFO`` at ``priority`` where the OS allows it (Linux,
+    root or CAP_SYS_NICE); False otherwise (the loop then runs at normal priority and its
+    lateness depends on the machine's other load). The loop sleeps most of each period,
+    so it leaves the core to others; the kernel's real-time throttling bounds it."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, OSError):
+        return False
+    return True
+
+
+def normal_priority() -> None:
+    """Back to ``SCHED_OTHER``."""
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
 def wait_until(deadline_ns: int, spin_ns: int) -> int:
     """Sleep until ``spin_ns`` before ``deadline_ns`` (monotonic clock), then busy-wait;
     the clock read on return (already past the deadline when called late)."""
@@ -117,6 +136,7 @@ class Timing:
     hist: np.ndarray = field(default_factory=lambda: np.zeros(_LATE_BINS + 1, np.int64))
     max_ns: int = 0
     late_periods: int = 0  #: periods started more than one period late
+    realtime: bool = False  #: the loop ran under SCHED_FIFO
 
     def add(self, late_ns: int, period_ns: int) -> None:
         us = late_ns // 1000
@@ -138,7 +158,8 @@ class Timing:
     def to_dict(self) -> dict[str, Any]:
         return {"period_s": self.period_s, "periods": int(self.hist.sum()),
                 "p50_late_s": self.percentile(50), "p99_late_s": self.percentile(99),
-                "max_late_s": self.max_ns * 1e-9, "late_periods": self.late_periods}
+                "max_late_s": self.max_ns * 1e-9, "late_periods": self.late_periods,
+                "realtime": self.realtime}
 
 
 @dataclass
@@ -307,13 +328,17 @@ class Emulator:
             del pending[cut:]
 
     # ---- the loop -----------------------------------------------------------------------
-    def run(self, duration: float | None = None) -> EmulatorStats:
+    def run(self, duration: float | None = None, *, realtime: bool = True) -> EmulatorStats:
         """Serve until ``duration`` real seconds have passed (None: until :meth:`stop`, a
         SIGTERM or Ctrl-C); ``stats.stopped`` says why it ended. The pty stays open
-        (:meth:`close`), except after a ``disconnect`` event."""
+        (:meth:`close`), except after a ``disconnect`` event. ``realtime``: run the loop
+        under ``SCHED_FIFO`` where the OS allows it (:func:`request_realtime`)."""
         if self.master < 0:
             self.open()
         reduce_timer_slack()
+        gc.collect()
+        gc.freeze()  # the collector no longer walks the libraries' objects in the loop
+        fifo = request_realtime() if realtime else False
         handlers = {}
         if threading.current_thread() is threading.main_thread():
             for sig, why in ((signal.SIGTERM, "signal"), (signal.SIGINT, "interrupt")):
@@ -321,8 +346,13 @@ class Emulator:
         try:
             self._loop(duration)
         finally:
+            if fifo:
+                normal_priority()
+            gc.unfreeze()
             for sig, h in handlers.items():
                 signal.signal(sig, h)
+        if self.stats.timing is not None:
+            self.stats.timing.realtime = fifo
         st = self.stats
         st.rx = self.device.rx_stats
         st.injected = dict(vars(self.injector.counts))
