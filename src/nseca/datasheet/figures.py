@@ -50,7 +50,7 @@ def _stiffness(ds: Datasheet, out: Path) -> FigureFiles:
         caption=f"Tangent stiffness dF/dx of the mechanism (Eq. 15–16) against its tension "
                 f"over the whole spring travel up to the hard stop at "
                 f"{float(np.max(s.forces_n)):.4g} N, the same in series with the cable "
-                f"({s.cable_n_m:.4g} N/m, dotted), and the muscle's passive stiffness over "
+                f"({s.cable_n_m:.0f} N/m, dotted), and the muscle's passive stiffness over "
                 "the design's fit range (red); logarithmic stiffness axis.")
 
 
