@@ -86,7 +86,8 @@ def plot_calibration(targets: Sequence[Mapping[str, Any]], twin: Mapping[str, fl
             ax.annotate(f"≤ {value:g}", (1.0, value), xycoords=("axes fraction", "data"),
                         ha="right", va="bottom", fontsize=7, color=COLORS["paper_value"])
         ax.set_xticks(range(len(cats)))
-        ax.set_xticklabels([c[0] for c in cats], fontsize=7)
+        ax.set_xticklabels([c[0] for c in cats], fontsize=7, rotation=20, ha="right",
+                           rotation_mode="anchor")
         unit = t.get("unit", "")
         ax.set_ylabel(quantity_label(name, unit), fontsize=8)
         where = t.get("figure", "")

@@ -186,7 +186,7 @@ def plot_sine(result: Any, directory: str | Path, stem: str = "fig12_sine") -> F
                  f"smoothed);\nlag {1e3 * m['phase_lag_s']:.0f} ms (fundamental), "
                  f"{1e3 * m['rising_half_lag_s']:.0f}/{1e3 * m['falling_half_lag_s']:.0f} ms "
                  "(rising/falling half)")
-    bx.plot(t, y - cmd, color=colour, lw=0.9, label="error (tension sensor − command)")
+    bx.plot(t, y - cmd, color=colour, lw=0.9)
     band = PAPER["peak_error_n"]
     paper_hline(bx, band, f"peak error within ±{band:g} N")
     paper_hline(bx, -band, None)

@@ -105,10 +105,6 @@ def plot_ensemble(experiment: str, docs: Mapping[str, Mapping[str, Any]],
             if s["p95"] is not None:
                 ax.hlines(s["p95"], i - 0.3, i + 0.3, color="k", lw=2,
                           label="p95 (nearest rank, bad direction)")
-            if s.get("unmeasured"):
-                ax.annotate(f"{s['unmeasured']} unmeasured", (i, 1.0), xycoords=("data",
-                            "axes fraction"), ha="center", va="top", fontsize=7,
-                            color="0.3")
         goal = goal_for(experiment, metric)
         if goal is not None:
             ax.axhline(goal.limit, color=ROLE_COLORS["goal"], ls="--", lw=1.1,
@@ -120,7 +116,10 @@ def plot_ensemble(experiment: str, docs: Mapping[str, Mapping[str, Any]],
             paper_hline(ax, v, "reported value")
             ax.annotate(f"paper {v:g}", (0.0, v), xycoords=("axes fraction", "data"),
                         ha="left", va="bottom", fontsize=7, color=ROLE_COLORS["paper_value"])
-        ax.set_xticks(range(len(controllers)), controllers)
+        ticks = [c + (f"\n({docs[c]['metrics'][metric]['unmeasured']} unmeasured)"
+                      if docs[c]["metrics"][metric].get("unmeasured") else "")
+                 for c in controllers]
+        ax.set_xticks(range(len(controllers)), ticks)
         ax.set_xlim(-0.6, len(controllers) - 0.4)
         ax.grid(False, axis="x")
         unit = s0.get("unit", "")
@@ -140,4 +139,5 @@ def plot_ensemble(experiment: str, docs: Mapping[str, Mapping[str, Any]],
                 "dots the drawn plants, diamond the nominal plant, bar the nearest-rank p95 "
                 "in the metric's bad direction, gold dashed the issue-13 goal of the improved "
                 f"controller's p95 where one exists.{paper_note} |x|: a signed metric's "
-                "magnitude.")
+                "magnitude; \"N unmeasured\" under a controller: plants where the metric "
+                "could not be measured (no dot).")

@@ -266,6 +266,10 @@ _SUFFIXES = {"_n": "N", "_s": "s", "_pct": "%", "_hz": "Hz", "_db": "dB", "_m": 
              "_deg": "°", "_m_s": "m/s", "_n_s": "N/s"}
 
 
+#: Words of metric keys written as acronyms in a label.
+_ACRONYMS = {"rmse": "RMSE", "rms": "RMS", "p95": "p95"}
+
+
 def quantity_label(metric: str, unit: str = "") -> str:
     """An axis label "quantity [unit]" for a metric key: ``experiment.`` prefix and unit
     suffix dropped, underscores as spaces (``step.settling_time_s``, ``s`` → "settling
@@ -276,7 +280,8 @@ def quantity_label(metric: str, unit: str = "") -> str:
         if name.endswith(suffix) and len(name) > len(suffix):
             name = name[: -len(suffix)]
             break
-    name = name.replace("_pct_of_", "_of_the_").replace("_", " ")
+    words = name.replace("_pct_of_", "_of_the_").split("_")
+    name = " ".join(_ACRONYMS.get(w, w) for w in words)
     return f"{f'|{name}|' if bars else name} [{unit or '-'}]"
 
 
