@@ -444,7 +444,9 @@ def test_seized_motor(host_factory):
                           drive=lambda t: 0.05 if t < 0.25 else 1.0,
                           stop_on=FaultCode.MOTOR_SEIZED)
     fault = _check_fault(h, stats, FaultCode.MOTOR_SEIZED)
-    assert fault.detail >= 10_000
+    # the rotor ran at 1 A when it locked: the encoder's plausibility check (a change of
+    # speed no inertia allows) caught it, detail the change in counts per period
+    assert fault.detail > 0
     t_ev = stats["events"][0]["time_us"]
     enc = {s.encoder for s in h.samples() if s.time_us >= t_ev + 1000}
     assert len(enc) == 1

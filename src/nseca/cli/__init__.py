@@ -20,7 +20,7 @@ from nseca.io.notes import show_warnings_as_notes
 #: Subcommand modules, in the order ``nseca --help`` lists them.
 SUBCOMMANDS: tuple[str, ...] = ("muscle", "activation", "design", "reproduce", "simulate",
                                 "experiment", "ensemble", "identify", "calibrate", "datasheet",
-                                "emulate")
+                                "emulate", "run")
 
 
 class Parser(argparse.ArgumentParser):

@@ -9,6 +9,7 @@ real time behind it, until ``--duration``, SIGTERM or Ctrl-C; then its statistic
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import textwrap
 
@@ -143,6 +144,9 @@ def run(args: argparse.Namespace) -> int:
                    current_limit_a=plant.profile.driver.current_limit,
                    duration_hint=hint, log=args.log is not None)
     path = emu.open()
+    # a SIGTERM from here on is a clean stop, also after the loop ended on its own (a
+    # disconnect) while the statistics are written
+    signal.signal(signal.SIGTERM, lambda *_a: emu.stop("signal"))
     try:
         print(f"pty: {path}", flush=True)
         stats = emu.run(args.duration, realtime=not args.no_realtime)

@@ -48,7 +48,11 @@ class HardwareActuator:
         controllers index their reference tables by round(t/dt))."""
         s = self.link.latest
         if s is not None:
-            self._t0_us, self._last_us, self._wraps = s.time_us, s.time_us, 0
+            self.rebase_at(s)
+
+    def rebase_at(self, s: Sample) -> None:
+        """Make ``s``'s device time t = 0."""
+        self._t0_us, self._last_us, self._wraps = s.time_us, s.time_us, 0
 
     def arm(self) -> None:
         """Let commands move the motor (``nseca run --arm``)."""
@@ -80,6 +84,11 @@ class HardwareActuator:
         s = self.link.latest
         if s is None:
             return SensorSample(0.0, math.nan, 0.0, 0.0, math.nan)
+        return self.sample_of(s)
+
+    def sample_of(self, s: Sample) -> SensorSample:
+        """A board's SAMPLE as the seam's :class:`SensorSample` (call in arrival order:
+        the device clock is unwrapped as it goes)."""
         return SensorSample(t=self._device_time(s), spring_deflection=float(s.spring_m),
                             motor_angle=2.0 * math.pi * s.encoder / self._cpr,
                             motor_current=float(s.current_a), tension=float(s.tension_n))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -92,6 +93,9 @@ class DeviceLink:
         self.latest: Sample | None = None
         self.latest_at = float("nan")
         self.new_faults: list[Fault] = []
+        #: new SAMPLEs (not duplicates) with their arrival times, in order, for a loop
+        #: that steps once per sample (:func:`nseca.sim.realtime.run_realtime`)
+        self.pending: deque[tuple[Sample, float]] = deque(maxlen=4096)
         self._last_seq: int | None = None
         self._seq = 0
         self._replies: list[Message] = []
@@ -147,7 +151,26 @@ class DeviceLink:
         self._last_seq = msg.seq
         self.stats.samples += 1
         self.latest, self.latest_at = msg, now
+        self.pending.append((msg, now))
         return 1
+
+    def wait_readable(self, timeout: float) -> bool:
+        """Sleep until the port has bytes to read or ``timeout`` s passed (``select`` on
+        its descriptor: the kernel wakes the thread when data arrives, and the thread
+        does not hold a core meanwhile — a spinning real-time thread can starve the
+        kernel worker that moves a pty's or a USB port's bytes); True when readable."""
+        import select
+
+        try:
+            fd = self.port.fileno()
+        except (AttributeError, OSError, ValueError, Exception):  # a URL port: no descriptor
+            time.sleep(min(timeout, 0.0002))
+            return bool(getattr(self.port, "in_waiting", 0))
+        try:
+            ready, _, _ = select.select([fd], [], [], max(0.0, timeout))
+        except (OSError, ValueError):
+            return True  # let poll() report the vanished port
+        return bool(ready)
 
     def wait_for(self, kind: type[Message], timeout: float) -> Message:
         """The next reply of type ``kind`` (HELLO, CONFIG_ACK …) within ``timeout`` s."""

@@ -28,13 +28,10 @@ through :class:`.LinkInjector`, events through the loop (:mod:`nseca.emulator.fa
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import ctypes.util
 import gc
 import math
 import os
 import signal
-import sys
 import threading
 import time
 import tty
@@ -51,6 +48,7 @@ from nseca.errors import ParameterError
 from nseca.interface import SENSOR_CHANNELS
 from nseca.link.messages import STATUS_MOTOR_ENABLED, FaultCode
 from nseca.link.native import Device
+from nseca.pacing import normal_priority, reduce_timer_slack, request_realtime, sleep_until
 
 #: ``HELLO.firmware_id`` of the emulator (ASCII "EMU1", little-endian on the wire).
 FIRMWARE_ID = 0x31554D45
@@ -73,59 +71,20 @@ STUCK_PERIODS = 3
 SEIZE_TIME_S = 0.010
 #: ... while |current reference| exceeds this fraction of the driver's limit.
 SEIZE_CURRENT_FRACTION = 0.25
+#: The encoder's plausibility check: a change of speed within one period larger than
+#: this factor times the largest the rotor's inertia allows (peak motor torque plus the
+#: tension sensor's full range at the wheel) latches MOTOR_SEIZED (detail: the change
+#: in counts per period).
+DECEL_MARGIN = 1.5
 #: Lateness histogram: 1 µs bins up to this many µs (later ones in the last bin; the
 #: maximum is kept exactly).
 _LATE_BINS = 200_000
-PR_SET_TIMERSLACK = 29
 C = SENSOR_CHANNELS.index
 
 #: Columns of the ``--log`` CSV (one row per control period).
 LOG_COLUMNS = ("time_us", "run", "tick", "late_us", "theta_m", "omega_m", "current",
                "drv_int", "xi", "spring_true", "tension_true", "spring_m", "encoder",
                "current_m", "tension_m", "iref", "enabled", "fault")
-
-
-def reduce_timer_slack() -> bool:
-    """This thread's timer slack to 1 ns (``prctl(PR_SET_TIMERSLACK, 1)``, Linux); False
-    elsewhere or when refused."""
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-        return int(libc.prctl(PR_SET_TIMERSLACK, 1, 0, 0, 0)) == 0
-    except (OSError, AttributeError):
-        return False
-
-
-def request_realtime(priority: int = 50) -> bool:
-    """Run this thread under ``SCHED_FIFO`` at ``priority`` where the OS allows it (Linux,
-    root or CAP_SYS_NICE); False otherwise (the loop then runs at normal priority and its
-    lateness depends on the machine's other load). The loop sleeps most of each period,
-    so it leaves the core to others; the kernel's real-time throttling bounds it."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (AttributeError, OSError):
-        return False
-    return True
-
-
-def normal_priority() -> None:
-    """Back to ``SCHED_OTHER``."""
-    with contextlib.suppress(AttributeError, OSError):
-        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-
-
-def wait_until(deadline_ns: int, spin_ns: int) -> int:
-    """Sleep until ``spin_ns`` before ``deadline_ns`` (monotonic clock), then busy-wait;
-    the clock read on return (already past the deadline when called late)."""
-    now = time.monotonic_ns()
-    remaining = deadline_ns - now
-    if remaining > spin_ns:
-        time.sleep((remaining - spin_ns) * 1e-9)
-    while True:
-        now = time.monotonic_ns()
-        if now >= deadline_ns:
-            return now
 
 
 @dataclass
@@ -368,6 +327,14 @@ class Emulator:
         limit = self.current_limit_a
         seize_i = SEIZE_CURRENT_FRACTION * limit
         seize_periods = max(1, math.ceil(SEIZE_TIME_S / rig.dt - 1e-9))
+        # the encoder's plausibility check: no rotor changes speed faster than its peak
+        # torque and the largest load (the tension sensor's range at the wheel) allow
+        prof = rig.stepper.plant.profile
+        tau_max = (prof.motor.torque_constant * limit
+                   + prof.tension_sensor.range * prof.wheel.radius / prof.reducer.ratio)
+        max_counts_change = (DECEL_MARGIN * tau_max / prof.motor_inertia_total * rig.dt
+                             * rig.dt * prof.encoder.counts_per_rev / (2 * math.pi))
+        last_delta: int | None = None
         events = list(self.plan.events)
         pending_events: list = []
         hellos = dev.hello_requests
@@ -393,7 +360,7 @@ class Emulator:
             dev_base_ns = k * dt_ns
             for j in range(n_sub):
                 deadline = base + sub_ns[j]
-                now = wait_until(deadline, SPIN_NS if j == 0 else SUBSTEP_SPIN_NS)
+                now = sleep_until(deadline, SPIN_NS if j == 0 else SUBSTEP_SPIN_NS)
                 dev_ns = dev_base_ns + sub_ns[j]
                 dev_us = dev_ns // 1000
                 dev_s = dev_ns * 1e-9
@@ -405,6 +372,7 @@ class Emulator:
                         st.run_starts_us.append(dev_us)
                         pending_events = list(events)
                         stuck, missed, unplugged, last_enc, stall = None, 0, False, None, 0
+                        last_delta = None
                     t_run = None if run_k is None else (k - run_k) * rig.dt
                     while pending_events and t_run is not None and \
                             pending_events[0].t <= t_run + 1e-9:
@@ -433,6 +401,14 @@ class Emulator:
                             self.injector.send(dev.fault(FaultCode.SPRING_SENSOR_STUCK,
                                                          missed, dev_us), dev_s, t_run)
                     last_spring = spring
+                    # the encoder's plausibility check (a rotor that stops dead)
+                    delta = None if last_enc is None else enc - last_enc
+                    if (delta is not None and last_delta is not None
+                            and abs(delta - last_delta) > max_counts_change):
+                        self.injector.send(dev.fault(FaultCode.MOTOR_SEIZED,
+                                                     abs(delta - last_delta), dev_us),
+                                           dev_s, t_run)
+                    last_delta = delta
                     # the driver's locked-rotor check
                     if enc != last_enc:
                         stall = 0

@@ -14,7 +14,8 @@ import enum
 import hashlib
 import json
 import struct
-from dataclasses import astuple, dataclass
+from dataclasses import dataclass, fields
+from functools import cache
 from typing import Any, ClassVar
 
 from nseca.link.frames import CodecError, encode_frame
@@ -42,6 +43,11 @@ STATUS_FAULT_LATCHED = 1 << 3
 STATUS_CONFIGURED = 1 << 4
 
 
+@cache
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in fields(cls))
+
+
 @dataclass(frozen=True)
 class Message:
     """Base of the link's messages: ``TYPE`` (the wire type byte) and ``LAYOUT`` (its
@@ -52,7 +58,8 @@ class Message:
 
     def payload(self) -> bytes:
         """The payload bytes."""
-        values = [v.encode("ascii") if isinstance(v, str) else v for v in astuple(self)]
+        values = [v.encode("ascii") if isinstance(v, str) else v
+                  for v in (getattr(self, f) for f in _field_names(type(self)))]
         try:
             return struct.pack(self.LAYOUT, *values)
         except (struct.error, UnicodeEncodeError) as exc:

@@ -107,6 +107,11 @@ class ExperimentSetup:
         the draw of the true plant within the profile's tolerances (None: the nominal
         profile itself is the plant — the controller then still gets only nominal
         values, but they are right).
+    runner:
+        what runs an experiment's controller (:meth:`run`): None, the simulation
+        (:func:`nseca.sim.engine.simulate` on the plant), or a callable with its
+        signature — :class:`nseca.sim.realtime.DeviceRunner` runs it on a real or
+        emulated actuator over the device link (``nseca run``). Not part of :attr:`key`.
     """
 
     profile: HardwareProfile = field(default_factory=HardwareProfile.default)
@@ -120,6 +125,7 @@ class ExperimentSetup:
     activation: Any = None
     force_scale: float = 1.0
     plant_seed: int | None = 0
+    runner: Any = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
@@ -190,6 +196,16 @@ class ExperimentSetup:
     def plant(self, load: Load | None = None) -> Plant:
         """The true (imperfect) plant with ``load`` (default: the cable end fixed at 0)."""
         return Plant(self.true_profile, self.mechanism, self.true_friction, load)
+
+    def run(self, plant: Plant, controller: Any, duration: float, **options: Any) -> Any:
+        """Run ``controller`` for ``duration`` s on ``plant`` — simulated, or on the
+        device of :attr:`runner` (``options``: those of :func:`~nseca.sim.engine.simulate`:
+        ``initial_tension``, ``initial_state``, ``seed``, ``meta``); a RunLog."""
+        if self.runner is None:
+            from nseca.sim.engine import simulate
+
+            return simulate(plant, controller, duration, **options)
+        return self.runner(plant, controller, duration, **options)
 
     def bound_inputs(self) -> tuple[HardwareProfile, TriangularSpringMechanism,
                                     PulleyFriction | None, float]:

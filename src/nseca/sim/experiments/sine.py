@@ -32,7 +32,6 @@ import numpy as np
 from nseca.actuator.limits import max_tension_rate
 from nseca.control.force import fault_summary
 from nseca.control.model import ControllerModel
-from nseca.sim.engine import simulate
 from nseca.sim.experiments.metrics import SMOOTH_SAMPLES, tracking_metrics
 from nseca.sim.experiments.setup import ExperimentSetup, check_controller
 from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, Row
@@ -91,9 +90,9 @@ def run_sine(setup: ExperimentSetup | None = None, controller: str = "paper", *,
     t = np.arange(round(duration / setup.dt) + 1) * setup.dt
     f = sine_command(t)
     ctl = setup.controller(controller, f, model=model, **controller_options)
-    log = simulate(setup.plant(), ctl, duration, initial_tension=PRELOAD,
-                   seed=int(setup.seed if seed is None else seed),
-                   meta={"experiment": "sine", "config": controller, "command": READING})
+    log = setup.run(setup.plant(), ctl, duration, initial_tension=PRELOAD,
+                    seed=int(setup.seed if seed is None else seed),
+                    meta={"experiment": "sine", "config": controller, "command": READING})
     y = np.asarray(log["meas_tension"])  # raw: tracking_metrics smooths only beside
     m = tracking_metrics(log.t, f, y, t_from=PERIOD, period=PERIOD)
     whole = tracking_metrics(log.t, f, y, t_from=0.0, period=PERIOD)

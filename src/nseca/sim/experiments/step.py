@@ -22,7 +22,6 @@ import numpy as np
 from nseca.actuator.limits import min_step_time
 from nseca.control.force import fault_summary
 from nseca.control.model import ControllerModel
-from nseca.sim.engine import simulate
 from nseca.sim.experiments.limits import MIN_STEP_TIME, paper_step_note
 from nseca.sim.experiments.metrics import smooth, step_metrics
 from nseca.sim.experiments.setup import ExperimentSetup, check_controller, command_series
@@ -78,9 +77,9 @@ def step_response(setup: ExperimentSetup, controller: str = "paper", *,
     check_controller(controller)
     _t, f = command_series(duration, setup.dt, t_cmd, f0, f1)
     ctl = setup.controller(controller, f, model=model, **controller_options)
-    log = simulate(setup.plant(), ctl, duration, initial_tension=f0,
-                   seed=int(setup.seed if seed is None else seed),
-                   meta={"experiment": "step", "config": controller})
+    log = setup.run(setup.plant(), ctl, duration, initial_tension=f0,
+                    seed=int(setup.seed if seed is None else seed),
+                    meta={"experiment": "step", "config": controller})
     raw = log["meas_tension"]
     m = step_metrics(log.t, raw, t_cmd, f0, f1)
     m["overshoot_smoothed_n"] = step_metrics(log.t, smooth(raw), t_cmd, f0, f1)["overshoot_n"]

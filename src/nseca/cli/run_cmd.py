@@ -1,0 +1,177 @@
+"""``nseca run EXPERIMENT --port PORT``: an experiment on a real (or emulated) actuator over
+the device link (docs/protocol.md), with the controller kernels the simulation runs.
+
+The same experiment definitions as ``nseca experiment`` (command, duration, metrics), the
+runs going to :class:`nseca.sim.realtime.DeviceRunner` instead of the simulation: a soft
+real-time loop at the control rate, every device sample logged as it arrives, the safe
+state on every failure. Nothing moves without ``--arm``: without it the command connects,
+listens for a second and reports the link.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from nseca.cli.args import add_force, add_plant, add_seed
+from nseca.cli.common import print_json
+from nseca.errors import ParameterError
+from nseca.sim.experiments.setup import CONTROLLERS
+
+#: Experiments a device can run today: those at a fixed cable end.
+DEVICE_EXPERIMENTS = ("step", "sine")
+MODELS = ("nominal", "twin")
+
+FLAGS = {"seed": "--seed", "controller": "--controller", "osim": "--osim",
+         "muscle": "--design"}
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "run", help="run an experiment on a real or emulated actuator (--port, --arm)",
+        description="Run one of the paper's experiments on the actuator's board over the "
+        "device link (docs/protocol.md): the controller kernels of the simulation in a "
+        "1 kHz soft real-time loop, every device sample logged, the motor released on any "
+        "failure. Nothing moves without --arm. Try it on the emulator: "
+        "nseca emulate (prints its port), then nseca run step --port THAT --arm.")
+    p.add_argument("name", choices=DEVICE_EXPERIMENTS, help="experiment (at a fixed cable "
+                   "end)")
+    p.add_argument("--port", required=True, metavar="PORT",
+                   help="the board's serial port (/dev/ttyACM0, a pty from nseca emulate, "
+                        "or a pyserial URL)")
+    p.add_argument("--arm", action="store_true",
+                   help="let the motor move (without it: connect, listen 1 s, report)")
+    p.add_argument("--controller", choices=CONTROLLERS, default="paper",
+                   help="controller configuration (default: paper)")
+    p.add_argument("--model", choices=MODELS, default="nominal",
+                   help="what the controller knows of the plant: 'nominal' (the profile's "
+                        "datasheet values, no friction compensation; default) or 'twin' "
+                        "(identified on the simulated twin of the profile: friction and, "
+                        "for improved, the rig's constants — identification on the device "
+                        "itself is not done yet)")
+    add_plant(p)
+    add_seed(p, "seed of the twin's identification (with --model twin)")
+    p.add_argument("--log", metavar="DIR", help="write every device sample (samples.csv per "
+                   "run, as it arrives) and the result into this folder (new, or one nseca "
+                   "wrote)")
+    p.add_argument("--baud", type=int, default=2_000_000,
+                   help="baud rate (a USB CDC port ignores it; default 2000000)")
+    p.add_argument("--no-realtime", action="store_true",
+                   help="do not ask for SCHED_FIFO priority for the loop")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    add_force(p)
+    p.set_defaults(func=run, flags=FLAGS)
+
+
+def _listen(actuator, seconds: float = 1.0) -> None:
+    """Read the link for ``seconds`` with heartbeats (docs/protocol.md, "Rates"): the
+    motor is never commanded."""
+    import time
+
+    from nseca.link import Heartbeat
+
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        actuator.link.poll()
+        actuator.link.send(Heartbeat(time.monotonic_ns() // 1000 & 0xFFFFFFFF))
+        time.sleep(0.02)
+
+
+def run(args: argparse.Namespace) -> int:
+    from nseca.device import DeviceLink, HardwareActuator
+    from nseca.device.link import open_port
+    from nseca.io.outguard import check_output, mark_dir
+    from nseca.sim.experiments import REGISTRY
+    from nseca.sim.experiments.setup import load_setup
+    from nseca.sim.realtime import DeviceRunner, SafeStateError
+
+    if args.log is not None:
+        check_output(args.log, flag="--log", kind="dir", force=args.force)
+    if args.osim and not args.design:
+        raise ParameterError("--osim", args.osim, "given with --design (the design names the "
+                             "muscle of the model)")
+    if not 9600 <= args.baud <= 100_000_000:
+        raise ParameterError("--baud", args.baud, "in [9600, 100000000]")
+    setup = load_setup(args.profile, args.design, seed=args.seed, osim=args.osim)
+    model = setup.nominal_model() if args.model == "nominal" else None
+    if model is None:  # identified on the twin, before the port is touched
+        setup.identified_model(args.controller)
+    log_dir = None
+    if args.log is not None:
+        log_dir = Path(args.log)
+        log_dir.mkdir(parents=True, exist_ok=True)
+        mark_dir(log_dir)
+    link = DeviceLink(open_port(args.port, baudrate=args.baud))
+    actuator = HardwareActuator(link, setup.profile)
+    try:
+        actuator.connect()
+        hello = link.hello
+        print(f"connected: {hello.name} firmware 0x{hello.firmware_id:08X}, protocol "
+              f"{hello.major}.{hello.minor}, {hello.sample_rate_hz} Hz", file=sys.stderr)
+        if not args.arm:
+            _listen(actuator)
+            print(f"not armed: nothing was commanded (add --arm to run {args.name}); link: "
+                  f"{link.stats.samples} samples in 1 s, {link.stats.lost} lost, "
+                  f"{link.stats.bad_frames} bad frames", file=sys.stderr)
+            if args.json:
+                print_json({"experiment": args.name, "armed": False,
+                            "link": link.stats.to_dict()})
+            return 0
+        actuator.arm()
+        runner = DeviceRunner(actuator, log_dir=log_dir, realtime=not args.no_realtime,
+                              progress=lambda t: print(f"\r{args.name}: t = {t:4.1f} s",
+                                                       end="", file=sys.stderr))
+        entry = REGISTRY[args.name]
+        try:
+            result = entry.run(replace(setup, runner=runner), args.controller, model=model)
+        except SafeStateError as exc:
+            interrupted = exc.result.stop_reason.startswith("interrupted")
+            print("\ninterrupted: motor released, log closed" if interrupted
+                  else f"\n{exc}", file=sys.stderr)
+            if args.json:
+                print_json({"experiment": args.name, "armed": True,
+                            "stop_reason": exc.result.stop_reason,
+                            **_link_loop(runner)})
+            return 130 if interrupted else 1
+        finally:
+            print(file=sys.stderr)
+        d = {**result.to_dict(), "armed": True, "stop_reason": None, **_link_loop(runner)}
+        if log_dir is not None:
+            from nseca.io.jsonout import dumps
+
+            (log_dir / "result.json").write_text(dumps(d) + "\n", encoding="utf-8")
+        if args.json:
+            print_json(d)
+        else:
+            _print(args.name, d)
+        return 0
+    except KeyboardInterrupt:
+        print("interrupted: motor released, log closed", file=sys.stderr)
+        return 130
+    finally:
+        actuator.close()
+
+
+def _link_loop(runner) -> dict:
+    """``link`` and ``loop`` over the runs (the last run's loop; samples summed)."""
+    if not runner.results:
+        return {"link": {}, "loop": {}}
+    last = runner.results[-1]
+    return {"link": last.link, "loop": last.loop.to_dict(),
+            "runs": [{"stop_reason": r.stop_reason, "link": r.link,
+                      "loop": r.loop.to_dict()} for r in runner.results]}
+
+
+def _print(name: str, d: dict) -> None:
+    print(f"experiment {name} on the device — controller {d.get('controller')}")
+    for k, v in d.items():
+        if isinstance(v, float):
+            print(f"  {k:32s} {v:.6g}")
+    link, loop = d["link"], d["loop"]
+    print(f"  link: {link['samples']} samples, {link['lost']} lost, {link['duplicated']} "
+          f"duplicated, {link['crc_errors']} CRC errors")
+    print(f"  loop: p99 jitter {1e6 * loop['p99_jitter_s']:.0f} µs, "
+          f"{loop['missed_deadlines']} missed deadlines, "
+          f"{'SCHED_FIFO' if loop['realtime_priority'] else 'normal priority'}")

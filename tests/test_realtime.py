@@ -1,0 +1,279 @@
+"""The host's real-time loop (nseca.sim.realtime) against ``nseca emulate`` over a real
+pseudo-terminal: experiments match the pure simulation of the same plant, every fault
+ends in the safe state with its reason, the sample log loses nothing.
+
+The emulator runs the same true plant as the simulation (same profile, seed and sensor
+noise); the differences are the link's: a command applies from the first plant step
+after it arrives (≈ 0.3–0.7 ms later than in the simulation), float32 values, a busy
+machine's stalls. Tolerances from the issue: settling within 10 %, RMSE within 0.2 N.
+Safety bounds are checked on the device's clock (emulator timestamps) and on the host's
+monotonic clock from the last sample's arrival, not on wall-clock races.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from nseca.device import DeviceLink, HardwareActuator
+from nseca.device.link import open_port
+from nseca.interface import SensorSample
+from nseca.sim.experiments.setup import load_setup
+from nseca.sim.experiments.sine import run_sine
+from nseca.sim.experiments.step import run_step
+from nseca.sim.realtime import DeviceRunner, RealtimeSafety, SafeStateError, run_realtime
+
+CLI = [sys.executable, "-c", "import sys; from nseca.cli import main; sys.exit(main())"]
+
+
+class Emulator:
+    """``nseca emulate`` in a subprocess: its pty path, then its JSON statistics."""
+
+    def __init__(self, *args: str, duration: float = 20.0, tension: float = 0.6) -> None:
+        self.proc = subprocess.Popen(
+            [*CLI, "emulate", "--duration", str(duration), "--json",
+             "--initial-tension", str(tension), *args],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = self.proc.stdout.readline()
+        assert line.startswith("pty: /dev/"), (line, self.proc.stderr.read())
+        self.path = line.split(None, 1)[1].strip()
+
+    def stats(self) -> dict:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+        out, err = self.proc.communicate(timeout=60)
+        assert self.proc.returncode == 0, err
+        return json.loads(out)
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
+@pytest.fixture
+def emulator():
+    made: list[Emulator] = []
+
+    def make(*args: str, **kw) -> Emulator:
+        e = Emulator(*args, **kw)
+        made.append(e)
+        return e
+
+    yield make
+    for e in made:
+        e.kill()
+
+
+@pytest.fixture(scope="module")
+def setup():
+    s = load_setup(seed=0)
+    for c in ("paper", "improved"):  # identified on the twin once, before any pty
+        s.identified_model(c)
+    return s
+
+
+def _warm(setup, controller: str) -> None:
+    """Load the controller's kernels in this process before a run's clock starts."""
+    ctl = setup.controller(controller, np.full(10, 1.0))
+    s = SensorSample(0.0, 0.004, 0.0, 0.0, 1.0)
+    ctl.reset(s)
+    ctl.step(s)
+
+
+def _device(emu: Emulator, setup) -> HardwareActuator:
+    act = HardwareActuator(DeviceLink(open_port(emu.path)), setup.profile)
+    act.connect()
+    act.arm()
+    return act
+
+
+def _trace_rmse(a, b) -> float:
+    n = min(len(a), len(b))
+    d = np.asarray(a[:n]) - np.asarray(b[:n])
+    return float(np.sqrt(np.nanmean(d**2)))
+
+
+@pytest.mark.parametrize("controller", ["paper", "improved"])
+def test_step_on_the_emulator_matches_the_simulation(emulator, setup, controller, tmp_path):
+    _warm(setup, controller)
+    emu = emulator()
+    act = _device(emu, setup)
+    runner = DeviceRunner(act, log_dir=tmp_path)
+    try:
+        dev = run_step(replace(setup, runner=runner), controller)
+    finally:
+        act.close()
+    sim = run_step(setup, controller)
+    s_dev, s_sim = dev.metrics["settling_time_s"], sim.metrics["settling_time_s"]
+    assert math.isfinite(s_sim)
+    assert abs(s_dev - s_sim) <= 0.10 * s_sim, (s_dev, s_sim)
+    assert _trace_rmse(dev.log["meas_tension"], sim.log["meas_tension"]) <= 0.2
+    res = runner.results[0]
+    assert res.link["lost"] == 0 and res.stop_reason is None
+    # lossless: every sample the link decoded is in the sample log, in order
+    text = (tmp_path / "run0" / "samples.csv").read_text().splitlines()
+    rows = list(csv.reader(line for line in text if not line.startswith("#")))[1:]
+    seqs = [int(r[1]) for r in rows]
+    assert len(rows) >= res.link["samples"] and seqs == sorted(seqs)
+    emu.stats()
+
+
+def test_sine_on_the_emulator_matches_the_simulation(emulator, setup):
+    _warm(setup, "paper")
+    emu = emulator(tension=2.5, duration=30.0)
+    act = _device(emu, setup)
+    try:
+        dev = run_sine(replace(setup, runner=DeviceRunner(act)), "paper")
+    finally:
+        act.close()
+    sim = run_sine(setup, "paper")
+    assert abs(dev.metrics["rms_error_n"] - sim.metrics["rms_error_n"]) <= 0.2
+    assert _trace_rmse(dev.log["meas_tension"], sim.log["meas_tension"]) <= 0.2
+    emu.stats()
+
+
+def _run_with_fault(emulator, setup, fault: str, tmp_path, **safety):
+    """A 2.5 s step with ``fault`` injected by the emulator; the host's result."""
+    _warm(setup, "paper")
+    emu = emulator("--fault", fault)
+    act = _device(emu, setup)
+    runner = DeviceRunner(act, log_dir=tmp_path, safety=RealtimeSafety(**safety))
+    try:
+        with pytest.raises(SafeStateError) as exc:
+            run_step(replace(setup, runner=runner), "paper")
+    finally:
+        act.close()
+    res = exc.value.result
+    stats = emu.stats()
+    text = (tmp_path / "run0" / "samples.csv").read_text()
+    assert f"# event: safe state: {res.stop_reason}" in text  # the reason is in the log
+    return res, stats
+
+
+def _injected_us(stats: dict) -> int:
+    [ev] = stats["events"]
+    return ev["time_us"]
+
+
+@pytest.mark.parametrize(("fault", "reason"), [
+    ("stuck-sensor@1.0", "spring sensor stuck"),
+    ("seize-motor@0.3", "motor seized"),
+])
+def test_a_device_fault_ends_the_run_within_20_ms(emulator, setup, tmp_path, fault, reason):
+    res, stats = _run_with_fault(emulator, setup, fault, tmp_path)
+    assert res.stop_reason.startswith(f"device fault: {reason}")
+    [f] = [f for f in res.link["faults"]]
+    assert 0 <= f["time_us"] - _injected_us(stats) <= 20_000
+    assert res.stop_after_last_sample_s <= 0.020
+
+
+def test_unplugged_sensor_ends_the_run(emulator, setup, tmp_path):
+    res, stats = _run_with_fault(emulator, setup, "unplug-sensor@1.0", tmp_path)
+    assert "spring sensor unplugged" in res.stop_reason
+    assert 0 <= res.link["faults"][0]["time_us"] - _injected_us(stats) <= 20_000
+
+
+def test_a_disconnect_ends_the_run(emulator, setup, tmp_path):
+    res, _ = _run_with_fault(emulator, setup, "disconnect@1.0", tmp_path)
+    assert res.stop_reason.startswith("link lost")
+    assert res.stop_after_last_sample_s <= 0.020
+
+
+@pytest.mark.parametrize("fault", ["drop=1@1.0", "delay=200@1.0"])
+def test_a_silent_link_ends_the_run_within_20_ms(emulator, setup, tmp_path, fault):
+    res, _ = _run_with_fault(emulator, setup, fault, tmp_path)
+    assert res.stop_reason.startswith("link lost: no sample for")
+    assert res.stop_after_last_sample_s <= 0.020
+
+
+def test_a_burst_of_corrupted_frames_ends_the_run(emulator, setup, tmp_path):
+    res, _ = _run_with_fault(emulator, setup, "corrupt=1@1.0", tmp_path)
+    assert res.stop_reason.startswith(("bad frames", "link lost"))
+    assert res.link["crc_errors"] + res.link["cobs_errors"] >= 1
+
+
+def test_duplicates_are_counted_not_fatal(emulator, setup, tmp_path):
+    _warm(setup, "paper")
+    emu = emulator("--fault", "duplicate=0.2@0.5")
+    act = _device(emu, setup)
+    runner = DeviceRunner(act)
+    try:
+        run_step(replace(setup, runner=runner), "paper")
+    finally:
+        act.close()
+    res = runner.results[0]
+    assert res.stop_reason is None and res.link["duplicated"] > 100 and res.link["lost"] == 0
+    emu.stats()
+
+
+class _Stalling:
+    """The paper controller, stalled 12 ms once at tick 300 (a host hiccup longer than
+    the loop's 10 ms lag limit, shorter than the board's 20 ms watchdog)."""
+
+    def __init__(self, ctl):
+        self.ctl, self.k, self.dt = ctl, 0, ctl.dt
+
+    def reset(self, s):
+        self.ctl.reset(s)
+
+    def step(self, s):
+        self.k += 1
+        if self.k == 300:
+            time.sleep(0.012)
+        return self.ctl.step(s)
+
+
+def test_a_stalled_loop_ends_in_the_safe_state(emulator, setup):
+    _warm(setup, "paper")
+    emu = emulator()
+    act = _device(emu, setup)
+    try:
+        ctl = _Stalling(setup.controller("paper", np.full(2001, 0.6)))
+        res = run_realtime(act, ctl, 2.0, period=setup.dt)
+    finally:
+        act.close()
+    assert res.stop_reason.startswith("missed deadlines: sample")
+    assert 299 <= res.loop.ticks <= 302
+    emu.stats()
+
+
+def test_run_cli_not_armed_moves_nothing(emulator):
+    emu = emulator(duration=20.0)
+    proc = subprocess.run([*CLI, "run", "step", "--port", emu.path, "--json"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "not armed" in proc.stderr
+    d = json.loads(proc.stdout)
+    assert d["armed"] is False and d["link"]["samples"] > 500
+    stats = emu.stats()
+    assert stats["rx"]["frames"] >= 2  # HELLO_REQUEST, CONFIG (and heartbeats)
+
+
+def test_run_cli_ctrl_c_releases_and_closes_the_log(emulator, tmp_path):
+    emu = emulator(tension=2.5, duration=60.0)
+    log = tmp_path / "log"
+    proc = subprocess.Popen([*CLI, "run", "sine", "--port", emu.path, "--arm", "--log",
+                             str(log)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    end = time.monotonic() + 120
+    samples = log / "run0" / "samples.csv"
+    while not (samples.exists() and samples.stat().st_size > 20_000):
+        assert proc.poll() is None and time.monotonic() < end, proc.stderr.read()
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    text = samples.read_text()
+    assert text.endswith("\n") and "# event: safe state: interrupted (Ctrl-C)" in text
+    emu.stats()
