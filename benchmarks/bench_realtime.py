@@ -114,6 +114,8 @@ def main() -> None:
         "samples": link["samples"], "duplicated": link["duplicated"],
         "bad_frames": link["bad_frames"], "stale_ticks": loop.stale_ticks,
         "loop_compute_p99_s": loop.loop_compute_p99_s,
+        "p99_sample_latency_s": loop.p99_sample_latency_s,
+        "max_sample_latency_s": loop.max_sample_latency_s,
         "realtime_priority": loop.realtime_priority, "stop_reason": res.stop_reason,
         **base,
         "goal": {"p99_jitter_s": TARGET_P99_JITTER_S, "samples_lost": 0,

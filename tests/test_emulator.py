@@ -234,7 +234,9 @@ class Host:
         statistics."""
         if self.port.is_open:
             self.port.close()
-        if self.proc.poll() is None:
+        try:  # one that ends by itself (a disconnect) is let finish: a SIGTERM during
+            self.proc.wait(timeout=0.5)  # interpreter shutdown would kill it
+        except subprocess.TimeoutExpired:
             self.proc.send_signal(signal.SIGTERM)
         out, err = self.proc.communicate(timeout=30)
         assert self.proc.returncode == 0, err

@@ -48,7 +48,9 @@ class Emulator:
         self.path = line.split(None, 1)[1].strip()
 
     def stats(self) -> dict:
-        if self.proc.poll() is None:
+        try:  # one that ends by itself (a disconnect) is let finish: a SIGTERM during
+            self.proc.wait(timeout=0.5)  # interpreter shutdown would kill it
+        except subprocess.TimeoutExpired:
             self.proc.send_signal(signal.SIGTERM)
         out, err = self.proc.communicate(timeout=60)
         assert self.proc.returncode == 0, err
@@ -167,7 +169,7 @@ def _injected_us(stats: dict) -> int:
 
 @pytest.mark.parametrize(("fault", "reason"), [
     ("stuck-sensor@1.0", "spring sensor stuck"),
-    ("seize-motor@0.3", "motor seized"),
+    ("seize-motor@0.45", "motor seized"),  # during the rise: the rotor at ≈ 1000 rad/s
 ])
 def test_a_device_fault_ends_the_run_within_20_ms(emulator, setup, tmp_path, fault, reason):
     res, stats = _run_with_fault(emulator, setup, fault, tmp_path)

@@ -3,27 +3,29 @@ control rate, with lossless logging and the safe state on every failure.
 
 :func:`run_realtime` is the hardware twin of :func:`nseca.sim.engine.simulate`: the same
 :class:`~nseca.interface.Controller` (the compiled kernels run through their Python
-``step``, the same function the compiled loop calls), one tick per control period, a
-:class:`~nseca.sim.runlog.RunLog` with the columns the experiments' metrics read. Per
-tick k (deadline ``t0 + k·period`` on the monotonic clock, :mod:`nseca.pacing`):
+``step``, the same function the compiled loop calls), one controller step per board
+sample, in order, and a :class:`~nseca.sim.runlog.RunLog` with the columns the
+experiments' metrics read (row k: the sample of device time k·period). The board's
+clock is the master: its k-th sample is expected at ``anchor + k·period`` on the host's
+monotonic clock (``anchor``: the first sample's arrival, following a drifting board
+clock), and tick k's deadline is ``phase_s`` (300 µs) later. Per tick:
 
-1. wait for the deadline (sleep, then spin); its lateness is the tick's **jitter**;
-2. read what the link holds (every SAMPLE goes to the sample log first);
-3. the safety checks (:class:`RealtimeSafety`): a FAULT from the board, no new sample
-   for ``link_timeout_s`` (link lost), a burst of bad frames, a tick that starts more
-   than ``max_lag_s`` late or too many missed deadlines in the last second, the port
+1. sleep until the deadline, then spin (:mod:`nseca.pacing`); how late the loop woke is
+   the tick's **jitter** (the loop's own timing);
+2. read what the link holds (every SAMPLE goes to the sample log first); if the sample
+   is not there yet, sleep on the port (``select``: a spinning real-time thread could
+   starve the kernel worker that delivers a pty's or a USB port's bytes) until it comes;
+   how late it was handled after its deadline is its **sample latency**;
+3. the safety checks (:class:`RealtimeSafety`): a FAULT from the board, no sample for
+   ``link_timeout_s`` (link lost), a burst of bad frames, a sample handled more than
+   ``max_lag_s`` late or too many missed deadlines in the last second, the port
    vanished, Ctrl-C — each ends the run in the safe state (motor released, the log
-   closed) with its reason (a shorter stall is caught up: late ticks run back to back);
-4. the controller's step on the latest sample (a compiled controller is reset and
-   stepped once before the first tick, so its kernels are loaded before the clock runs;
-   the reset of tick 0 starts it afresh) (the previous one again if none arrived:
-   counted as ``stale``) and the MOTOR_COMMAND;
+   closed) with its reason;
+4. the controller's step on each new sample in order (a compiled controller is reset
+   and stepped once before the first tick, so its kernels are loaded before the clock
+   runs; the reset of tick 0 starts it afresh) and its MOTOR_COMMAND; a lost sample
+   leaves its row holding the previous one (``stale_ticks``);
 5. a deadline is missed when the command leaves after the next tick's deadline.
-
-The tick grid starts ``phase_s`` after a sample's arrival, so each tick finds the
-board's newest sample (the board's clock is the master; on one machine with the
-emulator the clocks are the same — a real board drifts by its crystal's ppm, which a
-phase-tracking loop would follow: not done yet).
 
 The **sample log** (``samples.csv``) gets every SAMPLE the link decoded, with its
 sequence number, device time, host arrival time and values, as it arrives: flushed every
@@ -53,6 +55,7 @@ from nseca.pacing import (
     percentile,
     reduce_timer_slack,
     request_realtime,
+    sleep_until,
 )
 from nseca.sim.runlog import RunLog
 
@@ -111,6 +114,10 @@ class LoopStats:
     missed_deadlines: int = 0
     #: control periods whose sample never came (lost on the link): no controller step
     stale_ticks: int = 0
+    #: how late each sample was handled after its deadline (the board's and the link's
+    #: delays, and the loop's): p99 and max [s]
+    p99_sample_latency_s: float = math.nan
+    max_sample_latency_s: float = math.nan
     loop_compute_p99_s: float = math.nan
     realtime_priority: bool = False
 
@@ -220,11 +227,12 @@ def _diag_getter(controller: Any) -> tuple[tuple[str, ...], Callable[[], Any] | 
 def run_realtime(actuator: Any, controller: Any, duration: float, *, period: float,
                  log_dir: str | os.PathLike[str] | None = None,
                  safety: RealtimeSafety | None = None, realtime: bool = True,
-                 meta: dict[str, Any] | None = None,
+                 phase_s: float = 300e-6, meta: dict[str, Any] | None = None,
                  progress: Callable[[float], None] | None = None) -> RealtimeResult:
     """Run ``controller`` on ``actuator`` (a connected
     :class:`~nseca.device.HardwareActuator`) for ``duration`` s of device time at
-    ``period`` s per sample (module docstring). ``log_dir``: where ``samples.csv`` goes
+    ``period`` s per sample (module docstring); each tick's deadline ``phase_s`` after
+    its sample's expected arrival. ``log_dir``: where ``samples.csv`` goes
     (None: no sample log). ``realtime``: ask for ``SCHED_FIFO``
     (:func:`nseca.pacing.request_realtime`). ``progress(t)`` is called about every 0.5 s
     of run time.
@@ -239,6 +247,7 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
     names, get_diag = _diag_getter(controller)
     rows = np.full((n_ticks + 1, 10 + len(names)), np.nan)
     jitter = np.zeros(n_ticks + 1)
+    wake = np.zeros(n_ticks + 1)
     compute = np.zeros(n_ticks + 1)
     samples_log = None
     if log_dir is not None:
@@ -261,6 +270,7 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
     stats.realtime_priority = prio
     reduce_timer_slack()
     period_ns = round(period * 1e9)
+    phase_ns = round(phase_s * 1e9)
     try:
         with _Interrupt() as intr:
             link.wait_for_sample(1.0)
@@ -289,12 +299,23 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
             todo: list[tuple[Any, float]] = [(first, anchor * 1e-9)]
             while k <= n_ticks:
                 if not todo:
-                    # sleep on the port until the next sample arrives (select: the thread
-                    # gives its core back to the kernel worker that delivers the bytes)
+                    # the tick's deadline: phase_s after the sample's expected arrival;
+                    # sleep, then spin (the sample is normally there by then)
                     expected = anchor + (k * period_ns)
+                    deadline = expected + phase_ns
+                    woke = sleep_until(deadline)
+                    wake[k] = (woke - deadline) * 1e-9
                     give_up = expected + round(safety.link_timeout_s * 1e9)
                     reason = None
-                    while not link.pending:
+                    try:
+                        link.poll()
+                    except Exception as exc:  # LinkError: the port vanished
+                        reason = f"link lost: {exc}"
+                    if len(link.pending) > 1:  # behind the board (its clock runs fast)
+                        anchor -= period_ns // 100
+                    # not there yet: sleep on the port until it comes (select: the thread
+                    # gives its core back to the kernel worker that delivers the bytes)
+                    while reason is None and not link.pending:
                         link.wait_readable((give_up - time.monotonic_ns()) * 1e-9)
                         try:
                             link.poll()
@@ -321,14 +342,12 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
                     break
                 if kk < k:  # cannot happen with seq order; be safe
                     continue
-                # lateness of this sample's processing against its place on the grid
+                # latency of this sample's processing after its place on the grid
                 start = time.monotonic_ns()
-                late = start - (anchor + kk * period_ns)
-                if late < 0:  # an earlier arrival than any before: the grid moves up
-                    anchor += late
-                    late = 0
-                else:
+                late = start - (anchor + kk * period_ns + phase_ns)
+                if late > 0:
                     anchor += late // 1000  # follow a slow drift of the board's clock
+                late = max(late, 0)
                 jitter[kk] = late * 1e-9
                 if late * 1e-9 > safety.max_lag_s:
                     stop = (f"missed deadlines: sample {kk} handled {1e3 * late * 1e-9:.1f} "
@@ -360,7 +379,7 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
                 if get_diag is not None:
                     row[10:] = get_diag()
                 k_done, k = kk, kk + 1
-                if done > anchor + (kk + 1) * period_ns:
+                if done > anchor + (kk + 1) * period_ns + phase_ns:
                     stats.missed_deadlines += 1
                     missed_at.append(kk)
                     while missed_at[0] <= kk - ticks_per_s:
@@ -394,10 +413,13 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
     n = k_done + 1
     stats.ticks = n
     if n:
+        w = list(wake[:n])
+        stats.p50_jitter_s = percentile(w, 50)
+        stats.p99_jitter_s = percentile(w, 99)
+        stats.max_jitter_s = float(max(w))
         j = list(jitter[:n])
-        stats.p50_jitter_s = percentile(j, 50)
-        stats.p99_jitter_s = percentile(j, 99)
-        stats.max_jitter_s = float(max(j))
+        stats.p99_sample_latency_s = percentile(j, 99)
+        stats.max_sample_latency_s = float(max(j))
         stats.loop_compute_p99_s = percentile(list(compute[:n]), 99)
     r = _hold_gaps(rows[:n])
     cols = {"t": np.arange(n) * period, "cmd_current": r[:, 1], "cmd_enabled": r[:, 2],
