@@ -40,6 +40,20 @@ def test_every_stage_runs_and_is_summarized(report):
             assert fig["caption"]
 
 
+def test_the_report_links_the_datasheet_of_its_design(report):
+    out, summary = report
+    links = {link["label"]: link["path"] for link in summary["stages"]["datasheet"]["links"]}
+    html_path, pdf_path = out / links["Datasheet (HTML)"], out / links["Datasheet (PDF)"]
+    assert html_path.is_file() and pdf_path.read_bytes().startswith(b"%PDF")
+    index = (out / "index.html").read_text(encoding="utf-8")
+    assert "href='datasheet/datasheet.html'" in index
+    # the datasheet is of the design the experiments ran on
+    design = (out / "data" / "design_optimized.toml").read_text(encoding="utf-8")
+    sheet = html_path.read_text(encoding="utf-8")
+    k = float(next(line for line in design.splitlines() if line.startswith("k ")).split("=")[1])
+    assert f"{k:.4g}" in sheet or f"{k:.0f}" in sheet
+
+
 def test_paper_table_has_numbers(report):
     _, summary = report
     rows = summary["paper_table"]

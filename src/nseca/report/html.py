@@ -505,6 +505,10 @@ def section_html(r: StageResult, outdir: Path, shown: set[str]) -> str:
     parts += ["<h3>What nseca did</h3>", _notes_html(notes, r.name)]
     if r.key_numbers is not None and r.key_numbers.rows:
         parts += ["<h3>Key numbers</h3>", key_numbers_html(r.key_numbers)]
+    if r.links:
+        parts.append("<p class='links'>" + " · ".join(
+            f"<a href='{html.escape(os.path.relpath(path, outdir))}'>{html.escape(label)}</a>"
+            for label, path in r.links) + "</p>")
     parts += _figures_html(r, outdir)
     parts.append(_metrics_html(r))
     parts.append("</section>")

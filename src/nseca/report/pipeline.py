@@ -72,6 +72,8 @@ class StageOutput:
     figures: list[FigureFiles] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     key_numbers: KeyTable | None = None
+    #: other documents the stage wrote, as (label, path): linked from its section
+    links: list[tuple[str, Path]] = field(default_factory=list)
 
 
 @dataclass
@@ -90,6 +92,7 @@ class StageResult:
     #: what the paper did and found there (:attr:`Stage.paper_summary`)
     paper_summary: str = ""
     key_numbers: KeyTable | None = None
+    links: list[tuple[str, Path]] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -103,6 +106,7 @@ class StageResult:
             "figures": [f.to_dict() for f in self.figures],
             "notes": self.notes,
             "key_numbers": None if self.key_numbers is None else self.key_numbers.to_dict(),
+            "links": [{"label": label, "path": str(path)} for label, path in self.links],
             "error": self.error,
         }
 
@@ -156,6 +160,7 @@ def run_stages(
                 stage.name, stage.title, stage.paper_ref, "ok",
                 time.perf_counter() - t0, out.metrics, out.figures, out.notes,
                 paper_summary=stage.paper_summary, key_numbers=out.key_numbers,
+                links=list(out.links),
             )
         except StageSkipped as why:
             res = StageResult(stage.name, stage.title, stage.paper_ref, "skipped",

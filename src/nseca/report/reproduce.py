@@ -75,7 +75,7 @@ def _relative(summary: Any, root: Path) -> Any:
 #: the virtual-muscle experiments and the passive test, which need no result of the
 #: others. Each worker identifies the plant's friction itself (deterministic per seed), so
 #: the numbers are those of a serial run.
-SECOND_LANE = ("passive", "contraction", "isometric", "quick-release")
+SECOND_LANE = ("datasheet", "passive", "contraction", "isometric", "quick-release")
 #: Stages run in this process after the others when two workers are used: the ensemble
 #: runs its plants in processes of its own (a pool's worker cannot start any).
 AFTER_LANES = ("ensemble",)

@@ -41,6 +41,10 @@ from nseca.sim.experiments.spec import Experiment
 #: What the paper did and found in the parts answered by the stages that are not
 #: experiments (the experiments' own are their ``paper.summary``).
 PAPER_SUMMARIES = {
+    "datasheet": ("The paper names the parts (a CBL2453-2423f motor with a 100:1 reducer, "
+                  "27.28 N·m rated output torque, the KSF50 sensor's 50 mm stroke and "
+                  "0.1 % linearity, the BSLS-1's ±20 kg range) but gives no datasheet of "
+                  "the actuator as a whole."),
     "muscle": "The paper models the long head of the biceps brachii with an improved Hill "
               "model (series and parallel elastic elements, a contraction element, "
               "pennation; Eq. 1–8) and shows its active, passive and total force against "
@@ -172,6 +176,42 @@ def _design(ctx: Context) -> Any:
                                      seed=ctx.seed, force_scale=float(ctx.force_scale))
         ctx.shared["design_optimized"] = design
     return ctx.shared["design_optimized"]
+
+
+def stage_datasheet(ctx: Context, out: Path) -> StageOutput:
+    """§3.1, Fig. 4: the datasheet of the actuator the experiments ran on — the run's
+    hardware profile with the muscle's optimized design (:mod:`nseca.datasheet`), as
+    ``datasheet/datasheet.html`` and ``.pdf``, linked from the section."""
+    from nseca.datasheet import write_datasheet
+
+    done = write_datasheet(_design(ctx), _hardware(ctx), out / "datasheet", osim=ctx.osim)
+    notes = ["The datasheet of the actuator every later stage runs on (the muscle's "
+             "optimized design on this run's hardware profile): passive curve, stiffness, "
+             "force–speed envelope with the winding's thermal limit, bandwidth against "
+             "amplitude, step times, stroke, friction band, sensor resolutions "
+             "(docs/datasheet.md)."]
+    metrics = {k: v for k, v in done["datasheet"]["headline"].items()
+               if isinstance(v, (int, float)) or v is None}
+    rows = [KeyNumber(label, (metrics.get(key) * scale if isinstance(metrics.get(key), float)
+                              else metrics.get(key),), unit)
+            for key, label, unit, scale in DATASHEET_KEYS if key in metrics]
+    return StageOutput(metrics, [], notes,
+                       key_numbers=KeyTable(("nseca",), tuple(rows), reference="paper",
+                                            legend="The paper gives none of these."),
+                       links=[("Datasheet (HTML)", Path(done["html"])),
+                              ("Datasheet (PDF)", Path(done["pdf"]))])
+
+
+#: The datasheet's key numbers in its report section: (headline key, label, unit, scale).
+DATASHEET_KEYS = (
+    ("continuous_force_n", "Continuous cable force of the motor", "N", 1.0),
+    ("peak_force_n", "Peak cable force of the motor", "N", 1.0),
+    ("safety_limit_n", "Largest force rendered (safety limit)", "N", 1.0),
+    ("no_load_cable_speed_m_s", "No-load cable speed", "mm/s", 1e3),
+    ("small_signal_bandwidth_hz", "Small-signal force bandwidth (improved)", "Hz", 1.0),
+    ("min_step_time_s", "Minimum 0.6 → 20 N step time", "s", 1.0),
+    ("stroke_m", "Cable stroke to the hard stop", "mm", 1e3),
+)
 
 
 def _activation(ctx: Context) -> Any:
@@ -595,6 +635,8 @@ STAGES: tuple[Stage, ...] = (
     Stage("design", "Spring mechanism design: L9 test and optimizer",
           "§3.2–3.3, Eq. 9–16, Table 1, Fig. 6, Fig. 13", stage_design,
           PAPER_SUMMARIES["design"]),
+    Stage("datasheet", "Datasheet of the actuator", "§3.1, Fig. 4", stage_datasheet,
+          PAPER_SUMMARIES["datasheet"]),
     Stage("calibration", CALIBRATION_TITLE, CALIBRATION_REF, stage_calibration,
           PAPER_SUMMARIES["calibration"]),
     *(_experiment_stage(e) for e in REGISTRY),
