@@ -68,7 +68,8 @@ def test_the_report_has_a_figure_and_a_stage_for_every_experiment():
 
     assert set(FIGURES) == set(REGISTRY)
     stages = {s.name: s for s in STAGES}
-    assert [s.name for s in STAGES] == ["muscle", "design", "calibration", *REGISTRY.names,
+    assert [s.name for s in STAGES] == ["muscle", "design", "datasheet", "calibration",
+                                        *REGISTRY.names,
                                         "ensemble"]
     for e in REGISTRY:
         assert (stages[e.name].title, stages[e.name].paper_ref) == (e.title, e.paper.ref)
