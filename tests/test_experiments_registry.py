@@ -68,7 +68,7 @@ def test_the_report_has_a_figure_and_a_stage_for_every_experiment():
 
     assert set(FIGURES) == set(REGISTRY)
     stages = {s.name: s for s in STAGES}
-    assert [s.name for s in STAGES] == ["muscle", "design", "datasheet", "calibration",
+    assert [s.name for s in STAGES] == ["muscle", "design", "calibration", "datasheet",
                                         *REGISTRY.names,
                                         "ensemble"]
     for e in REGISTRY:

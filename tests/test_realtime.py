@@ -13,6 +13,7 @@ monotonic clock from the last sample's arrival, not on wall-clock races.
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import math
 import signal
@@ -123,11 +124,25 @@ def test_step_on_the_emulator_matches_the_simulation(emulator, setup, controller
     res = runner.results[0]
     assert res.link["lost"] == 0 and res.stop_reason is None
     # lossless: every sample the link decoded is in the sample log, in order
-    text = (tmp_path / "run0" / "samples.csv").read_text().splitlines()
+    _assert_lossless(tmp_path / "run0" / "samples.csv", res)
+    emu.stats()
+
+
+def _assert_lossless(path, res) -> None:
+    """Every sample the link decoded is in the log, in order: from the run's first sample
+    on, the logged sequence numbers are contiguous except for what the link lost, and the
+    run's samples and duplicates are all there."""
+    text = path.read_text().splitlines()
     rows = list(csv.reader(line for line in text if not line.startswith("#")))[1:]
     seqs = [int(r[1]) for r in rows]
-    assert len(rows) >= res.link["samples"] and seqs == sorted(seqs)
-    emu.stats()
+    assert seqs == sorted(seqs)
+    # the run's rows: from its first sample on (the log also holds the warm-up's)
+    run_seqs = [int(r[1]) for r in rows if int(r[2]) >= res.t0_device_us]
+    unique = sorted(set(run_seqs))
+    gaps = sum(b - a - 1 for a, b in itertools.pairwise(unique))
+    assert gaps == res.link["lost"]
+    assert len(run_seqs) - len(unique) >= res.link["duplicated"]
+    assert len(unique) >= res.link["samples"]
 
 
 def test_sine_on_the_emulator_matches_the_simulation(emulator, setup):
@@ -159,6 +174,7 @@ def _run_with_fault(emulator, setup, fault: str, tmp_path, **safety):
     stats = emu.stats()
     text = (tmp_path / "run0" / "samples.csv").read_text()
     assert f"# event: safe state: {res.stop_reason}" in text  # the reason is in the log
+    _assert_lossless(tmp_path / "run0" / "samples.csv", res)  # nothing logged is lost
     return res, stats
 
 
@@ -199,9 +215,9 @@ def test_a_silent_link_ends_the_run_within_20_ms(emulator, setup, tmp_path, faul
 
 
 def test_a_burst_of_corrupted_frames_ends_the_run(emulator, setup, tmp_path):
-    res, _ = _run_with_fault(emulator, setup, "corrupt=1@1.0", tmp_path)
-    assert res.stop_reason.startswith(("bad frames", "link lost"))
-    assert res.link["crc_errors"] + res.link["cobs_errors"] >= 1
+    res, _ = _run_with_fault(emulator, setup, "corrupt=0.5@1.0", tmp_path)
+    assert res.stop_reason.startswith("bad frames: ")
+    assert res.link["crc_errors"] + res.link["cobs_errors"] >= 10
 
 
 def test_duplicates_are_counted_not_fatal(emulator, setup, tmp_path):
@@ -222,8 +238,8 @@ class _Stalling:
     """The paper controller, stalled 12 ms once at tick 300 (a host hiccup longer than
     the loop's 10 ms lag limit, shorter than the board's 20 ms watchdog)."""
 
-    def __init__(self, ctl):
-        self.ctl, self.k, self.dt = ctl, 0, ctl.dt
+    def __init__(self, ctl, stall_s: float = 0.012):
+        self.ctl, self.k, self.dt, self.stall_s = ctl, 0, ctl.dt, stall_s
 
     def reset(self, s):
         self.ctl.reset(s)
@@ -231,7 +247,7 @@ class _Stalling:
     def step(self, s):
         self.k += 1
         if self.k == 300:
-            time.sleep(0.012)
+            time.sleep(self.stall_s)
         return self.ctl.step(s)
 
 
@@ -246,6 +262,20 @@ def test_a_stalled_loop_ends_in_the_safe_state(emulator, setup):
         act.close()
     assert res.stop_reason.startswith("missed deadlines: sample")
     assert 299 <= res.loop.ticks <= 302
+    emu.stats()
+
+
+def test_a_host_silent_past_the_watchdog_ends_in_the_boards_safe_state(emulator, setup):
+    # the host stalls 25 ms: the board's 20 ms watchdog releases the motor and says so
+    _warm(setup, "paper")
+    emu = emulator()
+    act = _device(emu, setup)
+    try:
+        ctl = _Stalling(setup.controller("paper", np.full(2001, 0.6)), stall_s=0.025)
+        res = run_realtime(act, ctl, 2.0, period=setup.dt)
+    finally:
+        act.close()
+    assert res.stop_reason.startswith(("device fault: watchdog", "device fault: latched"))
     emu.stats()
 
 

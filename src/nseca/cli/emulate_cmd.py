@@ -27,7 +27,7 @@ FLAGS = {"seed": "--seed", "osim": "--osim", "muscle": "--design",
 
 
 def _fault(text: str) -> str:
-    """``--fault SPEC``: checked here, parsed again into the plan by the command."""
+    """``--fault FAULT``: checked here, parsed again into the plan by the command."""
     try:
         parse_spec(text)
     except ParameterError:
@@ -52,7 +52,7 @@ def _description() -> str:
     return textwrap.fill(text, 79)
 
 
-_EPILOG = """faults (--fault SPEC; times in seconds since the run began, i.e. the HELLO_REQUEST):
+_EPILOG = """faults (--fault FAULT; times in seconds since the run began, i.e. the HELLO_REQUEST):
   drop=P[@T0[-T1]]       drop each outgoing frame with probability P
   corrupt=P[@T0[-T1]]    change one byte of a frame (the host's CRC/COBS check fails)
   duplicate=P[@T0[-T1]]  send a frame twice
@@ -78,7 +78,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "[N] (default 0.6, the step's preload)")
     p.add_argument("--duration", type=float_in(*DURATION_S, "s"), metavar="S",
                    help="stop after S real seconds (default: run until SIGTERM or Ctrl-C)")
-    p.add_argument("--fault", type=_fault, action="append", default=[], metavar="SPEC",
+    p.add_argument("--fault", type=_fault, action="append", default=[], metavar="FAULT",
                    help="inject a fault (repeatable; forms below)")
     p.add_argument("--no-realtime", action="store_true",
                    help="run the loop at normal priority (default: SCHED_FIFO where the OS "

@@ -155,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _link_loop(runner) -> dict:
-    """``link`` and ``loop`` over the runs (the last run's loop; samples summed)."""
+    """``link`` and ``loop`` of the last run, and each run's in ``runs``."""
     if not runner.results:
         return {"link": {}, "loop": {}}
     last = runner.results[-1]

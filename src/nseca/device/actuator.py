@@ -15,9 +15,10 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from nseca.device.link import DeviceLink
+from nseca.device.link import DeviceLink, LinkError
 from nseca.interface import MotorCommand, SensorSample
-from nseca.link import Sample, profile_hash
+from nseca.link import ClearFault, FaultCode, Sample, profile_hash
+from nseca.link.messages import STATUS_FAULT_LATCHED
 
 
 class HardwareActuator:
@@ -33,6 +34,8 @@ class HardwareActuator:
         self._wraps = 0
         self._last_us = 0
         self.last_command = MotorCommand(0.0, False)
+        #: a fault an earlier run left latched was cleared at :meth:`connect`
+        self.cleared_at_connect = False
 
     def connect(self, timeout: float = 1.0) -> None:
         """Handshake (HELLO, CONFIG with the profile's hash and current limit) and the
@@ -41,7 +44,21 @@ class HardwareActuator:
                                     float(self.profile.driver.current_limit), timeout)
         if hello.encoder_cpr:
             self._cpr = int(hello.encoder_cpr)
-        self.link.wait_for_sample(timeout)
+        s = self.link.wait_for_sample(timeout)
+        if s.status & STATUS_FAULT_LATCHED:
+            # a fault latched before this connection (an earlier run's): the user starting
+            # a new run acknowledges it; one that latches again (its cause is still
+            # there) is refused
+            for code in FaultCode:
+                self.link.send(ClearFault(int(code)))
+            self.link.pending.clear()
+            s = self.link.wait_for_sample(timeout)
+            s = self.link.wait_for_sample(timeout)
+            if s.status & STATUS_FAULT_LATCHED:
+                raise LinkError("the board keeps a fault latched after CLEAR_FAULT (its "
+                                "cause is still there: a stuck or unplugged sensor, a "
+                                "seized motor?)")
+            self.cleared_at_connect = True
 
     def rebase(self) -> None:
         """Make the latest sample's device time t = 0 (a run's first tick: the compiled

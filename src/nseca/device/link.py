@@ -204,6 +204,8 @@ class DeviceLink:
 
         try:
             self.port.write(encode_message(msg))
+        except serial.SerialTimeoutException as exc:  # back-pressure: the port lives
+            raise LinkError(f"the serial port did not take a frame in time ({exc})") from None
         except (serial.SerialException, OSError) as exc:
             self.closed = True
             raise LinkError(f"the serial port vanished ({exc})") from None
@@ -246,9 +248,8 @@ class DeviceLink:
             pass
 
     def close(self) -> None:
-        """Release the motor and close the port."""
-        if not self.closed:
-            self.release()
+        """Release the motor (always tried) and close the port."""
+        self.release()
         self.closed = True
         with contextlib.suppress(Exception):  # closing a vanished port must not raise
             self.port.close()

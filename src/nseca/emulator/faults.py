@@ -1,6 +1,6 @@
 """Fault injection for the device emulator (docs/emulator.md, "Faults").
 
-A :class:`FaultPlan` is parsed from ``nseca emulate --fault SPEC`` options:
+A :class:`FaultPlan` is parsed from ``nseca emulate --fault FAULT`` options:
 
 - **link faults**, on the frames the emulated board sends (device → host), each with a
   probability or a hold time and an optional window ``@T0[-T1]`` in seconds since the

@@ -24,6 +24,7 @@ from nseca.report.figures import (
     COLORS,
     PAPER_LINE,
     FigureFiles,
+    declared_label,
     legend_below,
     new_figure,
     quantity_label,
@@ -91,7 +92,8 @@ def plot_calibration(targets: Sequence[Mapping[str, Any]], twin: Mapping[str, fl
         unit = t.get("unit", "")
         ax.set_ylabel(quantity_label(name, unit), fontsize=8)
         where = t.get("figure", "")
-        ax.set_title(f"{where}: {name}" if where else name, fontsize=8)
+        title = declared_label(name) or name
+        ax.set_title(f"{where}: {title}" if where else title, fontsize=8)
         ax.tick_params(axis="y", labelsize=7)
         ax.grid(False, axis="x")
         for key, v in (("target", value), ("scale", scale), ("fit", t.get("model")),

@@ -270,11 +270,28 @@ _SUFFIXES = {"_n": "N", "_s": "s", "_pct": "%", "_hz": "Hz", "_db": "dB", "_m": 
 _ACRONYMS = {"rmse": "RMSE", "rms": "RMS", "p95": "p95"}
 
 
+def declared_label(key: str) -> str | None:
+    """The declared label (:attr:`~nseca.sim.experiments.spec.Metric.label`) of an
+    ``experiment.metric`` key of the experiment registry; None for any other key."""
+    from nseca.sim.experiments.registry import REGISTRY
+
+    experiment, _, metric = key.partition(".")
+    if not metric or experiment not in REGISTRY.names:
+        return None
+    try:
+        return REGISTRY[experiment].metric(metric).label
+    except KeyError:
+        return None
+
+
 def quantity_label(metric: str, unit: str = "") -> str:
     """An axis label "quantity [unit]" for a metric key: ``experiment.`` prefix and unit
     suffix dropped, underscores as spaces (``step.settling_time_s``, ``s`` → "settling
     time [s]"); ``[-]`` for a dimensionless one. ``|key|`` (a magnitude) keeps its bars."""
     bars = metric.startswith("|") and metric.endswith("|")
+    declared = declared_label(metric.strip("|"))
+    if declared is not None:
+        return f"{f'|{declared}|' if bars else declared} [{unit or '-'}]"
     name = metric.strip("|").rsplit(".", 1)[-1]
     for suffix in sorted(_SUFFIXES, key=len, reverse=True):
         if name.endswith(suffix) and len(name) > len(suffix):

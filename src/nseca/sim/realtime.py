@@ -50,6 +50,7 @@ import numpy as np
 
 from nseca.errors import NsecaError, ParameterError
 from nseca.interface import COMMAND, MotorCommand
+from nseca.link.messages import STATUS_FAULT_LATCHED
 from nseca.pacing import (
     normal_priority,
     percentile,
@@ -73,7 +74,7 @@ class RealtimeSafety:
     Attributes
     ----------
     link_timeout_s:
-        no new SAMPLE for this long → "link lost" (15 ms: fifteen samples; the board's own
+        no new SAMPLE for this long → "link lost" (12 ms: twelve samples; the board's own
         watchdog releases the motor 20 ms after the last command in any case).
     bad_frame_burst:
         this many bad frames (CRC, COBS, overflow) within ``bad_frame_window_s`` → "bad
@@ -85,7 +86,7 @@ class RealtimeSafety:
         more missed deadlines than this within the last second → "missed deadlines".
     """
 
-    link_timeout_s: float = 0.015
+    link_timeout_s: float = 0.012
     bad_frame_burst: int = 10
     bad_frame_window_s: float = 0.1
     max_lag_s: float = 0.010
@@ -247,7 +248,7 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
     names, get_diag = _diag_getter(controller)
     rows = np.full((n_ticks + 1, 10 + len(names)), np.nan)
     jitter = np.zeros(n_ticks + 1)
-    wake = np.zeros(n_ticks + 1)
+    wake = np.full(n_ticks + 1, np.nan)  # NaN: a tick that did not sleep (catch-up)
     compute = np.zeros(n_ticks + 1)
     samples_log = None
     if log_dir is not None:
@@ -271,129 +272,133 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
     reduce_timer_slack()
     period_ns = round(period * 1e9)
     phase_ns = round(phase_s * 1e9)
+    intr = _Interrupt().__enter__()  # left after the cleanup: a second Ctrl-C waits
     try:
-        with _Interrupt() as intr:
-            link.wait_for_sample(1.0)
-            if hasattr(controller, "kernel"):  # load (or compile) the kernels before t0
-                warm = actuator.read()
-                controller.reset(warm)
-                controller.step(warm)
-            while link.poll():  # the backlog of the warm-up, decoded before the clock runs
-                pass
-            link.pending.clear()
-            link.wait_for_sample(1.0)
-            while link.poll():  # a burst (the board catching up): start on its newest
-                pass
-            first = link.pending[-1][0]
-            link.pending.clear()
-            before = _counters(link.stats.to_dict())
-            before["samples"] -= 1  # the first one is the run's
-            t0_us = first.time_us
-            actuator.rebase_at(first)
-            # host time (ns) of device time 0: the earliest arrival seen, tracking drift
-            anchor = time.monotonic_ns()
-            missed_at: list[int] = []
-            ticks_per_s = max(1, round(1.0 / period))
-            next_progress = 0.5
-            k = 0
-            todo: list[tuple[Any, float]] = [(first, anchor * 1e-9)]
-            while k <= n_ticks:
-                if not todo:
-                    # the tick's deadline: phase_s after the sample's expected arrival;
-                    # sleep, then spin (the sample is normally there by then)
-                    expected = anchor + (k * period_ns)
-                    deadline = expected + phase_ns
-                    woke = sleep_until(deadline)
-                    wake[k] = (woke - deadline) * 1e-9
-                    give_up = expected + round(safety.link_timeout_s * 1e9)
-                    reason = None
+        link.wait_for_sample(1.0)
+        if hasattr(controller, "kernel"):  # load (or compile) the kernels before t0
+            warm = actuator.read()
+            controller.reset(warm)
+            controller.step(warm)
+        while link.poll():  # the backlog of the warm-up, decoded before the clock runs
+            pass
+        link.pending.clear()
+        link.wait_for_sample(1.0)
+        while link.poll():  # a burst (the board catching up): start on its newest
+            pass
+        first = link.pending[-1][0]
+        link.pending.clear()
+        before = _counters(link.stats.to_dict())
+        before["samples"] -= 1  # the first one is the run's
+        t0_us = first.time_us
+        actuator.rebase_at(first)
+        # host time (ns) of device time 0: the earliest arrival seen, tracking drift
+        anchor = time.monotonic_ns()
+        missed_at: list[int] = []
+        ticks_per_s = max(1, round(1.0 / period))
+        next_progress = 0.5
+        k = 0
+        todo: list[tuple[Any, float]] = [(first, anchor * 1e-9)]
+        while k <= n_ticks:
+            if not todo:
+                # the tick's deadline: phase_s after the sample's expected arrival;
+                # sleep, then spin (the sample is normally there by then)
+                expected = anchor + (k * period_ns)
+                deadline = expected + phase_ns
+                woke = sleep_until(deadline)
+                wake[k] = (woke - deadline) * 1e-9
+                give_up = expected + round(safety.link_timeout_s * 1e9)
+                reason = None
+                try:
+                    link.poll()
+                except Exception as exc:  # LinkError: the port vanished
+                    reason = f"link lost: {exc}"
+                if len(link.pending) > 1:  # behind the board (its clock runs fast)
+                    anchor -= period_ns // 100
+                # not there yet: sleep on the port until it comes (select: the thread
+                # gives its core back to the kernel worker that delivers the bytes)
+                while reason is None and not link.pending:
+                    link.wait_readable((give_up - time.monotonic_ns()) * 1e-9)
                     try:
                         link.poll()
                     except Exception as exc:  # LinkError: the port vanished
                         reason = f"link lost: {exc}"
-                    if len(link.pending) > 1:  # behind the board (its clock runs fast)
-                        anchor -= period_ns // 100
-                    # not there yet: sleep on the port until it comes (select: the thread
-                    # gives its core back to the kernel worker that delivers the bytes)
-                    while reason is None and not link.pending:
-                        link.wait_readable((give_up - time.monotonic_ns()) * 1e-9)
-                        try:
-                            link.poll()
-                        except Exception as exc:  # LinkError: the port vanished
-                            reason = f"link lost: {exc}"
-                            break
-                        if link.new_faults or intr.hit:
-                            break
-                        if time.monotonic_ns() > give_up:
-                            silent = time.monotonic() - link.latest_at
-                            reason = (f"link lost: no sample for {1e3 * silent:.1f} ms "
-                                      f"(limit {1e3 * safety.link_timeout_s:g} ms)")
-                            break
-                    reason = reason or _safety_reason(link, intr, safety)
-                    if reason is not None:
-                        stop, stop_t = reason, actuator.time()
                         break
-                    todo = list(link.pending)
-                    link.pending.clear()
-                s, _arrived = todo.pop(0)
-                sample = actuator.sample_of(s)
-                kk = round(sample.t / period)
-                if kk > n_ticks:
+                    if link.new_faults or intr.hit or _bad_burst(link, safety):
+                        break
+                    if time.monotonic_ns() > give_up:
+                        silent = time.monotonic() - link.latest_at
+                        reason = (f"link lost: no sample for {1e3 * silent:.1f} ms "
+                                  f"(limit {1e3 * safety.link_timeout_s:g} ms)")
+                        break
+                reason = reason or _safety_reason(link, intr, safety)
+                if reason is not None:
+                    stop, stop_t = reason, actuator.time()
                     break
-                if kk < k:  # cannot happen with seq order; be safe
-                    continue
-                # latency of this sample's processing after its place on the grid
-                start = time.monotonic_ns()
-                late = start - (anchor + kk * period_ns + phase_ns)
-                if late > 0:
-                    anchor += late // 1000  # follow a slow drift of the board's clock
-                late = max(late, 0)
-                jitter[kk] = late * 1e-9
-                if late * 1e-9 > safety.max_lag_s:
-                    stop = (f"missed deadlines: sample {kk} handled {1e3 * late * 1e-9:.1f} "
-                            f"ms late (limit {1e3 * safety.max_lag_s:g} ms)")
+                todo = list(link.pending)
+                link.pending.clear()
+            s, _arrived = todo.pop(0)
+            if s.status & STATUS_FAULT_LATCHED:  # its FAULT frame may have been lost
+                stop = reason_of_latched(link)
+                stop_t = actuator.time()
+                break
+            sample = actuator.sample_of(s)
+            kk = round(sample.t / period)
+            if kk > n_ticks:
+                break
+            if kk < k:  # cannot happen with seq order; be safe
+                continue
+            # latency of this sample's processing after its place on the grid
+            start = time.monotonic_ns()
+            late = start - (anchor + kk * period_ns + phase_ns)
+            if late > 0:
+                anchor += late // 1000  # follow a slow drift of the board's clock
+            late = max(late, 0)
+            jitter[kk] = late * 1e-9
+            if late * 1e-9 > safety.max_lag_s:
+                stop = (f"missed deadlines: sample {kk} handled {1e3 * late * 1e-9:.1f} "
+                        f"ms late (limit {1e3 * safety.max_lag_s:g} ms)")
+                stop_t = sample.t
+                break
+            stats.stale_ticks += kk - k  # samples that never came (lost) left gaps
+            if kk == 0:
+                controller.reset(sample)
+            cmd: MotorCommand = controller.step(sample)
+            try:
+                actuator.command(cmd)
+            except Exception as exc:  # LinkError
+                stop, stop_t = f"link lost: {exc}", sample.t
+                break
+            done = time.monotonic_ns()
+            compute[kk] = (done - start) * 1e-9
+            row = rows[kk]
+            row[0] = kk * period
+            row[1] = cmd.current
+            row[2] = 1.0 if actuator.last_command.enabled else 0.0
+            row[3] = sample.spring_deflection
+            row[4] = sample.motor_angle
+            row[5] = sample.motor_current
+            row[6] = sample.tension
+            row[7] = s.seq
+            row[8] = sample.t
+            row[9] = jitter[kk]
+            if get_diag is not None:
+                row[10:] = get_diag()
+            k_done, k = kk, kk + 1
+            if done > anchor + (kk + 1) * period_ns + phase_ns:
+                stats.missed_deadlines += 1
+                missed_at.append(kk)
+                while missed_at[0] <= kk - ticks_per_s:
+                    missed_at.pop(0)
+                if len(missed_at) > safety.max_missed_per_s:
+                    stop = (f"missed deadlines: {len(missed_at)} in the last second "
+                            f"(limit {safety.max_missed_per_s})")
                     stop_t = sample.t
                     break
-                stats.stale_ticks += kk - k  # samples that never came (lost) left gaps
-                if kk == 0:
-                    controller.reset(sample)
-                cmd: MotorCommand = controller.step(sample)
-                try:
-                    actuator.command(cmd)
-                except Exception as exc:  # LinkError
-                    stop, stop_t = f"link lost: {exc}", sample.t
-                    break
-                done = time.monotonic_ns()
-                compute[kk] = (done - start) * 1e-9
-                row = rows[kk]
-                row[0] = kk * period
-                row[1] = cmd.current
-                row[2] = 1.0 if actuator.last_command.enabled else 0.0
-                row[3] = sample.spring_deflection
-                row[4] = sample.motor_angle
-                row[5] = sample.motor_current
-                row[6] = sample.tension
-                row[7] = s.seq
-                row[8] = sample.t
-                row[9] = jitter[kk]
-                if get_diag is not None:
-                    row[10:] = get_diag()
-                k_done, k = kk, kk + 1
-                if done > anchor + (kk + 1) * period_ns + phase_ns:
-                    stats.missed_deadlines += 1
-                    missed_at.append(kk)
-                    while missed_at[0] <= kk - ticks_per_s:
-                        missed_at.pop(0)
-                    if len(missed_at) > safety.max_missed_per_s:
-                        stop = (f"missed deadlines: {len(missed_at)} in the last second "
-                                f"(limit {safety.max_missed_per_s})")
-                        stop_t = sample.t
-                        break
-                if samples_log is not None:
-                    samples_log.tick(done * 1e-9)
-                if progress is not None and kk * period >= next_progress:
-                    progress(kk * period)
-                    next_progress += 0.5
+            if samples_log is not None:
+                samples_log.tick(done * 1e-9)
+            if progress is not None and kk * period >= next_progress:
+                progress(kk * period)
+                next_progress += 0.5
     finally:
         link.release()
         if stop is not None:
@@ -410,13 +415,14 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
                 samples_log.event(e)
             samples_log.close()
             link.on_sample = None
+        intr.__exit__(None, None, None)
     n = k_done + 1
     stats.ticks = n
     if n:
-        w = list(wake[:n])
+        w = [x for x in wake[:n] if x == x]  # the ticks that slept to their deadline
         stats.p50_jitter_s = percentile(w, 50)
         stats.p99_jitter_s = percentile(w, 99)
-        stats.max_jitter_s = float(max(w))
+        stats.max_jitter_s = float(max(w)) if w else math.nan
         j = list(jitter[:n])
         stats.p99_sample_latency_s = percentile(j, 99)
         stats.max_sample_latency_s = float(max(j))
@@ -456,15 +462,33 @@ def _safety_reason(link: Any, intr: _Interrupt, safety: RealtimeSafety) -> str |
                 f"(detail {f.detail}) at device time {f.time_us} µs")
     if intr.hit:
         return "interrupted (Ctrl-C)"
+    burst = _bad_burst(link, safety)
+    if burst:
+        return f"bad frames: {burst} in {1e3 * safety.bad_frame_window_s:g} ms"
+    return None
+
+
+def _bad_burst(link: Any, safety: RealtimeSafety) -> int:
+    """The bad frames of the last ``bad_frame_window_s`` when they reach the burst limit
+    (0 otherwise)."""
     bad = link.stats.bad_frames
     now = time.monotonic()
     hist = link.__dict__.setdefault("_bad_history", [])
     hist.append((now, bad))
     while hist and hist[0][0] < now - safety.bad_frame_window_s:
         hist.pop(0)
-    if bad - hist[0][1] >= safety.bad_frame_burst:
-        return f"bad frames: {bad - hist[0][1]} in {1e3 * safety.bad_frame_window_s:g} ms"
-    return None
+    n = bad - hist[0][1]
+    return n if n >= safety.bad_frame_burst else 0
+
+
+def reason_of_latched(link: Any) -> str:
+    """The stop reason for a SAMPLE with the fault-latched bit (the FAULT frame's code when
+    it came, else only that the board latched one)."""
+    if link.new_faults:
+        f = link.new_faults.pop(0)
+        return (f"device fault: {FAULT_NAMES.get(f.code, f'code {f.code}')} "
+                f"(detail {f.detail}) at device time {f.time_us} µs")
+    return "device fault: latched on the board (its FAULT frame did not arrive)"
 
 
 def _counters(d: dict[str, Any]) -> dict[str, Any]:
@@ -536,6 +560,11 @@ class DeviceRunner:
             run_dir = self.log_dir / f"run{len(self.results)}"
             run_dir.mkdir(parents=True, exist_ok=True)
         period = float(getattr(controller, "dt", plant.profile.control_period))
+        hello = getattr(link, "hello", None)
+        if hello is not None and abs(period * hello.sample_rate_hz - 1.0) > 1e-6:
+            raise ParameterError("control period", f"{period:g} s",
+                                 f"the board's sample period 1/{hello.sample_rate_hz} s "
+                                 "(HELLO.sample_rate_hz): the controller runs once per sample")
         result = run_realtime(self.actuator, controller, duration, period=period,
                               log_dir=run_dir, safety=self.safety, realtime=self.realtime,
                               meta={**(meta or {}), "seed": seed}, progress=self.progress)

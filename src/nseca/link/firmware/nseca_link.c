@@ -435,20 +435,25 @@ size_t nl_device_tick(nl_device_t *dev, uint32_t now_us, const nl_sensors_t *s,
     size_t used = 0;
     uint8_t p[NL_SAMPLE_SIZE];
     nl_sample_t m;
-    uint32_t since = now_us - dev->last_command_us; /* modular: survives the wrap */
+    /* modular and signed: survives the u32 wrap, and a command stamped after this tick
+     * began (a receive in an interrupt) reads as "just now", not as 71 minutes ago */
+    int32_t since = (int32_t)(now_us - dev->last_command_us);
     float limit = NL_OVER_CURRENT_FACTOR * dev->current_limit_a + NL_OVER_CURRENT_MARGIN_A;
-    if (dev->motor_enabled && since >= (uint32_t)dev->hello.watchdog_ms * 1000u) {
-        used += nl_device_fault(dev, NL_FAULT_WATCHDOG, since, now_us, tx + used, cap - used);
+    if (dev->motor_enabled && since >= (int32_t)dev->hello.watchdog_ms * 1000) {
+        used += nl_device_fault(dev, NL_FAULT_WATCHDOG, (uint32_t)since, now_us, tx + used,
+                                cap - used);
     }
     if (dev->motor_enabled && s->spring_m != s->spring_m) {
         used += nl_device_fault(dev, NL_FAULT_SPRING_SENSOR_UNPLUGGED, 0, now_us, tx + used,
                                 cap - used);
     }
     if (s->current_a > limit || s->current_a < -limit) {
-        used += nl_device_fault(dev, NL_FAULT_OVER_CURRENT,
-                                (uint32_t)(1000.0f * (s->current_a < 0 ? -s->current_a
-                                                                       : s->current_a)),
-                                now_us, tx + used, cap - used);
+        float ma = 1000.0f * (s->current_a < 0 ? -s->current_a : s->current_a);
+        if (!(ma < 4.0e9f)) { /* inf (an ADC glitch): the detail saturates, no UB */
+            ma = 4.0e9f;
+        }
+        used += nl_device_fault(dev, NL_FAULT_OVER_CURRENT, (uint32_t)ma, now_us,
+                                tx + used, cap - used);
     }
     m.seq = dev->sample_seq++;
     m.time_us = now_us;

@@ -166,7 +166,15 @@ int nl_unpack_config(const uint8_t *p, size_t n, nl_config_t *m);
 int nl_unpack_hello(const uint8_t *p, size_t n, nl_hello_t *m);
 int nl_unpack_fault(const uint8_t *p, size_t n, nl_fault_t *m);
 
-/* ---- the board's state machine ---------------------------------------------------- */
+/* ---- the board's state machine ---------------------------------------------------- *
+ *
+ * Call nl_device_receive and nl_device_tick from one context (the main loop), or guard
+ * them with one critical section: they share the motor state and the watchdog's time.
+ * The board's own drivers add the checks this file cannot make — a stuck ADC, a seized
+ * rotor (nseca emulate's emulated board shows two: docs/emulator.md) — and report them
+ * through nl_device_fault. float must be IEEE 754 binary32 (the payloads' f32).
+ * CONFIG's profile hash is stored and echoed: a firmware that knows the hash of its own
+ * parts compares it before acknowledging. */
 
 typedef struct {
     /* identity, set by nl_device_init */
