@@ -207,7 +207,9 @@ def test_the_label_check_wants_a_unit():
 
 
 def test_style_helpers():
-    assert quantity_label("step.settling_time_s", "s") == "settling time [s]"
+    # a registered experiment's metric: its declared label; any other key made readable
+    assert quantity_label("step.settling_time_s", "s") == "Settling time (2 % band) [s]"
+    assert quantity_label("foo.settling_time_s", "s") == "settling time [s]"
     assert quantity_label("|steady_state_error_n|", "N") == "|steady state error| [N]"
     assert quantity_label("settling_over_bound", "") == "settling over bound [-]"
     with style():

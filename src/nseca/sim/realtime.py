@@ -40,6 +40,7 @@ import gc
 import math
 import os
 import signal
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -267,6 +268,10 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
     gc.freeze()  # the collector does not walk the libraries' objects during the loop
     gc_was = gc.isenabled()
     gc.disable()  # no collection pause inside a period; collected after the run
+    # other Python threads of the process (a GUI, a client library's event loop) hold
+    # the GIL up to the switch interval (5 ms by default): hand it over within 50 µs
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(5e-5)
     prio = request_realtime() if realtime else False
     stats.realtime_priority = prio
     reduce_timer_slack()
@@ -408,6 +413,7 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
         if gc_was:
             gc.enable()
         gc.unfreeze()
+        sys.setswitchinterval(switch)
         if stop is not None:
             events.append(f"safe state: {stop}")
         if samples_log is not None:
