@@ -36,11 +36,13 @@ outputs: a log must survive a crash) into a folder claimed by the output guard.
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import math
 import os
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -152,7 +154,7 @@ class RealtimeResult:
 
 class SampleLog:
     """Every SAMPLE as it arrives, to ``path`` (CSV with a ``#`` header): flushed every
-    ``flush_s``, fsynced every second."""
+    ``flush_s`` by the loop, fsynced every second by the log's own thread."""
 
     def __init__(self, path: str | os.PathLike[str], meta: dict[str, Any],
                  flush_s: float = 0.1) -> None:
@@ -164,8 +166,13 @@ class SampleLog:
             self._f.write(f"# {k}: {json.dumps(v, default=str)}\n")
         self._f.write(",".join(SAMPLE_COLUMNS) + "\n")
         self._flush_s = flush_s
-        self._last_flush = self._last_sync = time.monotonic()
+        self._last_flush = time.monotonic()
         self.rows = 0
+        self._fd = self._f.fileno()
+        self._closing = threading.Event()
+        self._syncer = threading.Thread(target=self._sync_loop, name="nseca-log-fsync",
+                                        daemon=True)
+        self._syncer.start()
 
     def write(self, s: Any, host_time: float) -> None:
         self._f.write(f"{host_time!r},{s.seq},{s.time_us},{s.spring_m!r},{s.encoder},"
@@ -173,19 +180,24 @@ class SampleLog:
         self.rows += 1
 
     def tick(self, now: float) -> None:
-        """Flush and sync on schedule (called once per loop tick, off the hot path's
-        critical part)."""
+        """Flush on schedule (called once per loop tick: a write into the page cache).
+        The fsync runs in the log's own thread every second (:meth:`_sync_loop`): it can
+        take tens of ms when the disk is busy, which no control period may wait for."""
         if now - self._last_flush >= self._flush_s:
             self._f.flush()
             self._last_flush = now
-            if now - self._last_sync >= 1.0:
-                os.fsync(self._f.fileno())
-                self._last_sync = now
+
+    def _sync_loop(self) -> None:
+        while not self._closing.wait(1.0):
+            with contextlib.suppress(OSError, ValueError):
+                os.fsync(self._fd)
 
     def event(self, text: str) -> None:
         self._f.write(f"# event: {text}\n")
 
     def close(self) -> None:
+        self._closing.set()
+        self._syncer.join()
         if not self._f.closed:
             self._f.flush()
             os.fsync(self._f.fileno())
