@@ -29,9 +29,15 @@ demo: $(STAMP)
 browser:
 	@bash scripts/ensure_browser.sh
 
+# The real-time tests (a host loop and the emulator over a pty) run in a process of
+# their own: a test process that has run a thousand other tests holds threads and a heap
+# that stall a 1 kHz loop past the board's 20 ms watchdog.
+REALTIME_TESTS := tests/test_realtime.py tests/test_emulator.py
+
 test: $(TEST_STAMP) browser
 	$(BIN)/ruff check src tests benchmarks scripts
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest $(addprefix --ignore=,$(REALTIME_TESTS))
+	$(BIN)/python -m pytest $(REALTIME_TESTS)
 
 # Clone the committed tree into an empty temporary folder and run a fast subset there:
 # proves the repository stands alone (nothing read from beside it).

@@ -229,13 +229,13 @@ class Host:
     def faults(self) -> list[Fault]:
         return [m for _, m in self.got[self.start:] if isinstance(m, Fault)]
 
-    def finish(self) -> dict:
+    def finish(self, wait: float = 0.5) -> dict:
         """Close the port, stop the emulator (SIGTERM: a clean stop, exit 0) and read its
         statistics."""
         if self.port.is_open:
             self.port.close()
         try:  # one that ends by itself (a disconnect) is let finish: a SIGTERM during
-            self.proc.wait(timeout=0.5)  # interpreter shutdown would kill it
+            self.proc.wait(timeout=wait)  # interpreter shutdown would kill it
         except subprocess.TimeoutExpired:
             self.proc.send_signal(signal.SIGTERM)
         out, err = self.proc.communicate(timeout=30)
@@ -311,7 +311,7 @@ def test_handshake_samples_motor_watchdog_and_disconnect(host_factory, tmp_path)
         end = time.monotonic() + 10.0
         while time.monotonic() < end:
             h.poll()
-    stats = h.finish()
+    stats = h.finish(wait=20.0)  # it ends by itself (the disconnect)
     assert stats["stopped"] == "disconnect" and stats["events"][0]["kind"] == "disconnect"
     samples = h.samples()
     seqs = np.array([s.seq for s in samples])

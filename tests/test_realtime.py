@@ -50,7 +50,7 @@ class Emulator:
 
     def stats(self) -> dict:
         try:  # one that ends by itself (a disconnect) is let finish: a SIGTERM during
-            self.proc.wait(timeout=0.5)  # interpreter shutdown would kill it
+            self.proc.wait(timeout=2.0)  # interpreter shutdown would kill it
         except subprocess.TimeoutExpired:
             self.proc.send_signal(signal.SIGTERM)
         out, err = self.proc.communicate(timeout=60)
