@@ -61,6 +61,7 @@ from nseca.pacing import (
     request_realtime,
     sleep_until,
 )
+from nseca.sim.engine import _diag_names
 from nseca.sim.runlog import RunLog
 
 SAMPLE_COLUMNS = ("host_time_s", "seq", "device_time_us", "spring_m", "encoder",
@@ -227,10 +228,7 @@ class _Interrupt:
 
 
 def _diag_getter(controller: Any) -> tuple[tuple[str, ...], Callable[[], Any] | None]:
-    names = getattr(controller, "output_names", None)
-    if names is None:
-        names = getattr(controller, "diagnostic_names", ())
-    names = tuple(names)
+    names = _diag_names(controller)  # the engine's: the same ctrl_<name> columns
     out = getattr(controller, "out", None)
     if out is not None and names:
         return names, lambda: out[COMMAND.size:COMMAND.size + len(names)]
@@ -475,9 +473,7 @@ def _hold_gaps(rows: np.ndarray) -> np.ndarray:
 def _safety_reason(link: Any, intr: _Interrupt, safety: RealtimeSafety) -> str | None:
     """A FAULT from the board, a burst of bad frames or Ctrl-C (None: carry on)."""
     if link.new_faults:
-        f = link.new_faults.pop(0)
-        return (f"device fault: {FAULT_NAMES.get(f.code, f'code {f.code}')} "
-                f"(detail {f.detail}) at device time {f.time_us} µs")
+        return _fault_reason(link.new_faults.pop(0))
     if intr.hit:
         return "interrupted (Ctrl-C)"
     burst = _bad_burst(link, safety)
@@ -499,13 +495,17 @@ def _bad_burst(link: Any, safety: RealtimeSafety) -> int:
     return n if n >= safety.bad_frame_burst else 0
 
 
+def _fault_reason(f: Any) -> str:
+    """The stop reason for the board's FAULT message ``f``."""
+    return (f"device fault: {FAULT_NAMES.get(f.code, f'code {f.code}')} "
+            f"(detail {f.detail}) at device time {f.time_us} µs")
+
+
 def reason_of_latched(link: Any) -> str:
     """The stop reason for a SAMPLE with the fault-latched bit (the FAULT frame's code when
     it came, else only that the board latched one)."""
     if link.new_faults:
-        f = link.new_faults.pop(0)
-        return (f"device fault: {FAULT_NAMES.get(f.code, f'code {f.code}')} "
-                f"(detail {f.detail}) at device time {f.time_us} µs")
+        return _fault_reason(link.new_faults.pop(0))
     return "device fault: latched on the board (its FAULT frame did not arrive)"
 
 
