@@ -145,18 +145,19 @@ def test_cache_root(environ, expect):
     assert _numba_cache.cache_root(environ) == expect
 
 
-def test_import_does_not_load_numba_and_hashes_fast():
-    code = ("import sys, time; t = time.perf_counter(); import nseca.muscle; "
+def test_import_does_not_load_numba_and_sets_the_cache_dir():
+    """Importing the models does not pull in numba (its import costs ≈ 0.5 s), and the
+    cache folder is keyed by the source hash. The hash's speed is measured by
+    ``benchmarks/bench_import.py``, not asserted here (timings are noisy on a busy CI)."""
+    code = ("import sys; import nseca.muscle; "
             "assert 'numba' not in sys.modules, 'numba imported'; "
             "import nseca, os; assert os.environ['NUMBA_CACHE_DIR'] == nseca.numba_cache_dir; "
             "from nseca._numba_cache import source_hash; "
-            "ts = []\n"
-            "for _ in range(5):\n"
-            "    t = time.perf_counter(); source_hash(nseca.__path__[0]); "
-            "ts.append(time.perf_counter() - t)\n"
-            "print(min(ts))")
+            "print(source_hash(nseca.__path__[0]), nseca.numba_cache_dir)")
     env = {k: v for k, v in os.environ.items() if not k.startswith("_NSECA_")}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env=env, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert float(out.stdout.strip()) < 0.030  # measured ≈ 7 ms for ≈ 0.8 MB of sources
+    digest, cache_dir = out.stdout.split()
+    assert len(digest) == 64 and int(digest, 16) >= 0
+    assert os.path.basename(cache_dir).endswith("-" + digest[:16])

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import runpy
-import time
 import warnings
 from pathlib import Path
 
@@ -138,12 +137,21 @@ def test_presets_and_no_constraint_stay_valid():
         assert b.k_min >= 10 and b.a_max <= 0.5
 
 
-def test_tradeoff_with_every_size_infeasible_raises_naming_the_smallest_size():
+@pytest.fixture
+def no_optimizer(monkeypatch):
+    """Any call of the optimizer fails the test: a refusal must come before any work."""
+    import nseca.design.optimize as optimize_mod
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the optimizer ran before the input was refused")
+    monkeypatch.setattr(optimize_mod, "minimize", refuse)
+
+
+def test_tradeoff_with_every_size_infeasible_raises_naming_the_smallest_size(no_optimizer,
+                                                                            monkeypatch):
     bic = get_muscle("BIClong")
-    t0 = time.perf_counter()
-    with pytest.raises(ParameterError) as exc:
+    with pytest.raises(ParameterError) as exc:  # refused before any optimization
         size_tradeoff(bic, sizes=(0.03,))
-    assert time.perf_counter() - t0 < 2.0  # refused before any optimization
     msg = one_line(exc.value)
     assert exc.value.field == "sizes" and "0.03" in msg
     fr = get_fit_range(bic)
@@ -153,6 +161,7 @@ def test_tradeoff_with_every_size_infeasible_raises_naming_the_smallest_size():
     assert envelope_bounds(need, DesignBounds.realistic()).max_stroke()[0] >= fr.hi
     assert envelope_bounds(need - 2e-6, DesignBounds.realistic()).max_stroke()[0] < fr.hi
     # one size above it suffices: the trade-off runs
+    monkeypatch.undo()  # the optimizer back
     r = size_tradeoff(bic, sizes=(0.03, round(need + 1e-4, 4)), n_starts=1)
     assert not r.rows[0].feasible and r.rows[1].feasible
 
@@ -184,16 +193,14 @@ def test_implausible_sizes_are_refused_first(sizes):
 
 
 @pytest.mark.parametrize("n_starts", [100000, 0, 65, 2.5, True])
-def test_n_starts_outside_1_64_is_refused_instantly(n_starts):
+def test_n_starts_outside_1_64_is_refused_instantly(n_starts, no_optimizer):
     bic = get_muscle("BIClong")
     dl = np.linspace(0.0, 0.03, 11)
     for call in (lambda: optimize_design(bic, n_starts=n_starts),
                  lambda: size_tradeoff(bic, n_starts=n_starts),
                  lambda: fit_mechanism(dl, passive_force(bic, dl), n_starts=n_starts)):
-        t0 = time.perf_counter()
         with pytest.raises(ParameterError) as exc:
             call()
-        assert time.perf_counter() - t0 < 0.5
         assert exc.value.field == "n_starts" and "[1, 64]" in one_line(exc.value)
 
 
