@@ -105,7 +105,7 @@ MESSAGES = st.one_of(
     st.builds(Heartbeat, _u32),
     st.builds(DeviceHeartbeat, _u32),
     st.builds(ClearFault, _u8),
-    st.builds(Sample, _u32, _u32, _f32, _i32, _f32, _f32, _u32, _u16),
+    st.builds(Sample, _u32, _u32, _f32, _i32, _f32, _f32, _u32, _u16, _f32),
     st.builds(Fault, _u32, _u8, _u32),
 )
 
@@ -125,11 +125,25 @@ def test_every_message_round_trips_and_both_codecs_frame_it_alike(msg):
 def test_payload_sizes_are_the_documented_ones():
     # docs/protocol.md's table of types and sizes
     sizes = {HelloRequest: 2, Hello: 30, Config: 12, ConfigAck: 9, MotorCommandMsg: 9,
-             Heartbeat: 4, ClearFault: 1, Sample: 30, Fault: 9}
+             Heartbeat: 4, ClearFault: 1, Sample: 34, Fault: 9}
     for cls, size in sizes.items():
         assert struct.calcsize(cls.LAYOUT) == size, cls.__name__
-    frame = encode_message(Sample(0, 0, 0.0, 0, 0.0, 0.0, 0, 0))
-    assert len(frame) == 37  # 35 bytes of body, 1 COBS overhead, the delimiter
+    frame = encode_message(Sample(0, 0, 0.0, 0, 0.0, 0.0, 0, 0, 0.0))
+    assert len(frame) == 41  # 39 bytes of body, 1 COBS overhead, the delimiter
+    assert struct.calcsize(Sample.LAYOUT_1_0) == 30  # protocol 1.0's SAMPLE
+
+
+def test_a_protocol_1_0_sample_decodes_with_no_end_position():
+    """Minor 1 appended ``end_m`` to SAMPLE: a 1.0 board's 30-byte SAMPLE is still read
+    (docs/protocol.md, "Versioning"), its end position NaN; 29 bytes are malformed."""
+    msg = Sample(7, 8, 0.01, -5, 0.1, 20.0, 6, 3, 0.125)
+    old = msg.payload()[:30]
+    back = decode_message(Sample.TYPE, old)
+    assert math.isnan(back.end_m)
+    assert back == Sample(7, 8, back.spring_m, -5, back.current_a, 20.0, 6, 3, back.end_m)
+    assert decode_message(Sample.TYPE, msg.payload()).end_m == 0.125
+    with pytest.raises(CodecError, match=r"payload of 29 bytes: at least 30"):
+        decode_message(Sample.TYPE, old[:29])
 
 
 def test_newer_minor_versions_extra_fields_are_ignored_shorter_payloads_rejected():

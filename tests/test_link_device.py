@@ -6,6 +6,7 @@ host's Python codec (so both sides of the link are exercised against each other)
 from __future__ import annotations
 
 import math
+import struct
 
 import pytest
 
@@ -28,6 +29,7 @@ from nseca.link import (
 )
 from nseca.link.messages import (
     STATUS_CONFIGURED,
+    STATUS_END_VALID,
     STATUS_FAULT_LATCHED,
     STATUS_MOTOR_ENABLED,
     STATUS_SPRING_VALID,
@@ -62,7 +64,7 @@ def _configured(limit: float = 2.0) -> native.Device:
 def test_handshake_and_heartbeat():
     dev = _device()
     [hello] = _messages(dev.receive(encode_message(HelloRequest()), 10))
-    assert hello == Hello(1, 0, 0x1234, 4096, 1000, 20, "test-board")
+    assert hello == Hello(1, 1, 0x1234, 4096, 1000, 20, "test-board")
     assert dev.hello_requests == 1
     assert _messages(dev.receive(encode_message(Heartbeat(1)), 77)) == [DeviceHeartbeat(77)]
 
@@ -74,6 +76,18 @@ def test_motor_stays_released_until_configured():
     [sample] = _tick(dev, 1000)
     assert isinstance(sample, Sample) and not sample.status & STATUS_MOTOR_ENABLED
     assert sample.command_seq == 1  # the command was received, not applied
+    assert math.isnan(sample.end_m) and not sample.status & STATUS_END_VALID
+
+
+def test_the_cable_end_position_travels_in_the_sample():
+    """Protocol 1.1: the rig's load-side position sensor, with its status bit; the C
+    packing equals the Python one byte for byte."""
+    dev = _device()
+    frames = dev.tick(1000, 0.002, 100, 0.0, 5.0, 0.0875)
+    [sample] = _messages(frames)
+    assert sample.status & STATUS_END_VALID
+    assert sample.end_m == struct.unpack("<f", struct.pack("<f", 0.0875))[0]
+    assert frames == encode_message(sample)
 
 
 def test_config_rejects_a_limit_above_the_drivers():

@@ -13,6 +13,7 @@ from __future__ import annotations
 import enum
 import hashlib
 import json
+import math
 import struct
 from dataclasses import dataclass, fields
 from functools import cache
@@ -21,7 +22,7 @@ from typing import Any, ClassVar
 from nseca.link.frames import CodecError, encode_frame
 
 PROTOCOL_MAJOR = 1
-PROTOCOL_MINOR = 0
+PROTOCOL_MINOR = 1
 
 
 class FaultCode(enum.IntEnum):
@@ -41,6 +42,7 @@ STATUS_SPRING_VALID = 1 << 1
 STATUS_TENSION_VALID = 1 << 2
 STATUS_FAULT_LATCHED = 1 << 3
 STATUS_CONFIGURED = 1 << 4
+STATUS_END_VALID = 1 << 5  # protocol 1.1
 
 
 @cache
@@ -55,6 +57,9 @@ class Message:
 
     TYPE: ClassVar[int] = -1
     LAYOUT: ClassVar[str] = "<"
+    #: The payload of protocol 1.0 when a later minor version appended fields (None: the
+    #: same): a payload of that length decodes with the appended fields at their defaults.
+    LAYOUT_1_0: ClassVar[str | None] = None
 
     def payload(self) -> bytes:
         """The payload bytes."""
@@ -68,12 +73,17 @@ class Message:
 
     @classmethod
     def from_payload(cls, payload: bytes) -> Message:
-        """The message of ``payload`` (extra trailing bytes ignored)."""
-        size = struct.calcsize(cls.LAYOUT)
+        """The message of ``payload`` (extra trailing bytes ignored; a protocol 1.0
+        payload, :attr:`LAYOUT_1_0`, with the fields added since at their defaults)."""
+        layout = cls.LAYOUT
+        size = struct.calcsize(layout)
+        if len(payload) < size and cls.LAYOUT_1_0 is not None:
+            layout = cls.LAYOUT_1_0
+            size = struct.calcsize(layout)
         if len(payload) < size:
             raise CodecError(f"{cls.__name__} (type 0x{cls.TYPE:02X}) payload of "
                              f"{len(payload)} bytes: at least {size}")
-        values: list[Any] = list(struct.unpack(cls.LAYOUT, payload[:size]))
+        values: list[Any] = list(struct.unpack(layout, payload[:size]))
         values = [v.rstrip(b"\x00").decode("ascii", "replace") if isinstance(v, bytes)
                   and cls._is_text() else v for v in values]
         return cls(*values)
@@ -174,10 +184,13 @@ class ClearFault(Message):
 class Sample(Message):
     """Device → host, 1 kHz: sample ``seq``, device clock [µs], spring compression [m]
     (NaN: no valid reading), encoder counts, motor current [A], tension [N] (NaN: absent),
-    the last applied command's ``seq`` and the status bits (``STATUS_*``)."""
+    the last applied command's ``seq``, the status bits (``STATUS_*``) and (protocol 1.1)
+    the cable end's position [m] from the rig's load-side sensor (NaN: none; a 1.0 board
+    sends none)."""
 
     TYPE: ClassVar[int] = 0x85
-    LAYOUT: ClassVar[str] = "<IIfiffIH"
+    LAYOUT: ClassVar[str] = "<IIfiffIHf"
+    LAYOUT_1_0: ClassVar[str | None] = "<IIfiffIH"
     seq: int
     time_us: int
     spring_m: float
@@ -186,6 +199,7 @@ class Sample(Message):
     tension_n: float
     command_seq: int
     status: int
+    end_m: float = math.nan
 
 
 @dataclass(frozen=True)

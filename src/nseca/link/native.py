@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import math
 import os
 import shutil
 import subprocess
@@ -118,7 +119,8 @@ class _Frame(ctypes.Structure):
 
 class _Sensors(ctypes.Structure):
     _fields_ = [("spring_m", ctypes.c_float), ("encoder", ctypes.c_int32),
-                ("current_a", ctypes.c_float), ("tension_n", ctypes.c_float)]
+                ("current_a", ctypes.c_float), ("tension_n", ctypes.c_float),
+                ("end_m", ctypes.c_float)]
 
 
 class _Hello(ctypes.Structure):
@@ -200,9 +202,10 @@ class Device:
         return self._tx.raw[:n]
 
     def tick(self, now_us: int, spring_m: float, encoder: int, current_a: float,
-             tension_n: float) -> bytes:
-        """One sample period: the frames to send (FAULTs, then the SAMPLE)."""
-        s = _Sensors(spring_m, encoder, current_a, tension_n)
+             tension_n: float, end_m: float = math.nan) -> bytes:
+        """One sample period: the frames to send (FAULTs, then the SAMPLE); ``end_m``:
+        the rig's cable-end position [m] (NaN: the rig has no such sensor)."""
+        s = _Sensors(spring_m, encoder, current_a, tension_n, end_m)
         n = self._lib.nl_device_tick(self._dev, now_us & 0xFFFFFFFF, ctypes.byref(s),
                                      self._tx, _TX_CAP)
         return self._tx.raw[:n]

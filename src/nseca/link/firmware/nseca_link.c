@@ -214,6 +214,7 @@ size_t nl_pack_sample(const nl_sample_t *m, uint8_t *p) {
     put_f32(p + 20, m->tension_n);
     put_u32(p + 24, m->command_seq);
     put_u16(p + 28, m->status);
+    put_f32(p + 30, m->end_m);
     return NL_SAMPLE_SIZE;
 }
 
@@ -243,7 +244,7 @@ size_t nl_pack_config(const nl_config_t *m, uint8_t *p) {
 }
 
 int nl_unpack_sample(const uint8_t *p, size_t n, nl_sample_t *m) {
-    if (n < NL_SAMPLE_SIZE) {
+    if (n < NL_SAMPLE_SIZE_1_0) {
         return -1;
     }
     m->seq = get_u32(p);
@@ -254,6 +255,12 @@ int nl_unpack_sample(const uint8_t *p, size_t n, nl_sample_t *m) {
     m->tension_n = get_f32(p + 20);
     m->command_seq = get_u32(p + 24);
     m->status = get_u16(p + 28);
+    if (n >= NL_SAMPLE_SIZE) {
+        m->end_m = get_f32(p + 30);
+    } else { /* protocol 1.0: no end position */
+        uint32_t nan_bits = 0x7FC00000u;
+        memcpy(&m->end_m, &nan_bits, 4);
+    }
     return 0;
 }
 
@@ -461,10 +468,12 @@ size_t nl_device_tick(nl_device_t *dev, uint32_t now_us, const nl_sensors_t *s,
     m.encoder = s->encoder;
     m.current_a = s->current_a;
     m.tension_n = s->tension_n;
+    m.end_m = s->end_m;
     m.command_seq = dev->command_seq;
     m.status = (uint16_t)(nl_device_status(dev) |
                           (s->spring_m == s->spring_m ? NL_STATUS_SPRING_VALID : 0) |
-                          (s->tension_n == s->tension_n ? NL_STATUS_TENSION_VALID : 0));
+                          (s->tension_n == s->tension_n ? NL_STATUS_TENSION_VALID : 0) |
+                          (s->end_m == s->end_m ? NL_STATUS_END_VALID : 0));
     used += emit(NL_SAMPLE, p, nl_pack_sample(&m, p), tx, cap, used);
     return used;
 }

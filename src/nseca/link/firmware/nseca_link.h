@@ -24,7 +24,7 @@ extern "C" {
 #endif
 
 #define NL_PROTOCOL_MAJOR 1
-#define NL_PROTOCOL_MINOR 0
+#define NL_PROTOCOL_MINOR 1
 
 #define NL_MAX_BODY 64                  /* type + payload + crc */
 #define NL_MAX_PAYLOAD (NL_MAX_BODY - 5)
@@ -54,7 +54,8 @@ enum {
     NL_MOTOR_COMMAND_SIZE = 9,
     NL_HEARTBEAT_SIZE = 4,
     NL_CLEAR_FAULT_SIZE = 1,
-    NL_SAMPLE_SIZE = 30,
+    NL_SAMPLE_SIZE = 34,
+    NL_SAMPLE_SIZE_1_0 = 30, /* a protocol 1.0 SAMPLE: no end_m */
     NL_FAULT_SIZE = 9
 };
 
@@ -75,7 +76,8 @@ enum {
     NL_STATUS_SPRING_VALID = 1u << 1,
     NL_STATUS_TENSION_VALID = 1u << 2,
     NL_STATUS_FAULT_LATCHED = 1u << 3,
-    NL_STATUS_CONFIGURED = 1u << 4
+    NL_STATUS_CONFIGURED = 1u << 4,
+    NL_STATUS_END_VALID = 1u << 5 /* protocol 1.1 */
 };
 
 /* ---- framing ---------------------------------------------------------------------- */
@@ -142,6 +144,7 @@ typedef struct {
     float current_a, tension_n;
     uint32_t command_seq;
     uint16_t status;
+    float end_m; /* protocol 1.1: the cable end's position (load-side sensor); NaN: none */
 } nl_sample_t;
 
 typedef struct {
@@ -159,7 +162,8 @@ size_t nl_pack_motor_command(const nl_motor_command_t *m, uint8_t *p);
 size_t nl_pack_config(const nl_config_t *m, uint8_t *p);
 
 /* Unpack: return 0 on success, -1 when the payload is shorter than the layout (a longer
- * one is accepted: a newer minor version's extra fields are ignored). */
+ * one is accepted: a newer minor version's extra fields are ignored). A SAMPLE of an
+ * earlier minor version (30 bytes, protocol 1.0) is accepted, its end_m NaN. */
 int nl_unpack_sample(const uint8_t *p, size_t n, nl_sample_t *m);
 int nl_unpack_motor_command(const uint8_t *p, size_t n, nl_motor_command_t *m);
 int nl_unpack_config(const uint8_t *p, size_t n, nl_config_t *m);
@@ -217,6 +221,7 @@ typedef struct {
     int32_t encoder;
     float current_a;
     float tension_n;  /* NaN: absent */
+    float end_m;      /* the cable end's position [m] (the rig's load-side sensor); NaN: none */
 } nl_sensors_t;
 
 /* One sample period at now_us: the watchdog, the sensor checks (an unplugged spring
