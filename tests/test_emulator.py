@@ -120,11 +120,12 @@ def test_link_injector_drops_corrupts_duplicates_and_delays():
     # a delay holds frames, in order, and the ones behind them
     inj = LinkInjector(FaultPlan.parse(["delay=10@1-2"], seed=4))
     one = _frames(3)
-    inj.send(one[:37], 0.999, 0.999)
-    inj.send(one[37:74], 1.0, 1.0)
-    inj.send(one[74:], 1.001, 2.0)
-    assert inj.due(1.0005) == one[:37] and inj.due(1.0099) == b""
-    assert inj.due(1.010) == one[37:]  # the third waited behind the second
+    n = len(one) // 3  # one SAMPLE frame
+    inj.send(one[:n], 0.999, 0.999)
+    inj.send(one[n:2 * n], 1.0, 1.0)
+    inj.send(one[2 * n:], 1.001, 2.0)
+    assert inj.due(1.0005) == one[:n] and inj.due(1.0099) == b""
+    assert inj.due(1.010) == one[n:]  # the third waited behind the second
 
 
 # ---- the rig -------------------------------------------------------------------------------
@@ -293,7 +294,7 @@ def test_handshake_samples_motor_watchdog_and_disconnect(host_factory, tmp_path)
     log = tmp_path / "emu.csv"
     h = host_factory("--fault", "disconnect@1.5", "--log", str(log), duration=6.0)
     hello, ack = h.handshake()
-    assert hello == Hello(1, 0, 0x31554D45, 4000, 1000, 20, "nseca-emulator")
+    assert hello == Hello(1, 1, 0x31554D45, 4000, 1000, 20, "nseca-emulator")
     assert ack == ConfigAck(HASH, 0)
     end = time.monotonic() + 0.3
     while time.monotonic() < end:

@@ -112,13 +112,20 @@ class PlantStepper:
     """Tick-by-tick stepping of a :class:`Plant` (used by :class:`SimulatedActuator` and
     :func:`~nseca.sim.engine.simulate`): holds the true state, the sampled load, the noise
     and the sensor history, and runs the tick functions on them. Extends its precomputed
-    arrays when run past ``duration_hint``."""
+    arrays when run past ``duration_hint``.
+
+    ``load_start``: the tick at which the load's trajectory (its t = 0) begins; before it
+    the load holds its t = 0 sample at rest (v_end = 0). ``None``: not yet —
+    :meth:`start_load` starts it (the emulated rig starts a contraction's motion at the
+    first armed command, not at the connection)."""
 
     def __init__(self, plant: Plant, *, dt: float | None = None,
                  substeps: int | str | None = None,
                  initial_tension: float = 0.0, state: np.ndarray | None = None,
-                 seed: int = 0, duration_hint: float = 10.0) -> None:
+                 seed: int = 0, duration_hint: float = 10.0,
+                 load_start: int | None = 0) -> None:
         self.plant = plant
+        self.load_start = load_start
         self.dt, self.n_sub, self.h = plant_timing(plant, dt, substeps)
         self.p = plant.params
         self.sp = plant.sensor_params
@@ -149,12 +156,36 @@ class PlantStepper:
         if self._n_ticks:
             n_ticks = max(n_ticks, 2 * self._n_ticks)  # grow geometrically when stepping on
         t_grid = np.arange(2 * self.n_sub * n_ticks + 1) * (0.5 * self.h)
-        self.traj = np.ascontiguousarray(self.plant.load.sample(t_grid))
+        self._load_rows = np.ascontiguousarray(self.plant.load.sample(t_grid))
+        self.traj = self._started(self._load_rows)
         extra = n_ticks + 1 - self.noise.shape[0]
         self.noise = np.vstack([self.noise,
                                 self._rng.standard_normal((extra, kn.SENSOR_NOISE.size))])
         self.hist = np.vstack([self.hist, np.zeros((extra, SENSOR_CHANNELS.size))])
         self._n_ticks = n_ticks
+
+    def _started(self, rows: np.ndarray) -> np.ndarray:
+        """The load rows on the h/2 grid with the trajectory begun at :attr:`load_start`
+        (its first row held, at rest, before that)."""
+        if self.load_start == 0:
+            return rows
+        n = rows.shape[0]
+        i0 = n if self.load_start is None else min(n, 2 * self.n_sub * self.load_start)
+        out = np.empty_like(rows)
+        out[:i0] = rows[0]
+        out[:i0, LS.v_end] = 0.0
+        out[i0:] = rows[:n - i0]
+        return out
+
+    def start_load(self, k: int | None = None) -> None:
+        """Begin the load's trajectory at tick ``k`` (default: the next tick, so that the
+        current period's substeps keep the rows they started with)."""
+        k = self.k + 1 if k is None else int(k)
+        if k < self.k + 1:
+            raise ParameterError("k", k, f"a tick after the current one ({self.k})",
+                                 owner="PlantStepper.start_load")
+        self.load_start = k
+        self.traj = self._started(self._load_rows)
 
     def tick_args(self) -> tuple[Any, ...]:
         """The plant's arrays and timing for the tick functions (:data:`TICK_ARGS`)."""

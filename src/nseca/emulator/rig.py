@@ -19,6 +19,12 @@ Per control period k:
 The n_sub substeps of one period equal one :func:`~nseca.actuator.stepper.plant_integrate`
 bit for bit (same kernel, same load rows; tests/test_emulator.py checks it). A seized
 rotor (:meth:`Rig.seize`) is held at its angle with ω = 0 after every substep.
+
+A rig whose load moves the cable end (a :class:`~nseca.actuator.PrescribedEnd`: the
+contraction's stage playing the muscle's length) holds the end at the trajectory's start
+until :meth:`Rig.start_motion` (the emulator calls it at a run's first armed motor
+command), and reports the end's position (:meth:`Rig.end_position`, the rig's load-side
+sensor: docs/protocol.md, ``SAMPLE.end_m``).
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ import math
 import numpy as np
 
 from nseca.actuator import kernels as kn
+from nseca.actuator.loads import FixedEnd
 from nseca.actuator.plant import Plant
 from nseca.actuator.stepper import PlantStepper, plant_actuate
 from nseca.interface import MEASUREMENT, SENSOR_CHANNELS
@@ -49,7 +56,9 @@ class Rig:
                  seed: int = 0, duration_hint: float = 60.0) -> None:
         self.plant = plant
         self.stepper = PlantStepper(plant, initial_tension=initial_tension, seed=seed,
-                                    duration_hint=duration_hint)
+                                    duration_hint=duration_hint, load_start=None)
+        #: whether the load moves the end (then the rig has a load-side position sensor)
+        self.moving_end = not isinstance(plant.load, FixedEnd)
         self.counts_per_rev = int(plant.profile.encoder.counts_per_rev)
         self._count_scale = self.counts_per_rev / (2.0 * math.pi)
         self._seized_theta = math.nan
@@ -106,6 +115,20 @@ class Rig:
     def end_period(self) -> None:
         """The period's n_sub substeps are done: the plant is at tick k + 1."""
         self.stepper.k += 1
+
+    def start_motion(self) -> None:
+        """Begin the load's trajectory at the next tick (no-op once started)."""
+        if self.stepper.load_start is None:
+            self.stepper.start_load()
+
+    @property
+    def motion_started(self) -> bool:
+        return self.stepper.load_start is not None
+
+    def end_position(self) -> float:
+        """The load-side sensor's reading of the cable end [m] at the current tick (the
+        true position; NaN for a rig at a fixed end, which has no such sensor)."""
+        return float(self.stepper.x_end()) if self.moving_end else math.nan
 
     def seize(self) -> None:
         """Lock the rotor where it is now: ω = 0 and θ held after every later substep."""

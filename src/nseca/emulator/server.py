@@ -177,7 +177,9 @@ class _Log:
 class Emulator:
     """The board and its rig behind a pty (module docstring).
 
-    ``plant`` is the true plant (cable end fixed); a fresh :class:`.Rig` at rest at
+    ``plant`` is the true plant — its cable end fixed, or moved by its load (a
+    :class:`~nseca.actuator.PrescribedEnd`: the motion starts with each run's first armed
+    motor command, and every SAMPLE carries the end's position); a fresh :class:`.Rig` at rest at
     ``initial_tension`` [N] starts at power-up and on every ``HELLO_REQUEST`` (a new run;
     a real rig keeps its state). ``current_limit_a`` is the driver's own limit (the
     ``CONFIG`` may only lower it), ``encoder_cpr`` and ``sample_rate_hz`` go into the
@@ -421,8 +423,8 @@ class Emulator:
                     else:
                         stall = 0
                     last_enc = enc
-                    self.injector.send(dev.tick(dev_us, spring, enc, cur, tension), dev_s,
-                                       t_run)
+                    self.injector.send(dev.tick(dev_us, spring, enc, cur, tension,
+                                                rig.end_position()), dev_s, t_run)
                     code = dev.fault_code
                     if code != fault:
                         if code:
@@ -453,6 +455,8 @@ class Emulator:
                         fault = code
                 self._flush(dev_s)
                 enabled = bool(dev.status & STATUS_MOTOR_ENABLED)
+                if enabled and run_k is not None and not rig.motion_started:
+                    rig.start_motion()  # a moving end starts with the run's first command
                 iref = rig.actuate(dev.motor_current, enabled)
                 rig.integrate_substep(j, iref, enabled)
             rig.end_period()

@@ -94,7 +94,6 @@ from nseca.emulation.feasibility import (
 from nseca.errors import DomainError, FileFormatError, ParameterError
 from nseca.hardware.limits import RATED_FORCE
 from nseca.muscle.actuator_map import cos_pennation
-from nseca.sim.engine import simulate
 from nseca.sim.experiments.setup import (
     IMPROVED_GAINS,
     PAPER_GAINS,
@@ -247,35 +246,33 @@ class ContractionResult:
                 "metric_source": "tension sensor (BSLS-1), not in the loop"}
 
 
-def run_contraction(setup: ExperimentSetup | None = None, controller: str = "paper",
-                    activation: Any = None, *, force_scale: float | None = None,
-                    time_scale: float | None = None, length_source: str = "sensors",
-                    preroll: float = PREROLL, model: ControllerModel | None = None,
-                    estimator: EstimatorSettings | None = None, seed: int | None = None,
-                    end_observer: EndObserverSettings | bool | None = None
-                    ) -> ContractionResult:
-    """The ``contraction`` experiment (module docstring). Every input is checked before
-    the run: the profile (columns, activation in [0, 1]), its fiber-length trajectory
-    against the rig travel, the stroke, the force limit and the motor's speed
-    (:class:`~nseca.errors.DomainError`). ``end_observer`` (sensors mode only): settings
-    of the current-based end observer; ``None``: the default settings for ``improved``,
-    none for ``paper``; ``False``: none (Eq. 18 on encoder and KSF50 only); ``True``: the
-    default settings for either controller."""
-    setup = ExperimentSetup() if setup is None else setup
-    check_controller(controller)
-    if length_source not in LENGTH_SOURCES:
-        raise ParameterError("length_source", length_source, f"one of {LENGTH_SOURCES}")
-    if isinstance(end_observer, bool):
-        observer = EndObserverSettings() if end_observer else None
-    elif end_observer is None:
-        observer = EndObserverSettings() if controller == "improved" else None
-    elif isinstance(end_observer, EndObserverSettings):
-        observer = end_observer
-    else:
-        raise ParameterError("end_observer", end_observer,
-                             "None, True, False or an EndObserverSettings")
-    if length_source == "reference":
-        observer = None
+@dataclass(frozen=True)
+class ContractionPlan:
+    """What a contraction run plays (:func:`plan_contraction`): the virtual muscle at its
+    force and time scales, its activation and the cable end's motion on the control grid
+    ``t`` (a preroll hold, then the profile played ``time_scale`` times slower), and the
+    static start (the rendered force and end position at t = 0). The same plan drives the
+    simulated run and an emulated rig (``nseca emulate --motion contraction``)."""
+
+    profile: ActivationProfile
+    muscle: VirtualMuscle
+    activation: np.ndarray = field(repr=False)
+    t: np.ndarray = field(repr=False)
+    load: PrescribedEnd = field(repr=False)
+    force_scale: float
+    time_scale: float
+    duration: float
+    initial_tension: float
+    initial_end: float
+    feasibility: dict[str, Any] = field(repr=False)
+
+
+def plan_contraction(setup: ExperimentSetup, activation: Any = None, *,
+                     force_scale: float | None = None, time_scale: float | None = None,
+                     preroll: float = PREROLL) -> ContractionPlan:
+    """The contraction's motion and muscle on ``setup`` (module docstring: the default
+    force scale, the smallest time scale the motor follows), every input checked
+    (:class:`~nseca.errors.DomainError` for a profile or motion the rig cannot play)."""
     if not (isinstance(preroll, (int, float)) and math.isfinite(preroll) and 0 <= preroll <= 10):
         raise ParameterError("preroll", preroll, "in [0, 10] s")
     prof = resolve_profile(setup.activation if activation is None else activation,
@@ -317,17 +314,56 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
     ts[-1] = max(ts[-1], tk[-1])  # (preroll + σ·t may round below the last tick)
     xs = np.concatenate([[xp[0]], xp]) if preroll > 0 else xp
     load = PrescribedEnd((ts, xs))
+    return ContractionPlan(
+        profile=prof, muscle=vm, activation=act, t=tk, load=load, force_scale=float(s_f),
+        time_scale=float(sigma), duration=float(duration),
+        initial_tension=float(vm.forces(xp[0], 0.0, act[0]).total),
+        initial_end=float(xp[0]), feasibility=feas.to_dict())
+
+
+def run_contraction(setup: ExperimentSetup | None = None, controller: str = "paper",
+                    activation: Any = None, *, force_scale: float | None = None,
+                    time_scale: float | None = None, length_source: str = "sensors",
+                    preroll: float = PREROLL, model: ControllerModel | None = None,
+                    estimator: EstimatorSettings | None = None, seed: int | None = None,
+                    end_observer: EndObserverSettings | bool | None = None
+                    ) -> ContractionResult:
+    """The ``contraction`` experiment (module docstring). Every input is checked before
+    the run: the profile (columns, activation in [0, 1]), its fiber-length trajectory
+    against the rig travel, the stroke, the force limit and the motor's speed
+    (:class:`~nseca.errors.DomainError`). ``end_observer`` (sensors mode only): settings
+    of the current-based end observer; ``None``: the default settings for ``improved``,
+    none for ``paper``; ``False``: none (Eq. 18 on encoder and KSF50 only); ``True``: the
+    default settings for either controller."""
+    setup = ExperimentSetup() if setup is None else setup
+    check_controller(controller)
+    if length_source not in LENGTH_SOURCES:
+        raise ParameterError("length_source", length_source, f"one of {LENGTH_SOURCES}")
+    if isinstance(end_observer, bool):
+        observer = EndObserverSettings() if end_observer else None
+    elif end_observer is None:
+        observer = EndObserverSettings() if controller == "improved" else None
+    elif isinstance(end_observer, EndObserverSettings):
+        observer = end_observer
+    else:
+        raise ParameterError("end_observer", end_observer,
+                             "None, True, False or an EndObserverSettings")
+    if length_source == "reference":
+        observer = None
+    plan = plan_contraction(setup, activation, force_scale=force_scale,
+                            time_scale=time_scale, preroll=preroll)
+    prof, vm, act, tk, load = plan.profile, plan.muscle, plan.activation, plan.t, plan.load
+    s_f, sigma, duration = plan.force_scale, plan.time_scale, plan.duration
     x_known = load.sample(tk)[:, 0] if length_source == "reference" else None
     ctl = emulation_controller(setup, controller, vm, act, model=model, end_position=x_known,
                                estimator=estimator, end_observer=observer)
     plant = setup.plant(load)
-    f0 = float(vm.forces(xp[0], 0.0, act[0]).total)
-    y0 = plant.initial_state(f0, end_position=float(xp[0]))
+    y0 = plant.initial_state(plan.initial_tension, end_position=plan.initial_end)
     w0 = time.perf_counter()
-    log = simulate(plant, ctl, duration, initial_state=y0,
-                   seed=int(setup.seed if seed is None else seed),
-                   meta={"experiment": "contraction", "config": controller,
-                         "length_source": length_source})
+    log = setup.run(plant, ctl, duration, initial_state=y0,
+                    seed=int(setup.seed if seed is None else seed),
+                    meta={"experiment": "contraction", "config": controller,
+                          "length_source": length_source})
     wall = time.perf_counter() - w0
     x_true = np.asarray(log["x_end"])
     v_true = np.asarray(log["v_end"])
@@ -356,7 +392,7 @@ def run_contraction(setup: ExperimentSetup | None = None, controller: str = "pap
     return ContractionResult(
         controller=controller, metrics=metrics,
         muscle={**vm.to_dict(), **scale_report(setup, s_f)},
-        length_source=length_source, feasibility=feas.to_dict(),
+        length_source=length_source, feasibility=plan.feasibility,
         end_observer=None if observer is None else observer.to_dict(),
         profile={k: summary[k] for k in ("muscle", "coordinate_name", "source", "n_samples",
                                          "duration_s", "activation_peak", "activation_min")},
