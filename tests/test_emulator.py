@@ -142,6 +142,7 @@ def test_rig_substeps_equal_one_period_bit_for_bit(plant):
     from nseca.emulator.rig import Rig
 
     rig = Rig(plant, seed=3, duration_hint=0.1)
+    rig.start_motion()
     ref = PlantStepper(plant, initial_tension=0.6, seed=3, duration_hint=0.1)
     rng = np.random.default_rng(1)
     for k in range(300):  # past the arrays' first length: they grow on the way
@@ -164,6 +165,7 @@ def test_a_seized_rig_holds_its_rotor(plant):
     from nseca.emulator.rig import Rig
 
     rig = Rig(plant, duration_hint=0.1)
+    rig.start_motion()
     rig.sense()
     theta = rig.state[0]
     rig.seize()

@@ -40,6 +40,7 @@ from nseca.link import (
     encode_message,
     native,
 )
+from nseca.link.messages import NO_SAMPLE_SEQ
 
 # Wikipedia's table of COBS examples: (input, encoding without the delimiter)
 _RUN = bytes(range(1, 255))  # 01 .. FE, 254 bytes
@@ -101,7 +102,7 @@ MESSAGES = st.one_of(
               st.text(alphabet="abcdefghijklmnopqrstuvwxyz0123456789-", max_size=16)),
     st.builds(Config, _hash, _f32),
     st.builds(ConfigAck, _hash, _u8),
-    st.builds(MotorCommandMsg, _u32, _u8, _f32),
+    st.builds(MotorCommandMsg, _u32, _u8, _f32, _u32),
     st.builds(Heartbeat, _u32),
     st.builds(DeviceHeartbeat, _u32),
     st.builds(ClearFault, _u8),
@@ -124,7 +125,7 @@ def test_every_message_round_trips_and_both_codecs_frame_it_alike(msg):
 
 def test_payload_sizes_are_the_documented_ones():
     # docs/protocol.md's table of types and sizes
-    sizes = {HelloRequest: 2, Hello: 30, Config: 12, ConfigAck: 9, MotorCommandMsg: 9,
+    sizes = {HelloRequest: 2, Hello: 30, Config: 12, ConfigAck: 9, MotorCommandMsg: 13,
              Heartbeat: 4, ClearFault: 1, Sample: 34, Fault: 9}
     for cls, size in sizes.items():
         assert struct.calcsize(cls.LAYOUT) == size, cls.__name__
@@ -133,7 +134,7 @@ def test_payload_sizes_are_the_documented_ones():
     assert struct.calcsize(Sample.LAYOUT_1_0) == 30  # protocol 1.0's SAMPLE
 
 
-def test_a_protocol_1_0_sample_decodes_with_no_end_position():
+def test_protocol_1_0_payloads_decode_without_the_fields_1_1_appended():
     """Minor 1 appended ``end_m`` to SAMPLE: a 1.0 board's 30-byte SAMPLE is still read
     (docs/protocol.md, "Versioning"), its end position NaN; 29 bytes are malformed."""
     msg = Sample(7, 8, 0.01, -5, 0.1, 20.0, 6, 3, 0.125)
@@ -144,6 +145,11 @@ def test_a_protocol_1_0_sample_decodes_with_no_end_position():
     assert decode_message(Sample.TYPE, msg.payload()).end_m == 0.125
     with pytest.raises(CodecError, match=r"payload of 29 bytes: at least 30"):
         decode_message(Sample.TYPE, old[:29])
+    # MOTOR_COMMAND: 1.1 appended the SAMPLE it answers; a 1.0 host's 9 bytes say none
+    cmd = MotorCommandMsg(3, 1, 0.5, 77)
+    assert decode_message(cmd.TYPE, cmd.payload()) == cmd
+    assert decode_message(cmd.TYPE, cmd.payload()[:9]) == MotorCommandMsg(3, 1, 0.5)
+    assert MotorCommandMsg(3, 1, 0.5).sample_seq == NO_SAMPLE_SEQ
 
 
 def test_newer_minor_versions_extra_fields_are_ignored_shorter_payloads_rejected():

@@ -193,3 +193,17 @@ def test_malformed_and_unknown_messages_change_nothing():
     assert dev.motor_current == 0.0 and dev.fault_code == 0
     stats = dev.rx_stats
     assert (stats["frames"], stats["malformed"], stats["unknown_types"]) == (3, 1, 1)
+
+
+def test_the_board_keeps_which_sample_the_last_command_answers():
+    """Protocol 1.1's MOTOR_COMMAND.sample_seq (the emulated rig starts a contraction's
+    motion at that sample); a 1.0 host's 9-byte command leaves it 'not given'."""
+    dev = _configured()
+    assert dev.command_sample_seq == 0xFFFFFFFF
+    dev.receive(encode_message(MotorCommandMsg(1, 1, 0.2, 41)), 100)
+    assert dev.command_sample_seq == 41 and dev.motor_current == pytest.approx(0.2)
+    from nseca.link import encode_frame
+
+    dev.receive(encode_frame(MotorCommandMsg.TYPE, MotorCommandMsg(2, 1, 0.3).payload()[:9]),
+                200)
+    assert dev.command_sample_seq == 0xFFFFFFFF and dev.motor_current == pytest.approx(0.3)

@@ -88,6 +88,9 @@ PLANT_INPUTS = Layout("PlantInputs", [
     "sheath_in", "sheath_out",
     # load: LOAD_KINEMATIC/LOAD_DYNAMIC, mass [kg], spring [N/m], damper [N·s/m], rest [m]
     "load_kind", "load_mass", "load_stiffness", "load_damping", "load_rest",
+    # the command's latency [s]: a tick's command reaches the driver this long after its
+    # sample (the previous one held until then; stepper.plant_integrate)
+    "command_latency",
 ])
 PLANT_PARAMS = Layout("PlantParams", [PLANT_INPUTS, PLANT_DERIVED])
 P = PLANT_PARAMS.index
@@ -126,7 +129,9 @@ DERIVED_COLUMNS = Layout("DerivedColumns", ["spring_tension", "extension", "cabl
                                             "stored", "tension", "voltage"])
 DC = DERIVED_COLUMNS.index
 #: The RK4 stages k1..k4 and the stage state (rows of a (size, PLANT_STATE.size) array).
-RK4_WORK = Layout("Rk4Work", ["k1", "k2", "k3", "k4", "stage"])
+#: RK4's stages and scratch state, and ``held``: the driver's reference until a latent
+#: command reaches it (``held[0]`` current [A], ``held[1]`` enabled 1/0).
+RK4_WORK = Layout("Rk4Work", ["k1", "k2", "k3", "k4", "stage", "held"])
 W = RK4_WORK.index
 
 _JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}

@@ -212,7 +212,7 @@ class Plant:
             "sheath_out": -math.expm1(-pr.path.sheath_friction * pr.path.sheath_angle),
             "load_kind": kn.LOAD_DYNAMIC if self.load.dynamic else kn.LOAD_KINEMATIC,
             "load_mass": mass, "load_stiffness": stiffness, "load_damping": damping,
-            "load_rest": rest,
+            "load_rest": rest, "command_latency": pr.mcu.command_latency,
         }
         kn.PLANT_INPUTS.pack(inputs, out=p[:kn.PLANT_INPUTS.size], owner="Plant.params")
         return kn.finish_params(p)

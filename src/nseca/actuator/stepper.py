@@ -51,6 +51,7 @@ M = MEASUREMENT.index
 Y = kn.Y
 P = kn.P
 LS = kn.LS
+W = kn.W
 
 
 @nb.njit(**_JIT_TICK)
@@ -79,9 +80,22 @@ def plant_actuate(p, current, enabled):
 @nb.njit(**_JIT_TICK)
 def plant_integrate(k, iref, enabled, y, p, traj, work, n_sub, h):
     """4. Advance ``y`` from tick ``k`` to k + 1 with the driver at ``iref`` (released if
-    ``enabled`` < 0.5): ``n_sub`` RK4 steps of ``h``."""
-    kn.rk4_steps(y, p, iref, traj, 2 * n_sub * k, h, n_sub, work,
-                 1.0 if enabled >= 0.5 else 0.0)
+    ``enabled`` < 0.5): ``n_sub`` RK4 steps of ``h``. With a command latency
+    (``mcu.command_latency``, rounded up to d whole steps, at most ``n_sub``) the first d
+    steps keep the driver's previous reference (``work[held]``) and the command takes over
+    from step d — a zero-order hold delayed by d·h."""
+    en = 1.0 if enabled >= 0.5 else 0.0
+    lat = p[P.command_latency]
+    if lat <= 0.0:
+        kn.rk4_steps(y, p, iref, traj, 2 * n_sub * k, h, n_sub, work, en)
+        return
+    d = min(n_sub, math.ceil(lat / h - 1e-9))
+    held = work[W.held]
+    kn.rk4_steps(y, p, held[0], traj, 2 * n_sub * k, h, d, work, held[1])
+    if d < n_sub:
+        kn.rk4_steps(y, p, iref, traj, 2 * n_sub * k + 2 * d, h, n_sub - d, work, en)
+    held[0] = iref
+    held[1] = en
 
 
 def plant_timing(plant: Plant, dt: float | None, substeps: int | str | None
@@ -105,6 +119,10 @@ def plant_timing(plant: Plant, dt: float | None, substeps: int | str | None
                              "or 'auto'")
     h = dt / int(n)
     plant.check_step(h)
+    lat = plant.profile.mcu.command_latency
+    if lat > dt * (1.0 + 1e-9):
+        raise ParameterError("mcu.command_latency", lat, f"at most one control period "
+                             f"({dt:g} s): a later command would answer an older sample")
     return float(dt), int(n), h
 
 
@@ -145,6 +163,9 @@ class PlantStepper:
         self.hist = np.zeros((0, SENSOR_CHANNELS.size))
         self._ensure(max(1, math.ceil(duration_hint / self.dt - 1e-9)) + 1)
         self.work = np.zeros((kn.RK4_WORK.size, ny))
+        # the driver's reference before the first command: the start's holding current
+        self.work[W.held, 0] = self.y[kn.Y.current]
+        self.work[W.held, 1] = 1.0
         self._meas = MEASUREMENT.zeros()
         self._measured_k = -1
         self._x_end = math.nan
@@ -178,12 +199,14 @@ class PlantStepper:
         return out
 
     def start_load(self, k: int | None = None) -> None:
-        """Begin the load's trajectory at tick ``k`` (default: the next tick, so that the
-        current period's substeps keep the rows they started with)."""
-        k = self.k + 1 if k is None else int(k)
-        if k < self.k + 1:
-            raise ParameterError("k", k, f"a tick after the current one ({self.k})",
-                                 owner="PlantStepper.start_load")
+        """Begin the load's trajectory at tick ``k`` (default: the current tick — its
+        substeps still to come follow the trajectory from its t = 0, whose position is
+        the held one). A tick in the past (the emulated rig learns of a run's start a
+        period or so late) shifts the trajectory there: the end is where the trajectory
+        has it now (a contraction's preroll holds still then)."""
+        k = self.k if k is None else int(k)
+        if k < 0:
+            raise ParameterError("k", k, "a tick ≥ 0", owner="PlantStepper.start_load")
         self.load_start = k
         self.traj = self._started(self._load_rows)
 

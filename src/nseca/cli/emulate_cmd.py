@@ -21,8 +21,11 @@ from nseca.errors import ParameterError
 DURATION_S = (1e-3, 1e6)
 #: ``--initial-tension`` [N] (the plant refuses one above its mechanism's peak).
 TENSION_N = (0.0, 1e4)
+#: ``--motion``: experiments whose rig moves the cable end.
+MOTIONS = ("contraction",)
 
 FLAGS = {"seed": "--seed", "osim": "--osim", "muscle": "--design",
+         "command_latency": "--command-latency",
          "Plant.initial_state.tension": "--initial-tension", "tension": "--initial-tension"}
 
 
@@ -42,7 +45,8 @@ _fault.__name__ = "fault"
 def _description() -> str:
     text = ("Emulate the actuator's board on a pseudo-terminal: print its path ('pty: "
             "/dev/pts/N', the first line), run the simulated rig (the true, imperfect "
-            "plant of the experiments, cable end fixed) in real time behind it and speak "
+            "plant of the experiments, cable end fixed, or moved as the contraction "
+            "moves it with --motion) in real time behind it and speak "
             "the device side of the link (docs/protocol.md) through the board's own C "
             "state machine (nseca/link/firmware/nseca_link.c via ctypes: its codec, the "
             "20 ms watchdog and the fault latch). A host opens the path like the board's "
@@ -73,9 +77,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     add_plant(p)
     add_seed(p, "sensor-noise and fault seed")
-    p.add_argument("--initial-tension", type=float_in(*TENSION_N, "N"), default=0.6,
+    p.add_argument("--initial-tension", type=float_in(*TENSION_N, "N"), default=None,
                    metavar="F", help="cable tension of the rig at rest at each run's start "
-                   "[N] (default 0.6, the step's preload)")
+                   "[N] (default 0.6, the step's preload; with --motion, the motion's "
+                   "starting force)")
+    p.add_argument("--motion", choices=MOTIONS, help="the rig moves the cable end as this "
+                   "experiment does (contraction: the muscle's length trajectory of the "
+                   "setup's muscle and design, the same plan as nseca run contraction), "
+                   "from each run's first armed command, and reports the end's position "
+                   "(default: the end fixed)")
+    p.add_argument("--command-latency", type=float_in(0.0, 1.0, "s"), default=0.0,
+                   metavar="S", help="a motor command takes effect no earlier than S after "
+                   "the SAMPLE it answers (at most one control period; default 0: as it "
+                   "comes, at the next plant step). A fixed latency lets a simulation with "
+                   "the profile's mcu.command_latency = S see the same plant; --json's "
+                   "command_latency_s and command_steps report what the link gave")
     p.add_argument("--duration", type=float_in(*DURATION_S, "s"), metavar="S",
                    help="stop after S real seconds (default: run until SIGTERM or Ctrl-C)")
     p.add_argument("--fault", type=_fault, action="append", default=[], metavar="FAULT",
@@ -128,6 +144,7 @@ def _write_log(path: str, emu) -> None:
 def run(args: argparse.Namespace) -> int:
     from nseca.cli.common import print_json
     from nseca.emulator import Emulator, FaultPlan
+    from nseca.emulator.rig import INITIAL_TENSION
     from nseca.io.outguard import check_output
     from nseca.sim.experiments.setup import load_setup
 
@@ -138,11 +155,24 @@ def run(args: argparse.Namespace) -> int:
         check_output(args.log, flag="--log", kind="file", force=args.force)
     plan = FaultPlan.parse(args.fault, seed=args.seed)
     setup = load_setup(args.profile, args.design, seed=args.seed, osim=args.osim)
-    plant = setup.plant()
     hint = 60.0 if args.duration is None else min(args.duration, 120.0) + 1.0
-    emu = Emulator(plant, faults=plan, initial_tension=args.initial_tension, seed=args.seed,
+    tension = INITIAL_TENSION if args.initial_tension is None else args.initial_tension
+    if args.motion == "contraction":
+        from nseca.sim.experiments.contraction import plan_contraction
+
+        motion = plan_contraction(setup)
+        plant = setup.plant(motion.load)
+        if args.initial_tension is None:
+            tension = motion.initial_tension
+        hint = max(hint, motion.duration + 5.0)
+        print(f"motion: contraction of {motion.profile.muscle}, {motion.duration:.3g} s from "
+              f"the first armed command, starting at {tension:.3g} N", file=sys.stderr)
+    else:
+        plant = setup.plant()
+    emu = Emulator(plant, faults=plan, initial_tension=tension, seed=args.seed,
                    current_limit_a=plant.profile.driver.current_limit,
-                   duration_hint=hint, log=args.log is not None)
+                   duration_hint=hint, log=args.log is not None,
+                   command_latency=args.command_latency)
     path = emu.open()
     # a SIGTERM from here on is a clean stop, also after the loop ended on its own (a
     # disconnect) while the statistics are written

@@ -20,8 +20,9 @@ from nseca.cli.common import print_json
 from nseca.errors import ParameterError
 from nseca.sim.experiments.setup import CONTROLLERS
 
-#: Experiments a device can run today: those at a fixed cable end.
-DEVICE_EXPERIMENTS = ("step", "sine")
+#: Experiments a device can run: those at a fixed cable end, and the contraction on a rig
+#: that moves the end (``nseca emulate --motion contraction``).
+DEVICE_EXPERIMENTS = ("step", "sine", "contraction")
 MODELS = ("nominal", "twin")
 
 FLAGS = {"seed": "--seed", "controller": "--controller", "osim": "--osim",
@@ -36,8 +37,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "1 kHz soft real-time loop, every device sample logged, the motor released on any "
         "failure. Nothing moves without --arm. Try it on the emulator: "
         "nseca emulate (prints its port), then nseca run step --port THAT --arm.")
-    p.add_argument("name", choices=DEVICE_EXPERIMENTS, help="experiment (at a fixed cable "
-                   "end)")
+    p.add_argument("name", choices=DEVICE_EXPERIMENTS, help="experiment (step and sine at a "
+                   "fixed cable end; contraction on a rig that moves the end and reports "
+                   "its position: on the emulator, nseca emulate --motion contraction)")
     p.add_argument("--port", required=True, metavar="PORT",
                    help="the board's serial port (/dev/ttyACM0, a pty from nseca emulate, "
                         "or a pyserial URL)")

@@ -18,7 +18,7 @@ from typing import Any
 from nseca.device.link import DeviceLink, LinkError
 from nseca.interface import MotorCommand, SensorSample
 from nseca.link import ClearFault, FaultCode, Sample, profile_hash
-from nseca.link.messages import STATUS_FAULT_LATCHED
+from nseca.link.messages import NO_SAMPLE_SEQ, STATUS_FAULT_LATCHED
 
 
 class HardwareActuator:
@@ -34,6 +34,7 @@ class HardwareActuator:
         self._wraps = 0
         self._last_us = 0
         self.last_command = MotorCommand(0.0, False)
+        self._answering = NO_SAMPLE_SEQ  # the SAMPLE the next command answers
         #: a fault an earlier run left latched was cleared at :meth:`connect`
         self.cleared_at_connect = False
 
@@ -105,7 +106,8 @@ class HardwareActuator:
 
     def sample_of(self, s: Sample) -> SensorSample:
         """A board's SAMPLE as the seam's :class:`SensorSample` (call in arrival order:
-        the device clock is unwrapped as it goes)."""
+        the device clock is unwrapped as it goes); the next :meth:`command` answers it."""
+        self._answering = s.seq
         return SensorSample(t=self._device_time(s), spring_deflection=float(s.spring_m),
                             motor_angle=2.0 * math.pi * s.encoder / self._cpr,
                             motor_current=float(s.current_a), tension=float(s.tension_n))
@@ -114,7 +116,7 @@ class HardwareActuator:
         """Send ``cmd`` (a release while not armed)."""
         enabled = bool(cmd.enabled) and self.armed
         self.last_command = MotorCommand(float(cmd.current) if enabled else 0.0, enabled)
-        self.link.command(cmd.current, enabled)
+        self.link.command(cmd.current, enabled, self._answering)
 
     def time(self) -> float:
         """Device time of the latest sample [s] since the first one."""

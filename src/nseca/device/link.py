@@ -33,6 +33,7 @@ from nseca.link import (
     encode_message,
 )
 from nseca.link.frames import CodecError
+from nseca.link.messages import NO_SAMPLE_SEQ
 
 
 class LinkError(NsecaError, RuntimeError):
@@ -230,12 +231,12 @@ class DeviceLink:
                             f"current limit {current_limit:g} A above its driver's?)")
         return hello
 
-    def command(self, current: float, enabled: bool) -> int:
+    def command(self, current: float, enabled: bool, sample_seq: int = NO_SAMPLE_SEQ) -> int:
         """Send one MOTOR_COMMAND (mode 1 with ``current`` [A] when ``enabled``, else
-        release); returns its ``seq``."""
+        release) answering the SAMPLE ``sample_seq``; returns its ``seq``."""
         self._seq += 1
         self.send(MotorCommandMsg(self._seq, 1 if enabled else 0,
-                                  float(current) if enabled else 0.0))
+                                  float(current) if enabled else 0.0, sample_seq))
         return self._seq
 
     def release(self) -> None:

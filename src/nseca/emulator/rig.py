@@ -20,11 +20,17 @@ The n_sub substeps of one period equal one :func:`~nseca.actuator.stepper.plant_
 bit for bit (same kernel, same load rows; tests/test_emulator.py checks it). A seized
 rotor (:meth:`Rig.seize`) is held at its angle with ω = 0 after every substep.
 
-A rig whose load moves the cable end (a :class:`~nseca.actuator.PrescribedEnd`: the
-contraction's stage playing the muscle's length) holds the end at the trajectory's start
-until :meth:`Rig.start_motion` (the emulator calls it at a run's first armed motor
-command), and reports the end's position (:meth:`Rig.end_position`, the rig's load-side
-sensor: docs/protocol.md, ``SAMPLE.end_m``).
+**The run's start.** A fresh rig holds its static start — the cable at
+``initial_tension``, the motor at rest, the end at its load's start (as a rig whose stage
+preloads the cable and holds it) — until :meth:`Rig.start_motion`, which the emulator
+calls at a run's first armed motor command: from then on the plant evolves, the way the
+simulation's run starts from the same static state at t = 0. (Left free, a released
+motor unwinds under a contraction's 28 N preload during the handshake, and the run would
+start elsewhere than the simulation's.) A rig whose load moves the cable end (a
+:class:`~nseca.actuator.PrescribedEnd`: the contraction's stage playing the muscle's
+length) starts the motion at that same tick, and reports the end's position
+(:meth:`Rig.end_position`, the rig's load-side sensor: docs/protocol.md,
+``SAMPLE.end_m``).
 """
 
 from __future__ import annotations
@@ -104,8 +110,11 @@ class Rig:
 
     def integrate_substep(self, j: int, iref: float, enabled: bool) -> None:
         """Advance the plant by RK4 substep ``j`` (0 ≤ j < n_sub) of the current period
-        with the driver at ``iref`` [A] (released if not ``enabled``)."""
+        with the driver at ``iref`` [A] (released if not ``enabled``); nothing before
+        :meth:`start_motion` (the static start is held)."""
         st = self.stepper
+        if st.load_start is None:  # held at the static start until the run begins
+            return
         kn.rk4_steps(st.y, st.p, iref, st.traj, 2 * st.n_sub * st.k + 2 * j, st.h, 1,
                      st.work, 1.0 if enabled else 0.0)
         if self._seized_theta == self._seized_theta:
@@ -116,10 +125,12 @@ class Rig:
         """The period's n_sub substeps are done: the plant is at tick k + 1."""
         self.stepper.k += 1
 
-    def start_motion(self) -> None:
-        """Begin the load's trajectory at the next tick (no-op once started)."""
+    def start_motion(self, k: int | None = None) -> None:
+        """Begin the load's trajectory at tick ``k`` of this rig — that of the sample the
+        run's first armed command answers, the host's t = 0 (default: the current tick);
+        a no-op once started."""
         if self.stepper.load_start is None:
-            self.stepper.start_load()
+            self.stepper.start_load(None if k is None else max(0, min(int(k), self.k)))
 
     @property
     def motion_started(self) -> bool:

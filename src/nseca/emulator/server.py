@@ -46,7 +46,7 @@ from nseca.emulator.faults import FaultPlan, LinkInjector
 from nseca.emulator.rig import INITIAL_TENSION, Rig
 from nseca.errors import ParameterError
 from nseca.interface import SENSOR_CHANNELS
-from nseca.link.messages import STATUS_MOTOR_ENABLED, FaultCode
+from nseca.link.messages import NO_SAMPLE_SEQ, STATUS_MOTOR_ENABLED, FaultCode
 from nseca.link.native import Device
 from nseca.pacing import normal_priority, reduce_timer_slack, request_realtime, sleep_until
 
@@ -140,6 +140,20 @@ class EmulatorStats:
     rx: dict[str, int] = field(default_factory=dict)
     injected: dict[str, int] = field(default_factory=dict)
     plan: dict[str, Any] = field(default_factory=dict)
+    #: armed motor commands by the plant step at which they took effect, counted from
+    #: the SAMPLE they answer (index j: from j·h after it; the last bin, n_sub: a period)
+    command_steps: list[int] = field(default_factory=list)
+    plant_step_s: float = math.nan
+
+    def command_latency(self) -> float:
+        """The median latency [s] from a SAMPLE to the driver applying the command that
+        answers it, in whole plant steps (what ``mcu.command_latency`` gives a simulation
+        of this link); NaN before any armed command."""
+        c = np.asarray(self.command_steps, dtype=float)
+        if not c.sum():
+            return math.nan
+        j = int(np.searchsorted(np.cumsum(c), 0.5 * c.sum()))
+        return j * self.plant_step_s
 
     def to_dict(self) -> dict[str, Any]:
         return {"pty": self.pty, "stopped": self.stopped, "periods": self.periods,
@@ -149,7 +163,9 @@ class EmulatorStats:
                 "faults": self.faults, "events": self.events,
                 "run_starts_us": self.run_starts_us,
                 "timing": self.timing.to_dict() if self.timing else None,
-                "rx": self.rx, "injected": self.injected, "plan": self.plan}
+                "rx": self.rx, "injected": self.injected, "plan": self.plan,
+                "command_steps": self.command_steps,
+                "command_latency_s": self.command_latency()}
 
 
 class _Log:
@@ -184,15 +200,22 @@ class Emulator:
     a real rig keeps its state). ``current_limit_a`` is the driver's own limit (the
     ``CONFIG`` may only lower it), ``encoder_cpr`` and ``sample_rate_hz`` go into the
     ``HELLO``. ``faults`` is the plan of injected faults, ``seed`` the sensor noise's.
+    ``command_latency`` [s]: a motor command takes effect no earlier than this after the
+    SAMPLE it answers (held until the plant step at or after it; a later one applies as
+    it comes) — a board that applies commands at a fixed phase of its period, so that a
+    simulation with the same ``mcu.command_latency`` sees the same plant (0: as they
+    come). ``EmulatorStats.command_steps`` counts when they took effect.
     """
 
     def __init__(self, plant: Plant, *, faults: FaultPlan | None = None,
                  initial_tension: float = INITIAL_TENSION, seed: int = 0,
                  current_limit_a: float | None = None, encoder_cpr: int | None = None,
                  sample_rate_hz: int | None = None, watchdog_ms: int = WATCHDOG_MS,
-                 duration_hint: float = 60.0, log: bool = False) -> None:
+                 duration_hint: float = 60.0, log: bool = False,
+                 command_latency: float = 0.0) -> None:
         prof = plant.profile
         self.plant = plant
+        self.command_latency = float(command_latency)
         self.plan = faults or FaultPlan()
         self.initial_tension = float(initial_tension)
         self.seed = int(seed)
@@ -205,6 +228,10 @@ class Emulator:
                                     else sample_rate_hz)
         self.watchdog_ms = int(watchdog_ms)
         self.rig = self._new_rig()  # checks initial_tension before any pty is opened
+        if not (math.isfinite(self.command_latency)
+                and 0.0 <= self.command_latency <= self.rig.dt * (1 + 1e-9)):
+            raise ParameterError("command_latency", command_latency,
+                                 f"in [0, {self.rig.dt:g}] s (at most one control period)")
         if abs(self.rig.dt * self.sample_rate_hz - 1.0) > 1e-9:
             raise ParameterError("sample_rate_hz", self.sample_rate_hz,
                                  f"1/{self.rig.dt:g} s (the plant's control period)")
@@ -231,6 +258,7 @@ class Emulator:
         rig = Rig(self.plant, initial_tension=self.initial_tension, seed=self.seed,
                   duration_hint=0.01)
         rig.sense()
+        rig.start_motion()
         rig.integrate_substep(0, rig.actuate(0.0, True), True)
 
     def open(self) -> str:
@@ -326,6 +354,13 @@ class Emulator:
         dt_ns = round(rig.dt * 1e9)
         sub_ns = [j * dt_ns // n_sub for j in range(n_sub)]
         st.timing = timing = Timing(rig.dt)
+        st.plant_step_s = rig.h
+        st.command_steps = steps = [0] * (n_sub + 1)
+        rx_frames = 0
+        # a command takes effect no earlier than this many plant steps after its sample
+        min_steps = math.ceil(self.command_latency / rig.h - 1e-9)
+        hold_until = 0  # the plant step from which the board's newest command applies
+        applied = False  # whether the driver is enabled (as applied)
         limit = self.current_limit_a
         seize_i = SEIZE_CURRENT_FRACTION * limit
         seize_periods = max(1, math.ceil(SEIZE_TIME_S / rig.dt - 1e-9))
@@ -367,6 +402,7 @@ class Emulator:
                 dev_us = dev_ns // 1000
                 dev_s = dev_ns * 1e-9
                 if j == 0:
+                    hold_until = 0
                     if reset:  # a new run: a fresh rig at rest, the events re-armed
                         reset = False
                         self.rig = rig = self._new_rig()
@@ -444,6 +480,16 @@ class Emulator:
                     data = b""
                 if data:
                     self.injector.send(dev.receive(data, dev_us), dev_s, t_run)
+                    frames = dev.rx_stats["frames"]
+                    if frames != rx_frames and dev.status & STATUS_MOTOR_ENABLED:
+                        # it takes effect from step j of the period of the sample it
+                        # answers (held to min_steps when it came sooner); one read
+                        # right after a SAMPLE went out (j = 0) answers the previous
+                        # one: a whole period
+                        if 0 < j < min_steps:
+                            hold_until = min_steps
+                        steps[max(j, min_steps) if j else n_sub] += 1
+                    rx_frames = frames
                     if dev.hello_requests != hellos:
                         hellos = dev.hello_requests
                         reset = True
@@ -456,9 +502,19 @@ class Emulator:
                 self._flush(dev_s)
                 enabled = bool(dev.status & STATUS_MOTOR_ENABLED)
                 if enabled and run_k is not None and not rig.motion_started:
-                    rig.start_motion()  # a moving end starts with the run's first command
-                iref = rig.actuate(dev.motor_current, enabled)
-                rig.integrate_substep(j, iref, enabled)
+                    # a moving end starts at the sample the run's first command answers
+                    # (MOTOR_COMMAND.sample_seq, protocol 1.1; the device's sample seq
+                    # is its period count), else now
+                    answered = dev.command_sample_seq
+                    rig.start_motion(None if answered == NO_SAMPLE_SEQ
+                                     else answered - run_k)
+                    # until the command takes effect the driver holds the static start
+                    # (its holding current), as the simulation's held reference does
+                    iref, applied = float(rig.state[Y.current]), True
+                if j >= hold_until or not enabled:  # a release applies at once
+                    iref = rig.actuate(dev.motor_current, enabled)
+                    applied = enabled
+                rig.integrate_substep(j, iref, applied)
             rig.end_period()
             k += 1
             if self._stop is not None:

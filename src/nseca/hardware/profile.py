@@ -306,6 +306,13 @@ class ControlRateParams(_Group):
         "limit with margin (|λ|·h ≤ 2.5; RK4's real-axis limit is 2.785); energy closes "
         "to ≈ 1e-4 of the input and a 10 s run takes ≈ 16 ms (≈ 600× real time)",
         integer=True)
+    command_latency: float = _f(
+        0.0, "s", 0.0, 1.0,
+        "time from a sample to the driver applying the command computed on it, rounded "
+        "up to whole plant steps and at most one control period; 0: the MCU computes and "
+        "applies it at once (the paper's embedded controller). A host in the loop adds "
+        "its link's latency (USB, a pty: ≈ 0.3–0.7 ms; nseca emulate --json reports it "
+        "as command_latency_s)")
 
 
 @dataclass(frozen=True)

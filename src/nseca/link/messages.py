@@ -43,6 +43,8 @@ STATUS_TENSION_VALID = 1 << 2
 STATUS_FAULT_LATCHED = 1 << 3
 STATUS_CONFIGURED = 1 << 4
 STATUS_END_VALID = 1 << 5  # protocol 1.1
+#: ``MOTOR_COMMAND.sample_seq`` when the host does not say which SAMPLE it answers.
+NO_SAMPLE_SEQ = 0xFFFFFFFF
 
 
 @cache
@@ -146,13 +148,17 @@ class ConfigAck(Message):
 
 @dataclass(frozen=True)
 class MotorCommandMsg(Message):
-    """Host → device: command ``seq``, mode (0 release, 1 current) and current [A]."""
+    """Host → device: command ``seq``, mode (0 release, 1 current), current [A] and
+    (protocol 1.1) the ``seq`` of the SAMPLE it answers (:data:`NO_SAMPLE_SEQ`: not
+    given, as from a 1.0 host)."""
 
     TYPE: ClassVar[int] = 0x03
-    LAYOUT: ClassVar[str] = "<IBf"
+    LAYOUT: ClassVar[str] = "<IBfI"
+    LAYOUT_1_0: ClassVar[str | None] = "<IBf"
     seq: int
     mode: int
     current_a: float
+    sample_seq: int = 0xFFFFFFFF
 
 
 @dataclass(frozen=True)

@@ -94,6 +94,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         "nl_device_status": (ctypes.c_uint16, [vp]),
         "nl_device_fault_code": (ctypes.c_uint8, [vp]),
         "nl_device_hello_requests": (u32, [vp]),
+        "nl_device_command_sample_seq": (u32, [vp]),
         "nl_device_rx_stats": (None, [vp, vp]),
     }
     for name, (res, args) in sigs.items():
@@ -226,6 +227,11 @@ class Device:
     def status(self) -> int:
         """``SAMPLE.status`` bits of the device's state (sensor bits 0)."""
         return int(self._lib.nl_device_status(self._dev))
+
+    @property
+    def command_sample_seq(self) -> int:
+        """The SAMPLE ``seq`` the last MOTOR_COMMAND answers (0xFFFFFFFF: not given)."""
+        return int(self._lib.nl_device_command_sample_seq(self._dev))
 
     @property
     def hello_requests(self) -> int:

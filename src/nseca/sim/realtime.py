@@ -21,10 +21,12 @@ clock), and tick k's deadline is ``phase_s`` (300 µs) later. Per tick:
    ``max_lag_s`` late or too many missed deadlines in the last second, the port
    vanished, Ctrl-C — each ends the run in the safe state (motor released, the log
    closed) with its reason;
-4. the controller's step on each new sample in order (a compiled controller is reset
-   and stepped once before the first tick, so its kernels are loaded before the clock
-   runs; the reset of tick 0 starts it afresh) and its MOTOR_COMMAND; a lost sample
-   leaves its row holding the previous one (``stale_ticks``);
+4. the controller's step on each new sample in order and its MOTOR_COMMAND (which
+   names the sample it answers); a lost sample leaves its row holding the previous one
+   (``stale_ticks``). Before the clock runs, a compiled controller is stepped once (its
+   kernels loaded), and the controller is reset on the sample before tick 0's (the rig
+   at rest: the same state), so that the reset's cost (0.1–0.8 ms) does not delay the
+   run's first command;
 5. a deadline is missed when the command leaves after the next tick's deadline.
 
 The **sample log** (``samples.csv``) gets every SAMPLE the link decoded, with its
@@ -51,6 +53,7 @@ from typing import Any
 
 import numpy as np
 
+from nseca.actuator.kernels import Y
 from nseca.errors import NsecaError, ParameterError
 from nseca.interface import COMMAND, MotorCommand
 from nseca.link.messages import STATUS_FAULT_LATCHED
@@ -257,7 +260,7 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
     link = actuator.link
     n_ticks = round(duration / period)
     names, get_diag = _diag_getter(controller)
-    rows = np.full((n_ticks + 1, 10 + len(names)), np.nan)
+    rows = np.full((n_ticks + 1, 11 + len(names)), np.nan)
     jitter = np.zeros(n_ticks + 1)
     wake = np.full(n_ticks + 1, np.nan)  # NaN: a tick that did not sleep (catch-up)
     compute = np.zeros(n_ticks + 1)
@@ -296,6 +299,15 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
             controller.step(warm)
         while link.poll():  # the backlog of the warm-up, decoded before the clock runs
             pass
+        link.pending.clear()
+        # the controller starts from the state at rest: reset on the newest sample before
+        # the clock runs (a reset costs 0.1–0.8 ms; on tick 0 it made the run's first
+        # command a period late, which a latency-sensitive controller carries on)
+        link.wait_for_sample(1.0)
+        while link.poll():
+            pass
+        actuator.rebase_at(link.pending[-1][0])
+        controller.reset(actuator.sample_of(link.pending[-1][0]))
         link.pending.clear()
         link.wait_for_sample(1.0)
         while link.poll():  # a burst (the board catching up): start on its newest
@@ -338,7 +350,8 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
                     except Exception as exc:  # LinkError: the port vanished
                         reason = f"link lost: {exc}"
                         break
-                    if link.new_faults or intr.hit or _bad_burst(link, safety):
+                    if link.pending or link.new_faults or intr.hit or _bad_burst(link,
+                                                                                safety):
                         break
                     if time.monotonic_ns() > give_up:
                         silent = time.monotonic() - link.latest_at
@@ -375,8 +388,6 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
                 stop_t = sample.t
                 break
             stats.stale_ticks += kk - k  # samples that never came (lost) left gaps
-            if kk == 0:
-                controller.reset(sample)
             cmd: MotorCommand = controller.step(sample)
             try:
                 actuator.command(cmd)
@@ -396,8 +407,9 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
             row[7] = s.seq
             row[8] = sample.t
             row[9] = jitter[kk]
+            row[10] = s.end_m
             if get_diag is not None:
-                row[10:] = get_diag()
+                row[11:] = get_diag()
             k_done, k = kk, kk + 1
             if done > anchor + (kk + 1) * period_ns + phase_ns:
                 stats.missed_deadlines += 1
@@ -448,8 +460,13 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
             "meas_spring_deflection": r[:, 3], "meas_motor_angle": r[:, 4],
             "meas_motor_current": r[:, 5], "meas_tension": r[:, 6],
             "tension": r[:, 6], "dev_seq": r[:, 7], "dev_time": r[:, 8], "jitter": r[:, 9]}
+    if n and np.any(np.isfinite(r[:, 10])):
+        # the rig's load-side sensor (SAMPLE.end_m): the end's position, its velocity by
+        # central differences (for references computed at the measured end)
+        cols["x_end"] = r[:, 10]
+        cols["v_end"] = np.gradient(r[:, 10], period) if n > 1 else np.zeros(n)
     for q, name in enumerate(names):
-        cols[f"ctrl_{name}"] = r[:, 10 + q]
+        cols[f"ctrl_{name}"] = r[:, 11 + q]
     m = {"dt": period, "controller": type(controller).__name__, "hardware": True,
          "stop_reason": stop, "tension_source": "tension sensor (BSLS-1)"}
     if meta:
@@ -534,45 +551,73 @@ class DeviceRunner:
     """An experiment's runner on a device (:attr:`ExperimentSetup.runner`): each run of
     the experiment goes to :func:`run_realtime` on ``actuator``.
 
-    Only runs at a fixed cable end can go to a device (the rig holds the end; a moving end
-    needs a rig that moves it); the run's initial tension is checked against the tension
-    sensor (within ``preload_tolerance`` N) before the motor is commanded — preload the
-    rig (``nseca emulate --initial-tension``) when it is not. Every run's
+    A run at a fixed cable end needs a rig that holds it; a run whose load moves the end
+    (the contraction's :class:`~nseca.actuator.PrescribedEnd`) needs a rig that moves it
+    along the same trajectory from the run's first armed command and reports the end's
+    position (``SAMPLE.end_m``: checked within ``end_tolerance`` m of the run's start;
+    ``nseca emulate --motion contraction``); the log then has the measured ``x_end`` and
+    ``v_end``. The run's initial tension (``initial_tension``, or that of a static
+    ``initial_state``) is checked against the tension sensor (within
+    ``preload_tolerance`` N) before the motor is commanded — preload the rig (``nseca
+    emulate --initial-tension``) when it is not. Every run's
     :class:`RealtimeResult` is kept in :attr:`results`; a run that ended in the safe
     state raises :class:`SafeStateError`.
     """
 
     def __init__(self, actuator: Any, *, log_dir: str | os.PathLike[str] | None = None,
                  safety: RealtimeSafety | None = None, realtime: bool = True,
-                 preload_tolerance: float = 1.0,
+                 preload_tolerance: float = 1.0, end_tolerance: float = 1e-3,
                  progress: Callable[[float], None] | None = None) -> None:
         self.actuator = actuator
         self.log_dir = None if log_dir is None else Path(log_dir)
         self.safety = safety
         self.realtime = realtime
         self.preload_tolerance = preload_tolerance
+        self.end_tolerance = end_tolerance
         self.progress = progress
         self.results: list[RealtimeResult] = []
+
+    def _check_end(self, plant: Any, s: Any, initial_state: Any,
+                   meta: dict[str, Any] | None) -> None:
+        """A run whose load moves the end needs a rig that moves it: the board reports
+        the end's position (SAMPLE.end_m, protocol 1.1) at the run's start position."""
+        name = (meta or {}).get("experiment", "this experiment")
+        end = math.nan if s is None else float(s.end_m)
+        start = (float(initial_state[Y.x_end]) if initial_state is not None
+                 else plant.load.initial_position())
+        if not math.isfinite(end):
+            raise ParameterError(
+                "experiment", name, "a rig that moves the cable end and reports its "
+                "position (SAMPLE.end_m, protocol 1.1): this board reports none (on the "
+                f"emulator: nseca emulate --motion {name})")
+        if not abs(end - start) <= self.end_tolerance:
+            raise ParameterError(
+                "cable end position", f"{1e3 * end:.4g} mm",
+                f"within {1e3 * self.end_tolerance:g} mm of the run's start "
+                f"{1e3 * start:.4g} mm: the rig's motion is not this run's (start the "
+                f"emulator with the same --design and --profile: nseca emulate --motion "
+                f"{name})")
 
     def __call__(self, plant: Any, controller: Any, duration: float, *,
                  initial_tension: float = 0.0, initial_state: Any = None, seed: int = 0,
                  meta: dict[str, Any] | None = None, **_: Any) -> RunLog:
         from nseca.actuator.loads import FixedEnd
 
-        if not isinstance(plant.load, FixedEnd) or initial_state is not None:
-            name = (meta or {}).get("experiment", "this experiment")
-            raise ParameterError("experiment", name, "an experiment at a fixed cable end "
-                                 "(step, sine): a moving end needs a rig that moves it")
         link = self.actuator.link
         link.poll()
         s = link.latest
+        moving = not isinstance(plant.load, FixedEnd)
+        if initial_state is not None:  # a static start (Plant.initial_state)
+            initial_tension = float(plant.mechanism.tension(initial_state[Y.xi]))
+        if moving:
+            self._check_end(plant, s, initial_state, meta)
         tension = math.nan if s is None else float(s.tension_n)
         if not abs(tension - initial_tension) <= self.preload_tolerance:
             raise ParameterError(
                 "initial tension", f"{tension:.3g} N",
                 f"within {self.preload_tolerance:g} N of the run's preload "
-                f"{initial_tension:g} N: preload the rig (nseca emulate --initial-tension "
-                f"{initial_tension:g})")
+                f"{initial_tension:.3g} N: preload the rig (nseca emulate --initial-tension "
+                f"{initial_tension:.3g}{' or --motion' if moving else ''})")
         run_dir = None
         if self.log_dir is not None:
             run_dir = self.log_dir / f"run{len(self.results)}"

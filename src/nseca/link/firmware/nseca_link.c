@@ -234,6 +234,7 @@ size_t nl_pack_motor_command(const nl_motor_command_t *m, uint8_t *p) {
     put_u32(p, m->seq);
     p[4] = m->mode;
     put_f32(p + 5, m->current_a);
+    put_u32(p + 9, m->sample_seq);
     return NL_MOTOR_COMMAND_SIZE;
 }
 
@@ -265,12 +266,13 @@ int nl_unpack_sample(const uint8_t *p, size_t n, nl_sample_t *m) {
 }
 
 int nl_unpack_motor_command(const uint8_t *p, size_t n, nl_motor_command_t *m) {
-    if (n < NL_MOTOR_COMMAND_SIZE) {
+    if (n < NL_MOTOR_COMMAND_SIZE_1_0) {
         return -1;
     }
     m->seq = get_u32(p);
     m->mode = p[4];
     m->current_a = get_f32(p + 5);
+    m->sample_seq = n >= NL_MOTOR_COMMAND_SIZE ? get_u32(p + 9) : NL_NO_SAMPLE_SEQ;
     return 0;
 }
 
@@ -311,6 +313,7 @@ int nl_unpack_fault(const uint8_t *p, size_t n, nl_fault_t *m) {
 
 void nl_device_init(nl_device_t *dev, const nl_hello_t *hello, float hardware_limit_a) {
     memset(dev, 0, sizeof *dev);
+    dev->command_sample_seq = NL_NO_SAMPLE_SEQ;
     dev->hello = *hello;
     dev->hardware_current_limit_a = hardware_limit_a;
     dev->current_limit_a = hardware_limit_a;
@@ -387,6 +390,7 @@ static size_t handle(nl_device_t *dev, const nl_frame_t *fr, uint32_t now_us, ui
             return 0;
         }
         dev->command_seq = m.seq;
+        dev->command_sample_seq = m.sample_seq;
         dev->last_command_us = now_us;
         if (m.mode == 1 && dev->configured && dev->fault == NL_FAULT_NONE) {
             dev->motor_enabled = 1;
@@ -490,6 +494,10 @@ uint16_t nl_device_status(const nl_device_t *dev) {
 
 uint8_t nl_device_fault_code(const nl_device_t *dev) {
     return dev->fault;
+}
+
+uint32_t nl_device_command_sample_seq(const nl_device_t *dev) {
+    return dev->command_sample_seq;
 }
 
 uint32_t nl_device_hello_requests(const nl_device_t *dev) {

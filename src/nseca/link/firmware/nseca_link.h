@@ -25,6 +25,8 @@ extern "C" {
 
 #define NL_PROTOCOL_MAJOR 1
 #define NL_PROTOCOL_MINOR 1
+/* MOTOR_COMMAND.sample_seq of a 1.0 host (the field is absent) */
+#define NL_NO_SAMPLE_SEQ 0xFFFFFFFFu
 
 #define NL_MAX_BODY 64                  /* type + payload + crc */
 #define NL_MAX_PAYLOAD (NL_MAX_BODY - 5)
@@ -51,7 +53,8 @@ enum {
     NL_HELLO_SIZE = 30,
     NL_CONFIG_SIZE = 12,
     NL_CONFIG_ACK_SIZE = 9,
-    NL_MOTOR_COMMAND_SIZE = 9,
+    NL_MOTOR_COMMAND_SIZE = 13,
+    NL_MOTOR_COMMAND_SIZE_1_0 = 9, /* a protocol 1.0 MOTOR_COMMAND: no sample_seq */
     NL_HEARTBEAT_SIZE = 4,
     NL_CLEAR_FAULT_SIZE = 1,
     NL_SAMPLE_SIZE = 34,
@@ -135,6 +138,7 @@ typedef struct {
     uint32_t seq;
     uint8_t mode; /* 0 release, 1 current */
     float current_a;
+    uint32_t sample_seq; /* 1.1: the SAMPLE.seq it answers; NL_NO_SAMPLE_SEQ: not given */
 } nl_motor_command_t;
 
 typedef struct {
@@ -197,6 +201,7 @@ typedef struct {
     int motor_enabled;
     float current_a;
     uint32_t command_seq;
+    uint32_t command_sample_seq; /* the SAMPLE the last command answers (1.1) */
     uint32_t last_command_us;
     /* faults */
     uint8_t fault; /* latched fault code, 0 none */
@@ -237,6 +242,8 @@ float nl_device_motor_current(const nl_device_t *dev);
  * latched fault code (0 none). */
 uint16_t nl_device_status(const nl_device_t *dev);
 uint8_t nl_device_fault_code(const nl_device_t *dev);
+/* The SAMPLE.seq the last MOTOR_COMMAND answers (NL_NO_SAMPLE_SEQ: a 1.0 host's). */
+uint32_t nl_device_command_sample_seq(const nl_device_t *dev);
 /* HELLO_REQUESTs received so far (a host that (re)connects sends one). */
 uint32_t nl_device_hello_requests(const nl_device_t *dev);
 
