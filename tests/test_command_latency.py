@@ -33,28 +33,28 @@ def _run(latency: float, duration: float = 0.15):
     return plant, simulate(plant, _controller(prof), duration, initial_tension=5.0, seed=0)
 
 
-@pytest.mark.parametrize("latency", [0.0, 1e-4, 0.0005, 0.001])
+@pytest.mark.parametrize("latency", [0.0, 1e-4, 0.0005, 0.001, 0.0013, 0.0042])
 def test_latency_is_a_zero_order_hold_delayed_by_whole_plant_steps(latency):
-    """Replay the logged commands on a fresh stepper, RK4 step by step: the first d steps
-    of each period with the previous driver reference (the holding current before the
-    first), the rest with the new one. The states agree to rounding (the same RK4 code,
-    called in pieces of other lengths: ≤ 1e-9 relative)."""
+    """Replay the logged commands on a fresh stepper, RK4 step by step: absolute step s
+    is driven by the command of tick ⌊(s − d)/n_sub⌋ (the holding current before the
+    first). The states agree to rounding (the same RK4 code, called in pieces of other
+    lengths: ≤ 1e-9 relative)."""
     plant, log = _run(latency)
     st = PlantStepper(plant, initial_tension=5.0, seed=0, duration_hint=0.2)
-    d = min(st.n_sub, math.ceil(latency / st.h - 1e-9)) if latency > 0 else 0
+    d = math.ceil(latency / st.h - 1e-9) if latency > 0 else 0
     cmd, en = np.asarray(log["cmd_current"]), np.asarray(log["cmd_enabled"])
-    prev_i, prev_en = float(st.y[kn.Y.current]), 1.0
+    hold = float(st.y[kn.Y.current])
+    irefs = [float(plant_actuate(st.p, c, e)) for c, e in zip(cmd, en, strict=True)]
     for k in range(len(cmd) - 1):
         for name in STATE:
             ref = np.asarray(log[name])[k]
             assert st.y[getattr(kn.Y, name)] == pytest.approx(ref, rel=1e-9, abs=1e-12), (
                 k, name)
-        iref = float(plant_actuate(st.p, cmd[k], en[k]))
         for j in range(st.n_sub):
-            i, e = (prev_i, prev_en) if j < d else (iref, float(en[k]))
+            c = (k * st.n_sub + j - d) // st.n_sub
+            i, e = (hold, 1.0) if c < 0 else (irefs[c], float(en[c]))
             kn.rk4_steps(st.y, st.p, i, st.traj, 2 * st.n_sub * k + 2 * j, st.h, 1, st.work,
                          e)
-        prev_i, prev_en = iref, float(en[k])
     # and the latency matters: the trajectories differ once d > 0
     if d:
         _, log0 = _run(0.0)
@@ -82,8 +82,9 @@ def test_the_emulated_rig_with_fixed_phase_commands_is_the_same_plant():
         np.testing.assert_array_equal(rig.state, st.y, err_msg=f"tick {k}")
 
 
-def test_a_latency_longer_than_a_period_is_refused():
-    prof = HardwareProfile.default().replace(**{"mcu.command_latency": 0.002})
+def test_a_latency_beyond_the_modelled_history_is_refused():
+    prof = HardwareProfile.default().replace(**{"mcu.command_latency": 0.0051})
     with pytest.raises(ParameterError) as exc:
         simulate(Plant(prof), _controller(prof), 0.01)
-    assert exc.value.field == "mcu.command_latency" and "one control period" in str(exc.value)
+    assert exc.value.field == "mcu.command_latency" and "at most 5 control periods" in str(
+        exc.value)

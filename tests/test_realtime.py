@@ -175,26 +175,26 @@ def test_sine_on_the_emulator_matches_the_simulation(emulator, setup):
     emu.stats()
 
 
-#: The contraction's command latency [s]: the emulated board applies each command 2 plant
-#: steps (0.67 ms) after its sample, which the host meets on this machine in 84–99 % of
-#: ticks (the rest apply as they come, ≤ 1 ms); the simulation it is compared to has the
-#: same ``mcu.command_latency``.
-CONTRACTION_LATENCY = 0.0006
+#: The contraction's command latency [s]: the emulated board applies each command 5 plant
+#: steps (1.67 ms) after the SAMPLE it answers (MOTOR_COMMAND.sample_seq). The pty's round
+#: trip is 3–5 steps (median 4: 1.33 ms), so ≥ 99 % of commands are on time and the
+#: latency is the same in every tick; the simulation it is compared to has the same
+#: ``mcu.command_latency``. (With commands applied as they come the latency varies by
+#: ±1 step, and the render — chaotic in its stick–slip events — by ±0.3 N.)
+CONTRACTION_LATENCY = 0.0016
 
 
-def test_contraction_on_the_emulator_matches_the_simulation(emulator, setup, tmp_path):
+@pytest.mark.parametrize("controller", ["paper", "improved"])
+def test_contraction_on_the_emulator_matches_the_simulation(emulator, setup, tmp_path,
+                                                            controller):
     """The virtual muscle on a rig that moves the cable end along the muscle's length
     (``nseca emulate --motion contraction``) against the simulation of the same plant with
     the same command latency: the motion starts at the sample the run's first command
-    answers (MOTOR_COMMAND.sample_seq: the end's trajectory equal to the float32 of the
-    SAMPLE), the Hill reference at the measured end equal, every sample logged, and the
-    paper controller's RMSE against it within 0.3 N of the simulation's.
-
-    0.3 N, not the issue's 0.2 N: measured 0.20–0.22 N on seed 0 (device 1.46–1.48 N,
-    simulation 1.26 N on every noise seed) — a residual this test does not explain away
-    (issue 14's note). The improved controller is not compared: its render changes with
-    the latency (simulated 0.35 N at ≤ 0.33 ms, 0.98 N at 0.67 ms, 1.29 N at 1 ms) and on
-    the emulator it gave 1.8–2.2 N at 0.67 ms against the simulation's 0.98 N."""
+    answers (the end's trajectory equal to the float32 of the SAMPLE), the Hill reference
+    at the measured end equal, every sample logged, and the RMSE against it within 0.2 N
+    of the simulation's (measured: paper 1.481 vs 1.486 N, improved 1.998 vs 1.983 N —
+    at this latency; both render worse than at none, 1.26 and 0.35 N: docs/hardware.md,
+    "Latency")."""
     emu = emulator("--motion", "contraction", "--command-latency", str(CONTRACTION_LATENCY),
                    tension=None, duration=60.0)
     act = _device(emu, setup)
@@ -203,21 +203,22 @@ def test_contraction_on_the_emulator_matches_the_simulation(emulator, setup, tmp
     runner = DeviceRunner(act, log_dir=tmp_path, safety=RealtimeSafety(
         max_lag_s=0.05, max_missed_per_s=500, link_timeout_s=0.05))
     try:
-        dev = run_contraction(replace(setup, runner=runner), "paper")
+        dev = run_contraction(replace(setup, runner=runner), controller)
     finally:
         act.close()
     stats = emu.stats()
     latent = replace(setup, profile=setup.profile.replace(
         **{"mcu.command_latency": CONTRACTION_LATENCY}))
-    sim = run_contraction(latent, "paper", model=setup.identified_model("paper"))
+    sim = run_contraction(latent, controller, model=setup.identified_model(controller))
     res = runner.results[0]
     assert res.link["lost"] == 0 and res.stop_reason is None
-    steps = stats["command_steps"]  # by plant step of effect: none before the 2nd
-    assert sum(steps[:2]) == 0 and steps[2] > 0, steps
+    steps = stats["command_steps"]  # by plant step of effect after their sample
+    assert sum(steps[:5]) == 0 and steps[5] > 0, steps
+    assert stats["command_latency_s"] == pytest.approx(5 * setup.dt / 3)
     # the same motion, from the same t = 0 (float32 on the link: ≤ 1e-8 m)
     assert _trace_rmse(dev.length_m, sim.length_m) <= 1e-6
     assert _trace_rmse(dev.hill_total_n, sim.hill_total_n) <= 0.05
-    assert abs(dev.metrics["rmse_n"] - sim.metrics["rmse_n"]) <= 0.3, (
+    assert abs(dev.metrics["rmse_n"] - sim.metrics["rmse_n"]) <= 0.2, (
         dev.metrics["rmse_n"], sim.metrics["rmse_n"], steps)
     _assert_lossless(tmp_path / "run0" / "samples.csv", res)
 

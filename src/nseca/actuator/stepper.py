@@ -52,6 +52,9 @@ Y = kn.Y
 P = kn.P
 LS = kn.LS
 W = kn.W
+#: The longest command latency the plant models [control periods] (its history of
+#: commands lives in the RK4 work array's ``held`` row: two slots per tick).
+MAX_LATENCY_PERIODS = 5
 
 
 @nb.njit(**_JIT_TICK)
@@ -81,19 +84,32 @@ def plant_actuate(p, current, enabled):
 def plant_integrate(k, iref, enabled, y, p, traj, work, n_sub, h):
     """4. Advance ``y`` from tick ``k`` to k + 1 with the driver at ``iref`` (released if
     ``enabled`` < 0.5): ``n_sub`` RK4 steps of ``h``. With a command latency
-    (``mcu.command_latency``, rounded up to d whole steps, at most ``n_sub``) the first d
-    steps keep the driver's previous reference (``work[held]``) and the command takes over
-    from step d — a zero-order hold delayed by d·h."""
+    (``mcu.command_latency``, rounded up to d whole steps, at most
+    :data:`MAX_LATENCY_PERIODS` periods) the command of tick c drives the steps from
+    c·n_sub + d on: step j of this period takes the command of L = ⌈(d − j)/n_sub⌉ ticks
+    ago (``work[held]`` keeps the last ones, newest first) — a zero-order hold delayed by
+    d·h."""
     en = 1.0 if enabled >= 0.5 else 0.0
     lat = p[P.command_latency]
     if lat <= 0.0:
         kn.rk4_steps(y, p, iref, traj, 2 * n_sub * k, h, n_sub, work, en)
         return
-    d = min(n_sub, math.ceil(lat / h - 1e-9))
+    d = math.ceil(lat / h - 1e-9)
     held = work[W.held]
-    kn.rk4_steps(y, p, held[0], traj, 2 * n_sub * k, h, d, work, held[1])
-    if d < n_sub:
-        kn.rk4_steps(y, p, iref, traj, 2 * n_sub * k + 2 * d, h, n_sub - d, work, en)
+    j = 0
+    while j < n_sub:
+        lag = (d - j + n_sub - 1) // n_sub if d > j else 0
+        end = j + 1
+        while end < n_sub and ((d - end + n_sub - 1) // n_sub if d > end else 0) == lag:
+            end += 1
+        if lag == 0:
+            kn.rk4_steps(y, p, iref, traj, 2 * n_sub * k + 2 * j, h, end - j, work, en)
+        else:
+            kn.rk4_steps(y, p, held[2 * lag - 2], traj, 2 * n_sub * k + 2 * j, h, end - j,
+                         work, held[2 * lag - 1])
+        j = end
+    for q in range(2 * MAX_LATENCY_PERIODS - 1, 1, -1):  # the history, one tick older
+        held[q] = held[q - 2]
     held[0] = iref
     held[1] = en
 
@@ -120,9 +136,9 @@ def plant_timing(plant: Plant, dt: float | None, substeps: int | str | None
     h = dt / int(n)
     plant.check_step(h)
     lat = plant.profile.mcu.command_latency
-    if lat > dt * (1.0 + 1e-9):
-        raise ParameterError("mcu.command_latency", lat, f"at most one control period "
-                             f"({dt:g} s): a later command would answer an older sample")
+    if lat > MAX_LATENCY_PERIODS * dt * (1.0 + 1e-9):
+        raise ParameterError("mcu.command_latency", lat, f"at most {MAX_LATENCY_PERIODS} "
+                             f"control periods ({MAX_LATENCY_PERIODS * dt:g} s)")
     return float(dt), int(n), h
 
 
@@ -164,8 +180,8 @@ class PlantStepper:
         self._ensure(max(1, math.ceil(duration_hint / self.dt - 1e-9)) + 1)
         self.work = np.zeros((kn.RK4_WORK.size, ny))
         # the driver's reference before the first command: the start's holding current
-        self.work[W.held, 0] = self.y[kn.Y.current]
-        self.work[W.held, 1] = 1.0
+        self.work[W.held, 0:2 * MAX_LATENCY_PERIODS:2] = self.y[kn.Y.current]
+        self.work[W.held, 1:2 * MAX_LATENCY_PERIODS:2] = 1.0
         self._meas = MEASUREMENT.zeros()
         self._measured_k = -1
         self._x_end = math.nan

@@ -88,7 +88,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "(default: the end fixed)")
     p.add_argument("--command-latency", type=float_in(0.0, 1.0, "s"), default=0.0,
                    metavar="S", help="a motor command takes effect no earlier than S after "
-                   "the SAMPLE it answers (at most one control period; default 0: as it "
+                   "the SAMPLE it answers (at most 5 control periods; default 0: as it "
                    "comes, at the next plant step). A fixed latency lets a simulation with "
                    "the profile's mcu.command_latency = S see the same plant; --json's "
                    "command_latency_s and command_steps report what the link gave")

@@ -35,6 +35,7 @@ import signal
 import threading
 import time
 import tty
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -42,6 +43,7 @@ import numpy as np
 
 from nseca.actuator.kernels import Y
 from nseca.actuator.plant import Plant
+from nseca.actuator.stepper import MAX_LATENCY_PERIODS
 from nseca.emulator.faults import FaultPlan, LinkInjector
 from nseca.emulator.rig import INITIAL_TENSION, Rig
 from nseca.errors import ParameterError
@@ -141,7 +143,8 @@ class EmulatorStats:
     injected: dict[str, int] = field(default_factory=dict)
     plan: dict[str, Any] = field(default_factory=dict)
     #: armed motor commands by the plant step at which they took effect, counted from
-    #: the SAMPLE they answer (index j: from j·h after it; the last bin, n_sub: a period)
+    #: the SAMPLE they answer (index j: from j·h after it; the last bin, 2·n_sub: two
+    #: periods or more)
     command_steps: list[int] = field(default_factory=list)
     plant_step_s: float = math.nan
 
@@ -201,10 +204,11 @@ class Emulator:
     ``CONFIG`` may only lower it), ``encoder_cpr`` and ``sample_rate_hz`` go into the
     ``HELLO``. ``faults`` is the plan of injected faults, ``seed`` the sensor noise's.
     ``command_latency`` [s]: a motor command takes effect no earlier than this after the
-    SAMPLE it answers (held until the plant step at or after it; a later one applies as
-    it comes) — a board that applies commands at a fixed phase of its period, so that a
-    simulation with the same ``mcu.command_latency`` sees the same plant (0: as they
-    come). ``EmulatorStats.command_steps`` counts when they took effect.
+    SAMPLE it answers (``MOTOR_COMMAND.sample_seq``; queued until the plant step at or
+    after it; a later one applies as it comes; at most 5 control periods) — a board that
+    applies commands at a fixed delay, so that a simulation with the same
+    ``mcu.command_latency`` sees the same plant (0: as they come).
+    ``EmulatorStats.command_steps`` counts when they took effect.
     """
 
     def __init__(self, plant: Plant, *, faults: FaultPlan | None = None,
@@ -228,10 +232,12 @@ class Emulator:
                                     else sample_rate_hz)
         self.watchdog_ms = int(watchdog_ms)
         self.rig = self._new_rig()  # checks initial_tension before any pty is opened
+        most = MAX_LATENCY_PERIODS * self.rig.dt
         if not (math.isfinite(self.command_latency)
-                and 0.0 <= self.command_latency <= self.rig.dt * (1 + 1e-9)):
+                and 0.0 <= self.command_latency <= most * (1 + 1e-9)):
             raise ParameterError("command_latency", command_latency,
-                                 f"in [0, {self.rig.dt:g}] s (at most one control period)")
+                                 f"in [0, {most:g}] s (at most {MAX_LATENCY_PERIODS} control "
+                                 "periods, as mcu.command_latency)")
         if abs(self.rig.dt * self.sample_rate_hz - 1.0) > 1e-9:
             raise ParameterError("sample_rate_hz", self.sample_rate_hz,
                                  f"1/{self.rig.dt:g} s (the plant's control period)")
@@ -355,11 +361,12 @@ class Emulator:
         sub_ns = [j * dt_ns // n_sub for j in range(n_sub)]
         st.timing = timing = Timing(rig.dt)
         st.plant_step_s = rig.h
-        st.command_steps = steps = [0] * (n_sub + 1)
+        st.command_steps = steps = [0] * (2 * n_sub + 1)
         rx_frames = 0
         # a command takes effect no earlier than this many plant steps after its sample
         min_steps = math.ceil(self.command_latency / rig.h - 1e-9)
-        hold_until = 0  # the plant step from which the board's newest command applies
+        # commands waiting for their phase: (plant step of effect, current ref, enabled)
+        queue: deque[tuple[int, float, bool]] = deque()
         applied = False  # whether the driver is enabled (as applied)
         limit = self.current_limit_a
         seize_i = SEIZE_CURRENT_FRACTION * limit
@@ -402,7 +409,6 @@ class Emulator:
                 dev_us = dev_ns // 1000
                 dev_s = dev_ns * 1e-9
                 if j == 0:
-                    hold_until = 0
                     if reset:  # a new run: a fresh rig at rest, the events re-armed
                         reset = False
                         self.rig = rig = self._new_rig()
@@ -482,13 +488,17 @@ class Emulator:
                     self.injector.send(dev.receive(data, dev_us), dev_s, t_run)
                     frames = dev.rx_stats["frames"]
                     if frames != rx_frames and dev.status & STATUS_MOTOR_ENABLED:
-                        # it takes effect from step j of the period of the sample it
-                        # answers (held to min_steps when it came sooner); one read
-                        # right after a SAMPLE went out (j = 0) answers the previous
-                        # one: a whole period
-                        if 0 < j < min_steps:
-                            hold_until = min_steps
-                        steps[max(j, min_steps) if j else n_sub] += 1
+                        # its age in plant steps since the SAMPLE it answers
+                        # (MOTOR_COMMAND.sample_seq: the device's sample seq is its
+                        # period count; a 1.0 host's: this period's sample, or the
+                        # previous one for a read right after a SAMPLE went out)
+                        answered = dev.command_sample_seq
+                        age = ((k - answered) * n_sub + j if answered != NO_SAMPLE_SEQ
+                               else (j if j else n_sub))
+                        if min_steps:  # takes effect min_steps after its sample, or now
+                            queue.append((k * n_sub + j + max(0, min_steps - age),
+                                          rig.actuate(dev.motor_current, True), True))
+                        steps[min(max(age, min_steps), len(steps) - 1)] += 1
                     rx_frames = frames
                     if dev.hello_requests != hellos:
                         hellos = dev.hello_requests
@@ -511,9 +521,13 @@ class Emulator:
                     # until the command takes effect the driver holds the static start
                     # (its holding current), as the simulation's held reference does
                     iref, applied = float(rig.state[Y.current]), True
-                if j >= hold_until or not enabled:  # a release applies at once
+                if not enabled or not min_steps:  # as it comes (a release: at once)
                     iref = rig.actuate(dev.motor_current, enabled)
                     applied = enabled
+                    queue.clear()
+                else:
+                    while queue and queue[0][0] <= k * n_sub + j:
+                        _, iref, applied = queue.popleft()
                 rig.integrate_substep(j, iref, applied)
             rig.end_period()
             k += 1

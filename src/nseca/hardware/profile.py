@@ -309,10 +309,10 @@ class ControlRateParams(_Group):
     command_latency: float = _f(
         0.0, "s", 0.0, 1.0,
         "time from a sample to the driver applying the command computed on it, rounded "
-        "up to whole plant steps and at most one control period; 0: the MCU computes and "
+        "up to whole plant steps, at most 5 control periods; 0: the MCU computes and "
         "applies it at once (the paper's embedded controller). A host in the loop adds "
-        "its link's latency (USB, a pty: ≈ 0.3–0.7 ms; nseca emulate --json reports it "
-        "as command_latency_s)")
+        "its link's round trip (nseca emulate over a pty: ≈ 1.3 ms; its --json reports "
+        "it as command_latency_s)")
 
 
 @dataclass(frozen=True)
