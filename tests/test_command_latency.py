@@ -1,8 +1,10 @@
 """The command latency of the plant model (``mcu.command_latency``,
 :func:`nseca.actuator.stepper.plant_integrate`): the command computed on tick k's sample
-reaches the driver d = ⌈latency/h⌉ plant steps after it, the previous one held until
+reaches the driver d = ⌈latency/h⌉ plant steps after it, the previous ones held until
 then — checked against an independent replay of the same commands with the plant's RK4
-steps, and against the emulated board's fixed-phase commands (the same plant)."""
+steps, and against the emulated rig's substeps driven the same way. (The emulated
+board's queue, which produces that timing from MOTOR_COMMAND.sample_seq, is checked end
+to end in tests/test_realtime.py.)"""
 
 from __future__ import annotations
 
@@ -62,8 +64,9 @@ def test_latency_is_a_zero_order_hold_delayed_by_whole_plant_steps(latency):
 
 
 def test_the_emulated_rig_with_fixed_phase_commands_is_the_same_plant():
-    """The rig's substeps with the command held to step d equal plant_integrate with
-    mcu.command_latency = d·h (bit for bit: the same kernel, the same rows)."""
+    """The rig's substeps with the previous command up to step d (d < n_sub) equal
+    plant_integrate with mcu.command_latency = d·h (bit for bit: the same kernel, the
+    same rows)."""
     prof = HardwareProfile.default().replace(**{"mcu.command_latency": 0.0006})
     plant = Plant(prof)
     rig = Rig(plant, initial_tension=5.0, duration_hint=0.1)

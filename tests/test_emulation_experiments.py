@@ -11,7 +11,6 @@ from nseca.emulation import VirtualMuscle, VirtualMuscleController
 from nseca.errors import DomainError, FileFormatError, ParameterError
 from nseca.interface import Controller
 from nseca.report.experiment_figures import figures_for, write_experiment_figure
-from nseca.sim.experiments import contraction as contraction_mod
 from nseca.sim.experiments.contraction import PAPER, run_contraction
 from nseca.sim.experiments.isometric import run_isometric
 from nseca.sim.experiments.quick_release import run_quick_release
@@ -195,7 +194,9 @@ def test_results_carry_their_declared_metrics(contraction, isometric, quick_rele
 def no_run(monkeypatch):
     def boom(*a, **k):
         raise AssertionError("simulate() ran on bad input")
-    monkeypatch.setattr(contraction_mod, "simulate", boom)
+    import nseca.sim.engine as engine_mod
+
+    monkeypatch.setattr(engine_mod, "simulate", boom)  # the run goes through setup.run
 
 
 def test_activation_file_wrong_columns(tmp_path, no_run):

@@ -88,13 +88,14 @@ def plant_integrate(k, iref, enabled, y, p, traj, work, n_sub, h):
     :data:`MAX_LATENCY_PERIODS` periods) the command of tick c drives the steps from
     c·n_sub + d on: step j of this period takes the command of L = ⌈(d − j)/n_sub⌉ ticks
     ago (``work[held]`` keeps the last ones, newest first) — a zero-order hold delayed by
-    d·h."""
+    d·h. A release (``enabled`` 0) is delayed alike; the emulated board releases at once
+    (its own safety), so a run that releases differs there."""
     en = 1.0 if enabled >= 0.5 else 0.0
     lat = p[P.command_latency]
     if lat <= 0.0:
         kn.rk4_steps(y, p, iref, traj, 2 * n_sub * k, h, n_sub, work, en)
         return
-    d = math.ceil(lat / h - 1e-9)
+    d = min(MAX_LATENCY_PERIODS * n_sub, math.ceil(lat / h - 1e-9))
     held = work[W.held]
     j = 0
     while j < n_sub:

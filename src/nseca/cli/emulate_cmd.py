@@ -86,11 +86,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "setup's muscle and design, the same plan as nseca run contraction), "
                    "from each run's first armed command, and reports the end's position "
                    "(default: the end fixed)")
-    p.add_argument("--command-latency", type=float_in(0.0, 1.0, "s"), default=0.0,
+    p.add_argument("--command-latency", type=float_in(0.0, 1.0, "s"), default=None,
                    metavar="S", help="a motor command takes effect no earlier than S after "
-                   "the SAMPLE it answers (at most 5 control periods; default 0: as it "
-                   "comes, at the next plant step). A fixed latency lets a simulation with "
-                   "the profile's mcu.command_latency = S see the same plant; --json's "
+                   "the SAMPLE it answers (at most 5 control periods; default: the profile's "
+                   "mcu.command_latency, 0: as it comes, at the next plant step). A fixed "
+                   "latency lets a simulation with the profile's mcu.command_latency = S "
+                   "see the same plant; --json's "
                    "command_latency_s and command_steps report what the link gave")
     p.add_argument("--duration", type=float_in(*DURATION_S, "s"), metavar="S",
                    help="stop after S real seconds (default: run until SIGTERM or Ctrl-C)")
@@ -172,7 +173,9 @@ def run(args: argparse.Namespace) -> int:
     emu = Emulator(plant, faults=plan, initial_tension=tension, seed=args.seed,
                    current_limit_a=plant.profile.driver.current_limit,
                    duration_hint=hint, log=args.log is not None,
-                   command_latency=args.command_latency)
+                   command_latency=(plant.profile.mcu.command_latency
+                                    if args.command_latency is None
+                                    else args.command_latency))
     path = emu.open()
     # a SIGTERM from here on is a clean stop, also after the loop ended on its own (a
     # disconnect) while the statistics are written

@@ -15,8 +15,12 @@ runs one loop on absolute deadlines of :func:`time.monotonic_ns` (docs/emulator.
   then one RK4 substep is integrated with the driver at ``nl_device_motor_current``.
 
 So a command is applied from the first plant-step boundary after it arrives (latency
-quantized to h = dt/n_sub). The device clock (``SAMPLE.time_us``, the times given to the
-C code) is the loop's schedule — an ideal crystal: a late period delays frames, it does
+quantized to h = dt/n_sub), or, with a fixed ``command_latency``, queued until that long
+after the SAMPLE it answers (``MOTOR_COMMAND.sample_seq``). A fresh rig holds its static
+start until the run's first armed command (:mod:`.rig`).
+
+The device clock (``SAMPLE.time_us``, the times given to the C code) is the loop's
+schedule — an ideal crystal: a late period delays frames, it does
 not bend the board's time. A late loop catches up (periods run back to back); it never
 skips one, so the plant's time and the board's stay equal.
 
@@ -143,8 +147,8 @@ class EmulatorStats:
     injected: dict[str, int] = field(default_factory=dict)
     plan: dict[str, Any] = field(default_factory=dict)
     #: armed motor commands by the plant step at which they took effect, counted from
-    #: the SAMPLE they answer (index j: from j·h after it; the last bin, 2·n_sub: two
-    #: periods or more)
+    #: the SAMPLE they answer (index j: from j·h after it; the last bin,
+    #: (MAX_LATENCY_PERIODS + 1)·n_sub: that many periods or more)
     command_steps: list[int] = field(default_factory=list)
     plant_step_s: float = math.nan
 
@@ -253,6 +257,7 @@ class Emulator:
         self.path = ""
         self._pending = bytearray()
         self._stop: str | None = None
+        self._seq = -1  # the seq of the latest SAMPLE (the C device counts alike)
 
     # ---- set-up -------------------------------------------------------------------------
     def _new_rig(self) -> Rig:
@@ -361,8 +366,8 @@ class Emulator:
         sub_ns = [j * dt_ns // n_sub for j in range(n_sub)]
         st.timing = timing = Timing(rig.dt)
         st.plant_step_s = rig.h
-        st.command_steps = steps = [0] * (2 * n_sub + 1)
-        rx_frames = 0
+        st.command_steps = steps = [0] * ((MAX_LATENCY_PERIODS + 1) * n_sub + 1)
+        last_cmd = dev.command_seq
         # a command takes effect no earlier than this many plant steps after its sample
         min_steps = math.ceil(self.command_latency / rig.h - 1e-9)
         # commands waiting for their phase: (plant step of effect, current ref, enabled)
@@ -467,6 +472,7 @@ class Emulator:
                     last_enc = enc
                     self.injector.send(dev.tick(dev_us, spring, enc, cur, tension,
                                                 rig.end_position()), dev_s, t_run)
+                    self._seq = (self._seq + 1) & 0xFFFFFFFF  # this SAMPLE's seq
                     code = dev.fault_code
                     if code != fault:
                         if code:
@@ -486,20 +492,14 @@ class Emulator:
                     data = b""
                 if data:
                     self.injector.send(dev.receive(data, dev_us), dev_s, t_run)
-                    frames = dev.rx_stats["frames"]
-                    if frames != rx_frames and dev.status & STATUS_MOTOR_ENABLED:
-                        # its age in plant steps since the SAMPLE it answers
-                        # (MOTOR_COMMAND.sample_seq: the device's sample seq is its
-                        # period count; a 1.0 host's: this period's sample, or the
-                        # previous one for a read right after a SAMPLE went out)
-                        answered = dev.command_sample_seq
-                        age = ((k - answered) * n_sub + j if answered != NO_SAMPLE_SEQ
-                               else (j if j else n_sub))
+                    cmd_seq = dev.command_seq
+                    if cmd_seq != last_cmd and dev.status & STATUS_MOTOR_ENABLED:
+                        age = self._command_age(dev.command_sample_seq, j, n_sub)
                         if min_steps:  # takes effect min_steps after its sample, or now
                             queue.append((k * n_sub + j + max(0, min_steps - age),
                                           rig.actuate(dev.motor_current, True), True))
                         steps[min(max(age, min_steps), len(steps) - 1)] += 1
-                    rx_frames = frames
+                    last_cmd = cmd_seq
                     if dev.hello_requests != hellos:
                         hellos = dev.hello_requests
                         reset = True
@@ -515,9 +515,8 @@ class Emulator:
                     # a moving end starts at the sample the run's first command answers
                     # (MOTOR_COMMAND.sample_seq, protocol 1.1; the device's sample seq
                     # is its period count), else now
-                    answered = dev.command_sample_seq
-                    rig.start_motion(None if answered == NO_SAMPLE_SEQ
-                                     else answered - run_k)
+                    lag = self._sample_lag(dev.command_sample_seq)
+                    rig.start_motion(None if lag is None else rig.k - lag)
                     # until the command takes effect the driver holds the static start
                     # (its holding current), as the simulation's held reference does
                     iref, applied = float(rig.state[Y.current]), True
@@ -549,6 +548,23 @@ class Emulator:
                 late_ns * 1e-3, y[Y.theta], y[Y.omega], y[Y.current], y[Y.drv_int], y[Y.xi],
                 true[C.spring_deflection], true[C.tension], meas[0],
                 meas[1], meas[2], meas[3], iref, 1.0 if enabled else 0.0, code)
+
+    def _sample_lag(self, answered: int) -> int | None:
+        """Periods since the SAMPLE ``answered`` (MOTOR_COMMAND.sample_seq, modulo 2³²);
+        None when not given (a 1.0 host) or not one of the last MAX_LATENCY_PERIODS."""
+        if answered == NO_SAMPLE_SEQ:
+            return None
+        lag = (self._seq - answered) & 0xFFFFFFFF
+        return lag if lag <= MAX_LATENCY_PERIODS else None
+
+    def _command_age(self, answered: int, j: int, n_sub: int) -> int:
+        """A command's age [plant steps] at step ``j`` since the SAMPLE it answers; for a
+        1.0 host's (no sample_seq): this period's SAMPLE, or the previous one for a read
+        right after a SAMPLE went out (j = 0)."""
+        lag = self._sample_lag(answered)
+        if lag is None:
+            return j if j else n_sub
+        return lag * n_sub + j
 
     def log_array(self) -> np.ndarray:
         """The per-period log (columns :data:`LOG_COLUMNS`; empty without ``log=True``)."""

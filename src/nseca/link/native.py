@@ -95,6 +95,7 @@ def _declare(lib: ctypes.CDLL) -> None:
         "nl_device_fault_code": (ctypes.c_uint8, [vp]),
         "nl_device_hello_requests": (u32, [vp]),
         "nl_device_command_sample_seq": (u32, [vp]),
+        "nl_device_command_seq": (u32, [vp]),
         "nl_device_rx_stats": (None, [vp, vp]),
     }
     for name, (res, args) in sigs.items():
@@ -227,6 +228,11 @@ class Device:
     def status(self) -> int:
         """``SAMPLE.status`` bits of the device's state (sensor bits 0)."""
         return int(self._lib.nl_device_status(self._dev))
+
+    @property
+    def command_seq(self) -> int:
+        """The ``seq`` of the last MOTOR_COMMAND received (0 before any)."""
+        return int(self._lib.nl_device_command_seq(self._dev))
 
     @property
     def command_sample_seq(self) -> int:

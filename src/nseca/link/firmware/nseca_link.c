@@ -496,6 +496,10 @@ uint8_t nl_device_fault_code(const nl_device_t *dev) {
     return dev->fault;
 }
 
+uint32_t nl_device_command_seq(const nl_device_t *dev) {
+    return dev->command_seq;
+}
+
 uint32_t nl_device_command_sample_seq(const nl_device_t *dev) {
     return dev->command_sample_seq;
 }

@@ -166,8 +166,9 @@ size_t nl_pack_motor_command(const nl_motor_command_t *m, uint8_t *p);
 size_t nl_pack_config(const nl_config_t *m, uint8_t *p);
 
 /* Unpack: return 0 on success, -1 when the payload is shorter than the layout (a longer
- * one is accepted: a newer minor version's extra fields are ignored). A SAMPLE of an
- * earlier minor version (30 bytes, protocol 1.0) is accepted, its end_m NaN. */
+ * one is accepted: a newer minor version's extra fields are ignored). A SAMPLE or a
+ * MOTOR_COMMAND at least as long as protocol 1.0's (30, 9 bytes) is accepted, the
+ * fields 1.1 appended absent (end_m NaN, sample_seq NL_NO_SAMPLE_SEQ). */
 int nl_unpack_sample(const uint8_t *p, size_t n, nl_sample_t *m);
 int nl_unpack_motor_command(const uint8_t *p, size_t n, nl_motor_command_t *m);
 int nl_unpack_config(const uint8_t *p, size_t n, nl_config_t *m);
@@ -226,7 +227,9 @@ typedef struct {
     int32_t encoder;
     float current_a;
     float tension_n;  /* NaN: absent */
-    float end_m;      /* the cable end's position [m] (the rig's load-side sensor); NaN: none */
+    float end_m;      /* the cable end's position [m] (the rig's load-side sensor). Set it
+                       * to NAN when the rig has none: 0 is a valid position (status bit 5
+                       * is set for any non-NaN value) */
 } nl_sensors_t;
 
 /* One sample period at now_us: the watchdog, the sensor checks (an unplugged spring
@@ -242,7 +245,9 @@ float nl_device_motor_current(const nl_device_t *dev);
  * latched fault code (0 none). */
 uint16_t nl_device_status(const nl_device_t *dev);
 uint8_t nl_device_fault_code(const nl_device_t *dev);
-/* The SAMPLE.seq the last MOTOR_COMMAND answers (NL_NO_SAMPLE_SEQ: a 1.0 host's). */
+/* The seq of the last MOTOR_COMMAND received, and the SAMPLE.seq it answers
+ * (NL_NO_SAMPLE_SEQ: a 1.0 host's). */
+uint32_t nl_device_command_seq(const nl_device_t *dev);
 uint32_t nl_device_command_sample_seq(const nl_device_t *dev);
 /* HELLO_REQUESTs received so far (a host that (re)connects sends one). */
 uint32_t nl_device_hello_requests(const nl_device_t *dev);
