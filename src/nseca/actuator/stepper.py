@@ -31,6 +31,7 @@ import numba as nb
 import numpy as np
 
 from nseca.actuator import kernels as kn
+from nseca.actuator.loads import FixedEnd
 from nseca.actuator.plant import Plant
 from nseca.errors import DomainError, ParameterError
 from nseca.interface import MEASUREMENT, SENSOR_CHANNELS, MotorCommand, SensorSample
@@ -205,8 +206,8 @@ class PlantStepper:
     def _started(self, rows: np.ndarray) -> np.ndarray:
         """The load rows on the h/2 grid with the trajectory begun at :attr:`load_start`
         (its first row held, at rest, before that)."""
-        if self.load_start == 0:
-            return rows
+        if self.load_start == 0 or isinstance(self.plant.load, FixedEnd):
+            return rows  # (a fixed end's rows are all alike: no copy at a run's start)
         n = rows.shape[0]
         i0 = n if self.load_start is None else min(n, 2 * self.n_sub * self.load_start)
         out = np.empty_like(rows)

@@ -165,7 +165,8 @@ def run(args: argparse.Namespace) -> int:
         plant = setup.plant(motion.load)
         if args.initial_tension is None:
             tension = motion.initial_tension
-        hint = max(hint, motion.duration + 5.0)
+        # the rig's load rows cover the motion (copied once when it starts: keep it short)
+        hint = motion.duration + 5.0
         print(f"motion: contraction of {motion.profile.muscle}, {motion.duration:.3g} s from "
               f"the first armed command, starting at {tension:.3g} N", file=sys.stderr)
     else:
