@@ -309,7 +309,7 @@ def test_duplicates_are_counted_not_fatal(emulator, setup, tmp_path):
     _warm(setup, "paper")
     emu = emulator("--fault", "duplicate=0.2@0.5")
     act = _device(emu, setup)
-    runner = DeviceRunner(act)
+    runner = DeviceRunner(act, safety=RENDER_SAFETY)  # duplicates, not stalls, under test
     try:
         run_step(replace(setup, runner=runner), "paper")
     finally:
