@@ -82,6 +82,22 @@ def plant_actuate(p, current, enabled):
 
 
 @nb.njit(**_JIT_TICK)
+def latency_steps(latency, h):
+    """A command latency [s] in whole plant steps of ``h``, rounded up (the driver takes a
+    new reference at a step boundary)."""
+    return math.ceil(latency / h - 1e-9)
+
+
+def check_latency(latency: float, dt: float, field: str) -> None:
+    """Refuse a command latency beyond :data:`MAX_LATENCY_PERIODS` control periods of
+    ``dt`` (or negative, or not finite), naming ``field``."""
+    most = MAX_LATENCY_PERIODS * dt
+    if not (math.isfinite(latency) and 0.0 <= latency <= most * (1.0 + 1e-9)):
+        raise ParameterError(field, latency, f"in [0, {most:g}] s (at most "
+                             f"{MAX_LATENCY_PERIODS} control periods)")
+
+
+@nb.njit(**_JIT_TICK)
 def plant_integrate(k, iref, enabled, y, p, traj, work, n_sub, h):
     """4. Advance ``y`` from tick ``k`` to k + 1 with the driver at ``iref`` (released if
     ``enabled`` < 0.5): ``n_sub`` RK4 steps of ``h``. With a command latency
@@ -96,14 +112,12 @@ def plant_integrate(k, iref, enabled, y, p, traj, work, n_sub, h):
     if lat <= 0.0:
         kn.rk4_steps(y, p, iref, traj, 2 * n_sub * k, h, n_sub, work, en)
         return
-    d = min(MAX_LATENCY_PERIODS * n_sub, math.ceil(lat / h - 1e-9))
+    d = min(MAX_LATENCY_PERIODS * n_sub, latency_steps(lat, h))
     held = work[W.held]
     j = 0
-    while j < n_sub:
+    while j < n_sub:  # runs of steps driven by one command: lag falls as j grows
         lag = (d - j + n_sub - 1) // n_sub if d > j else 0
-        end = j + 1
-        while end < n_sub and ((d - end + n_sub - 1) // n_sub if d > end else 0) == lag:
-            end += 1
+        end = n_sub if lag == 0 else min(n_sub, d - (lag - 1) * n_sub)
         if lag == 0:
             kn.rk4_steps(y, p, iref, traj, 2 * n_sub * k + 2 * j, h, end - j, work, en)
         else:
@@ -137,10 +151,7 @@ def plant_timing(plant: Plant, dt: float | None, substeps: int | str | None
                              "or 'auto'")
     h = dt / int(n)
     plant.check_step(h)
-    lat = plant.profile.mcu.command_latency
-    if lat > MAX_LATENCY_PERIODS * dt * (1.0 + 1e-9):
-        raise ParameterError("mcu.command_latency", lat, f"at most {MAX_LATENCY_PERIODS} "
-                             f"control periods ({MAX_LATENCY_PERIODS * dt:g} s)")
+    check_latency(plant.profile.mcu.command_latency, dt, "mcu.command_latency")
     return float(dt), int(n), h
 
 

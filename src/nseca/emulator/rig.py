@@ -112,9 +112,9 @@ class Rig:
         """Advance the plant by RK4 substep ``j`` (0 ≤ j < n_sub) of the current period
         with the driver at ``iref`` [A] (released if not ``enabled``); nothing before
         :meth:`start_motion` (the static start is held)."""
-        st = self.stepper
-        if st.load_start is None:  # held at the static start until the run begins
+        if not self.motion_started:  # held at the static start until the run begins
             return
+        st = self.stepper
         kn.rk4_steps(st.y, st.p, iref, st.traj, 2 * st.n_sub * st.k + 2 * j, st.h, 1,
                      st.work, 1.0 if enabled else 0.0)
         if self._seized_theta == self._seized_theta:

@@ -47,7 +47,7 @@ import numpy as np
 
 from nseca.actuator.kernels import Y
 from nseca.actuator.plant import Plant
-from nseca.actuator.stepper import MAX_LATENCY_PERIODS
+from nseca.actuator.stepper import MAX_LATENCY_PERIODS, check_latency, latency_steps
 from nseca.emulator.faults import FaultPlan, LinkInjector
 from nseca.emulator.rig import INITIAL_TENSION, Rig
 from nseca.errors import ParameterError
@@ -236,12 +236,7 @@ class Emulator:
                                     else sample_rate_hz)
         self.watchdog_ms = int(watchdog_ms)
         self.rig = self._new_rig()  # checks initial_tension before any pty is opened
-        most = MAX_LATENCY_PERIODS * self.rig.dt
-        if not (math.isfinite(self.command_latency)
-                and 0.0 <= self.command_latency <= most * (1 + 1e-9)):
-            raise ParameterError("command_latency", command_latency,
-                                 f"in [0, {most:g}] s (at most {MAX_LATENCY_PERIODS} control "
-                                 "periods, as mcu.command_latency)")
+        check_latency(self.command_latency, self.rig.dt, "command_latency")
         if abs(self.rig.dt * self.sample_rate_hz - 1.0) > 1e-9:
             raise ParameterError("sample_rate_hz", self.sample_rate_hz,
                                  f"1/{self.rig.dt:g} s (the plant's control period)")
@@ -369,7 +364,7 @@ class Emulator:
         st.command_steps = steps = [0] * ((MAX_LATENCY_PERIODS + 1) * n_sub + 1)
         last_cmd = dev.command_seq
         # a command takes effect no earlier than this many plant steps after its sample
-        min_steps = math.ceil(self.command_latency / rig.h - 1e-9)
+        min_steps = latency_steps(self.command_latency, rig.h)
         # commands waiting for their phase: (plant step of effect, current ref, enabled)
         queue: deque[tuple[int, float, bool]] = deque()
         applied = False  # whether the driver is enabled (as applied)
