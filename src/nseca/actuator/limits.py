@@ -24,6 +24,7 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import numba as nb
 import numpy as np
 
 from nseca.errors import ParameterError
@@ -86,6 +87,44 @@ class StepBound:
         return asdict(self)
 
 
+def _cable_speeds(profile: HardwareProfile, tension: np.ndarray) -> np.ndarray:
+    """:func:`~nseca.hardware.limits.max_cable_speed` at each tension [m/s] (the same
+    arithmetic, on arrays)."""
+    m, d = profile.motor, profile.driver
+    tau = m.coulomb_friction + tension * profile.wheel.radius / (
+        profile.reducer.ratio * profile.reducer.efficiency)
+    i = np.minimum(tau / m.torque_constant, d.current_limit)
+    w = (d.supply_voltage - m.resistance * i) / (
+        m.torque_constant + m.resistance * m.viscous_friction / m.torque_constant)
+    return np.maximum(0.0, w) * profile.wheel.radius / profile.reducer.ratio
+
+
+@nb.njit(cache=True, nogil=True)
+def _speed_sweeps(forces, ds, vlim, ratio, mass, kt, res, vbus, imax, eta, tc, bm):
+    """The step's speed profile along the loading path: the forward sweep at full
+    acceleration (current limit, then the supply voltage's back-EMF limit, against the
+    motor friction and the load F/η) and the backward sweep at full braking, each capped
+    by the steady top speed ``vlim``. Returns (forward, backward, index of a stall or
+    −1)."""
+    n = forces.shape[0]
+    vf = np.zeros(n)
+    for j in range(n - 1):
+        w = vf[j] * ratio
+        i = min(imax, (vbus - kt * w) / res)
+        a = (ratio * (kt * i - tc - bm * w) - forces[j] / eta) / mass
+        if a <= 0 and vf[j] <= 0:
+            return vf, vf, j
+        v2 = vf[j] ** 2 + 2 * a * ds[j]
+        vf[j + 1] = min(math.sqrt(v2) if v2 > 0 else 0.0, vlim[j + 1])
+    vb = np.zeros(n)
+    for j in range(n - 1, 0, -1):
+        w = vb[j] * ratio
+        a = (ratio * (kt * imax + tc + bm * w) + forces[j] / eta) / mass
+        v2 = vb[j] ** 2 + 2 * a * ds[j - 1]
+        vb[j - 1] = min(math.sqrt(v2), vlim[j - 1])
+    return vf, vb, -1
+
+
 def min_step_time(profile: HardwareProfile, mechanism: TriangularSpringMechanism,
                   f0: float = 0.6, f1: float = 20.0, friction: PulleyFriction | None = None,
                   coulomb: float = 0.0, n_grid: int = 20001) -> StepBound:
@@ -105,29 +144,12 @@ def min_step_time(profile: HardwareProfile, mechanism: TriangularSpringMechanism
     s = s - s[0]
     ds = np.diff(s)
 
-    def accel(v: float, f: float) -> float:
-        w = v * ratio
-        i = min(imax, (vbus - kt * w) / res)
-        return (ratio * (kt * i - tc - bm * w) - f / eta) / mass
-
-    def brake(v: float, f: float) -> float:
-        w = v * ratio
-        return (ratio * (kt * imax + tc + bm * w) + f / eta) / mass
-
-    n = forces.size
-    vlim = np.array([max_cable_speed(pr, f) for f in forces])  # steady top speed at F
-    vf = np.zeros(n)
-    for j in range(n - 1):
-        a = accel(vf[j], forces[j])
-        if a <= 0 and vf[j] <= 0:
-            raise ParameterError("(f0, f1)", (f0, f1), "a step the motor can produce "
-                                 f"(it stalls at {forces[j]:.4g} N)", owner="min_step_time")
-        v2 = vf[j] ** 2 + 2 * a * ds[j]
-        vf[j + 1] = min(math.sqrt(v2) if v2 > 0 else 0.0, vlim[j + 1])
-    vb = np.zeros(n)
-    for j in range(n - 1, 0, -1):
-        v2 = vb[j] ** 2 + 2 * brake(vb[j], forces[j]) * ds[j - 1]
-        vb[j - 1] = min(math.sqrt(v2), vlim[j - 1])
+    vlim = _cable_speeds(pr, forces)  # steady top speed at F
+    vf, vb, stall = _speed_sweeps(forces, ds, vlim, ratio, mass, kt, res, vbus, imax, eta,
+                                  tc, bm)
+    if stall >= 0:
+        raise ParameterError("(f0, f1)", (f0, f1), "a step the motor can produce "
+                             f"(it stalls at {forces[stall]:.4g} N)", owner="min_step_time")
     v = np.minimum(vf, vb)
     with np.errstate(divide="ignore"):
         dt = 2 * ds / (v[:-1] + v[1:])
