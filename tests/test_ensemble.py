@@ -192,3 +192,29 @@ def test_faults_of_every_run_count():
     assert _fault({"fault": {"fault": "ok"}}) == "ok"
     assert _fault({"faults": [{"fault": "ok"}, {"fault": "slack_cable"}]}) == "slack_cable"
     assert _fault({}) == "ok"
+
+
+def test_both_controllers_on_one_task_per_plant_identify_each_plant_once(monkeypatch):
+    # run_ensembles runs every controller on a plant in one task: the same numbers as one
+    # run_ensemble per controller, with one friction identification per plant (not two)
+    import nseca.sim.experiments.identification as idm
+    from nseca.sim.ensemble import run_ensembles
+
+    calls: list[str] = []
+    real = idm.identify
+
+    def counting(setup, repeats=idm.REPEATS):
+        calls.append(setup.key)
+        return real(setup, repeats)
+
+    monkeypatch.setattr(idm, "identify", counting)
+    idm.IDENTIFICATIONS.clear()  # the nominal plant may be cached by an earlier test
+    both = run_ensembles("step", n=2, controllers=("paper", "improved"), seed=3, workers=1,
+                         progress=False)
+    assert len(calls) == 3 and len(set(calls)) == 3  # the nominal plant and two drawn
+    for c in ("paper", "improved"):
+        alone = run_ensemble("step", n=2, controller=c, seed=3, workers=1, progress=False)
+        assert json.dumps(both[c]["step"].to_dict(members=True), sort_keys=True) == \
+            json.dumps(alone.to_dict(members=True), sort_keys=True)
+    with pytest.raises(ParameterError, match="controllers"):
+        run_ensembles("step", n=1, controllers=("paper", "paper"), workers=1)

@@ -2,17 +2,17 @@
 step, sine, contraction and isometric experiments for both controllers on the nominal
 plant and over plants drawn from the profile's tolerances.
 
-For each controller one :func:`~nseca.sim.ensemble.run_ensemble` call runs the four
-experiments on the nominal plant and on ``n`` drawn plants (one task per plant, so its
-identification serves all four), on the report's setup (its profile, design, muscle and
-activation). The stage writes ``ensemble.json`` (both controllers' results with every
-plant: ``{"n", "seed", "experiments", "controllers": {CONTROLLER: {EXPERIMENT:
-EnsembleResult.to_dict(members=True)}}}``) and one strip plot per experiment
-(:mod:`nseca.report.fig_ensemble`). Its metrics carry, per headline metric (the
-experiment's table rows) and controller, the nominal value and the p95, which the front
-table shows (:func:`nseca.report.stages.paper_table`), and the issue-13 goals
-(:data:`nseca.sim.goals.GOALS`) with whether the improved controller's p95 meets them.
-"""
+One :func:`~nseca.sim.ensemble.run_ensembles` call runs the four experiments for both
+controllers on the nominal plant and on ``n`` drawn plants (one task per plant, so its
+identification serves all four experiments and both controllers), on the report's setup
+(its profile, design, muscle and activation). The stage writes ``ensemble.json`` (both
+controllers' results with every plant: ``{"n", "seed", "experiments", "controllers":
+{CONTROLLER: {EXPERIMENT: EnsembleResult.to_dict(members=True)}}}``) and one strip plot
+per experiment (:mod:`nseca.report.fig_ensemble`). Its metrics carry, per headline
+metric (the experiment's table rows) and controller, the nominal value and the p95,
+which the front table shows (:func:`nseca.report.stages.paper_table`), and the issue-13
+goals (:data:`nseca.sim.goals.GOALS`) with whether the improved controller's p95 meets
+them. """
 
 from __future__ import annotations
 
@@ -83,13 +83,13 @@ def run_stage(setup: Any, out: Path, *, n: int, seed: int, workers: int = 2,
     """Run the ensembles (module docstring) on ``setup`` and write their files into
     ``out``; the stage's output."""
     from nseca.report.fig_ensemble import plot_ensemble
-    from nseca.sim.ensemble import PERCENTILE, run_ensemble
+    from nseca.sim.ensemble import PERCENTILE, run_ensembles
 
-    docs: dict[str, dict[str, dict[str, Any]]] = {}
-    for c in CONTROLLERS:
-        res = run_ensemble(EXPERIMENTS, n=n, controller=c, seed=seed, setup=setup,
-                           workers=workers, progress=progress)
-        docs[c] = {name: to_jsonable(r.to_dict(members=True)) for name, r in res.items()}
+    runs = run_ensembles(EXPERIMENTS, n=n, controllers=CONTROLLERS, seed=seed, setup=setup,
+                         workers=workers, progress=progress)
+    docs: dict[str, dict[str, dict[str, Any]]] = {
+        c: {name: to_jsonable(r.to_dict(members=True)) for name, r in runs[c].items()}
+        for c in CONTROLLERS}
     path = Path(out) / "ensemble.json"
     with atomic_write(path) as fh:
         json.dump({"n": n, "seed": seed, "experiments": list(EXPERIMENTS),

@@ -100,13 +100,19 @@ def metrics_of(name: str) -> tuple[Metric, ...]:
 
 @dataclass(frozen=True)
 class Plan:
-    """What every member of an ensemble runs: the experiments, the controller, the base
-    setup (its ``plant_seed`` is replaced per member) and the experiments' options."""
+    """What every member of an ensemble runs: the experiments, the controller (or several:
+    a tuple, each run on the same plant, which is identified once), the base setup (its
+    ``plant_seed`` is replaced per member) and the experiments' options."""
 
     experiments: tuple[str, ...]
-    controller: str
+    controller: str | tuple[str, ...]
     setup: ExperimentSetup
     options: tuple[tuple[str, Any], ...] = ()
+
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        c = self.controller
+        return (c,) if isinstance(c, str) else tuple(c)
 
 
 def member_setup(base: ExperimentSetup, plant_seed: int | None) -> ExperimentSetup:
@@ -144,31 +150,35 @@ def _fault(d: Mapping[str, Any]) -> str:
     return "ok"
 
 
-def run_member(plan: Plan, plant_seed: int | None) -> dict[str, dict[str, Any]]:
+def run_member(plan: Plan, plant_seed: int | None) -> dict[str, Any]:
     """Every experiment of ``plan`` on the plant ``plant_seed``: experiment →
-    ``{"metrics": {name: float}, "bound": {name: float}, "fault": str}``."""
+    ``{"metrics": {name: float}, "bound": {name: float}, "fault": str}`` — for a plan of
+    several controllers, controller → that dict (the plant identified once for all)."""
     setup = member_setup(plan.setup, plant_seed)
     options = dict(plan.options)
-    out: dict[str, dict[str, Any]] = {}
+    runs: dict[str, dict[str, dict[str, Any]]] = {}
     try:
-        for name in plan.experiments:
-            if name == "identification":
-                out[name] = _identification_member(setup)
-                continue
-            entry = REGISTRY[name]
-            result = entry.run(setup, plan.controller, **options.get(name, {}))
-            d = result.to_dict()
-            metrics = getattr(result, "metrics", d)
-            out[name] = {"metrics": {m.name: _number(metrics.get(m.name, d.get(m.name)))
-                                     for m in entry.metrics},
-                         "bound": {b.name: _number(d.get(b.name))
-                                   for b in BOUND_KEYS.get(name, ())},
-                         "fault": _fault(d)}
+        for controller in plan.controllers:
+            out: dict[str, dict[str, Any]] = {}
+            for name in plan.experiments:
+                if name == "identification":
+                    out[name] = _identification_member(setup)
+                    continue
+                entry = REGISTRY[name]
+                result = entry.run(setup, controller, **options.get(name, {}))
+                d = result.to_dict()
+                metrics = getattr(result, "metrics", d)
+                out[name] = {"metrics": {m.name: _number(metrics.get(m.name, d.get(m.name)))
+                                         for m in entry.metrics},
+                             "bound": {b.name: _number(d.get(b.name))
+                                       for b in BOUND_KEYS.get(name, ())},
+                             "fault": _fault(d)}
+            runs[controller] = out
     finally:
         # a drawn plant is used once: a worker running many keeps none of their logs
         if plant_seed is not None:
             setup.forget_identifications()
-    return out
+    return runs if not isinstance(plan.controller, str) else runs[plan.controller]
 
 
 def _task(variant: tuple[Plan, int | None], _seed: int) -> dict[str, dict[str, Any]]:
@@ -279,8 +289,29 @@ def run_ensemble(experiments: str | Sequence[str], *, n: int, controller: str = 
     runner. ``scheduler``: a Dask scheduler address (or ``distributed.Client``); None runs
     ``workers`` local processes. Returns one :class:`EnsembleResult`, or a dict name →
     result when a sequence was given."""
-    names = check_experiments(experiments)
     check_controller(controller)
+    out = run_ensembles(experiments, n=n, controllers=(controller,), seed=seed,
+                        setup=setup, options=options, scheduler=scheduler,
+                        workers=workers, progress=progress)[controller]
+    return out[next(iter(out))] if isinstance(experiments, str) else out
+
+
+def run_ensembles(experiments: str | Sequence[str], *, n: int, controllers: Sequence[str],
+                  seed: int = 0, setup: ExperimentSetup | None = None,
+                  options: Mapping[str, Mapping[str, Any]] | None = None,
+                  scheduler: Any = None, workers: int | None = 2, progress: bool = True
+                  ) -> dict[str, dict[str, EnsembleResult]]:
+    """:func:`run_ensemble` for several controllers on the same plants: one task per plant
+    runs every controller's experiments, so each plant is identified once (its friction
+    and rig identifications serve both controllers). Returns controller → experiment →
+    :class:`EnsembleResult` — the same numbers as one :func:`run_ensemble` per
+    controller (every run is seeded by its plant)."""
+    names = check_experiments(experiments)
+    ctrls = tuple(controllers)
+    if not ctrls or len(set(ctrls)) != len(ctrls):
+        raise ParameterError("controllers", list(ctrls), "one or more distinct controllers")
+    for c in ctrls:
+        check_controller(c)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ParameterError("n", n, "an integer ≥ 1 (the number of drawn plants)")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -289,16 +320,15 @@ def run_ensemble(experiments: str | Sequence[str], *, n: int, controller: str = 
     opts = dict(options or {})
     for k in opts:
         check_experiments(k)
-    plan = Plan(names, controller, base,
-                tuple((k, dict(v)) for k, v in opts.items()))
+    plan = Plan(names, ctrls, base, tuple((k, dict(v)) for k, v in opts.items()))
     seeds = variant_seeds(int(seed), int(n))
     variants: list[tuple[Plan, int | None]] = [(plan, None), *((plan, s) for s in seeds)]
     rows = run_batch(_task, variants, workers=workers, seed=int(seed), progress=progress,
-                     desc=f"ensemble {'+'.join(names)} ({controller})",
+                     desc=f"ensemble {'+'.join(names)} ({', '.join(ctrls)})",
                      **({"scheduler": scheduler} if scheduler is not None else {}))
-    out = {name: EnsembleResult(experiment=name, controller=controller, n=int(n),
-                                seed=int(seed), plant_seeds=tuple(seeds),
-                                metrics=metrics_of(name), nominal=rows[0][name],
-                                members=tuple(r[name] for r in rows[1:]))
-           for name in names}
-    return out[names[0]] if isinstance(experiments, str) else out
+    return {c: {name: EnsembleResult(experiment=name, controller=c, n=int(n),
+                                     seed=int(seed), plant_seeds=tuple(seeds),
+                                     metrics=metrics_of(name), nominal=rows[0][c][name],
+                                     members=tuple(r[c][name] for r in rows[1:]))
+                for name in names}
+            for c in ctrls}
