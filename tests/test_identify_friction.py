@@ -173,3 +173,22 @@ def test_fit_runs_least_squares_iterations_unchanged(sign):
             assert (a.status, a.nfev, a.njev, a.message) == (b.status, b.nfev, b.njev,
                                                              b.message)
     assert fr._TRF is not None  # the fast path is the one tested
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_projected_start_fits_as_well_as_the_four_starts(seed, monkeypatch):
+    # variable projection (exact (u, w) for each v of a grid, the best v refined) gives
+    # the trust-region fit its one start; on noisy data of random branches it ends at a
+    # cost no worse than the former four starts (to 1e-9 relative)
+    import nseca.identify.friction as fr
+
+    rng = np.random.default_rng(seed)
+    u, v, w = rng.uniform(-0.8, 0.8), rng.uniform(-2.0, 0.5), rng.uniform(-0.1, 0.25)
+    f1 = LEVELS * rng.uniform(1.0, 1.3)
+    sign = 1.0 if seed % 2 == 0 else -1.0
+    fc = f1 * (1.0 - sign * (u * f1**v + w)) + rng.normal(0.0, 0.01, f1.size)
+    fit = fit_friction if sign > 0 else fit_unloading_friction
+    new = fit(fc, f1)
+    monkeypatch.setattr(fr, "_projected_start", lambda c, m, s: None)
+    old = fit(fc, f1)
+    assert new.rmse_n <= old.rmse_n * (1 + 1e-9) + 1e-12

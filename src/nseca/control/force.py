@@ -13,7 +13,15 @@ Per control tick (sensor sample only — the tension sensor is never read):
      inside the band the pulley sticks (ξ̂ fixed, T̂ += k_c·(ΔΔl_mt − r·Δθ_m/k_gear));
      beyond it the pulley slides along the band edge E (solve T = E(F_c(ξ̂ + dξ)) =
      T_try + k_c·(cos α + cos β)·dξ, linearized). The displacement reading then corrects
-     ξ̂ with a low-pass gain (time constant ``filter_time``), the cable stretch following.
+     ξ̂ with a low-pass gain (time constant ``filter_time``), the cable stretch following
+     with the weight ``stuck_coupling`` (1: as before; 0: a stuck estimate moves with the
+     motor alone, ξ̂'s noise kept out of it). With an identified pulley damping c_p
+     (:attr:`ControllerModel.pulley_damping
+     <nseca.control.model.ControllerModel.pulley_damping>`) the sliding edge is the static
+     branch plus c_p·|ξ̇|/(cos α + cos β) (the damping's share at the predicted slide
+     speed; the pulley loses it when it stops). A slide too slow for the per-tick test
+     (below) is caught when ξ̂ leaves the point where the pulley stuck by more than
+     ``slide_drift``.
      The noisy reading never drives T̂ directly, which keeps its noise from ratcheting the
      estimate along the band edges (a play operator rectifies noise), and the motion
      itself is tracked without the filter's lag. Optionally (``ForceGains.fusion_time``
@@ -55,6 +63,7 @@ Table columns per tick: F_ref [N], Δl_mt,ref [m], Δl_ff [m], i_ff [A].
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -98,24 +107,27 @@ _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 #: The force controller's parameters: the controller's mechanism k [N/m], a, b, c [m],
 #: cable stiffness k_c [N/m], gear ratio, wheel radius r [m]; the observer on (1/0), its
-#: correction gain α, the friction tables' largest spring-side tension [N], the sliding
-#: detection threshold [m], the fusion gain and the force PID's tracking margin m [m]
+#: correction gain α, the pulley damping per control period c_p/T_s [N/m], the stuck
+#: estimate's coupling to the ξ̂ correction, the slow-slide drift [m], the friction
+#: tables' largest spring-side tension [N], the sliding detection threshold [m], the
+#: fusion gain and the force PID's tracking margin m [m]
 #: (0: no tracking anti-windup); then its blocks: the force PID, the
 #: position PID, the safety supervisor, and the end tension on the loading and the
 #: unloading branch at BRANCH_POINTS spring-side tensions
 #: (:meth:`~nseca.control.model.ControllerModel.branch_table`).
 FORCE_PARAMS = Layout("ForceParams", [
     "k", "a", "b", "c", "cable_stiffness", "gear_ratio", "wheel_radius",
-    "observer", "alpha", "grid_max", "slide_detect", "fusion", "tracking_margin",
+    "observer", "alpha", "damping_rate", "coupling", "slide_drift", "grid_max",
+    "slide_detect", "fusion", "tracking_margin",
     ("force_pid", PID_PARAMS), ("position_pid", PID_PARAMS), ("safety", SAFETY_PARAMS),
     ("t_load", BRANCH_POINTS), ("t_unload", BRANCH_POINTS)])
 #: Its state: the two PIDs, the tension estimate T̂ [N] and the observer's spring state ξ̂
 #: [m], the motor angle [rad] and Δl_mt,ref [m] of the previous tick, the current
 #: commanded in the previous tick [A], the observer's sliding state (+1 loading, −1
-#: unloading, 0 stuck), the supervisor.
+#: unloading, 0 stuck), ξ̂ where the pulley stuck [m] (NaN while sliding), the supervisor.
 FORCE_STATE = Layout("ForceState", [
     ("force_pid", PID_STATE), ("position_pid", PID_STATE), "tension_est", "xi_est",
-    "theta_prev", "x_prev", "i_cmd", "sliding", ("safety", SAFETY_STATE)])
+    "theta_prev", "x_prev", "i_cmd", "sliding", "xi_anchor", ("safety", SAFETY_STATE)])
 #: Its per-tick table (:func:`nseca.control.reference.build_table`).
 FORCE_TABLE = Layout("ForceTable", ["force_ref", "dl_mt_ref", "dl_ff", "i_ff"])
 #: Its outputs: the command, then the diagnostics (module docstring).
@@ -157,6 +169,7 @@ def _estimate(state, params, defl, theta, x_ref, init):
     kc = params[C.cable_stiffness]
     if init == 1:
         state[S.xi_est] = xi_m
+        state[S.xi_anchor] = math.nan
         fc, lo, hi = _band(params, xi_m)
         state[S.tension_est] = fc
         state[S.theta_prev] = theta
@@ -171,8 +184,11 @@ def _estimate(state, params, defl, theta, x_ref, init):
     state[S.x_prev] = x_ref
     fc, lo, hi = _band(params, xi)
     sliding = 0
+    damp = 0.0
     if t_try > hi or t_try < lo:
-        # ... or slide along the band edge: T = E(F_c(ξ)) and T = t_try + k_c·S·dξ
+        # ... or slide along the band edge: T = E(F_c(ξ)) + D and T = t_try + k_c·S·dξ,
+        # D = −c_p·dξ/(S·T_s) the pulley damping's share at the slide's speed (S = cos α
+        # + cos β; D > 0 loading, dξ < 0; D < 0 unloading), linearized in dξ
         sliding = 1 if t_try > hi else -1
         edge = hi if sliding > 0 else lo
         h = 1e-6 if xi > 1e-6 else -1e-6
@@ -180,16 +196,15 @@ def _estimate(state, params, defl, theta, x_ref, init):
         edge2 = hi2 if sliding > 0 else lo2
         de = (edge2 - edge) / (-h)
         cs = kn.mech_cos_sum(xi, params[C.a], params[C.c])
-        den = de - kc * cs
+        cd = params[C.damping_rate] / cs
+        den = de - kc * cs - cd
         dxi = (t_try - edge) / den if den < 0.0 else 0.0
+        damp = -cd * dxi
         xi = kn.clip_xi(xi + dxi, b)
     # 2. correct ξ towards the reading (low-pass, gain α): while sliding T stays on the
     #    edge; while stuck the cable stretch follows the corrected ξ
-    cs = kn.mech_cos_sum(xi, params[C.a], params[C.c])
     alpha = params[C.alpha] if params[C.alpha] > 0.0 else 1.0
     dxc = alpha * (xi_m - xi)
-    xi = kn.clip_xi(xi + dxc, b)
-    fc, lo, hi = _band(params, xi)
     # 3. a spring that visibly moves is sliding whatever the prediction said (an end
     #    pulled or released by the load): compressing → loading edge, extending → unloading
     if sliding == 0 and params[C.slide_detect] > 0.0:
@@ -197,12 +212,30 @@ def _estimate(state, params, defl, theta, x_ref, init):
             sliding = 1
         elif dxc > params[C.slide_detect]:
             sliding = -1
+    if sliding == 0 and params[C.slide_drift] > 0.0:
+        # ... or a slow slide: ξ̂ has left the point where the pulley stuck by more than
+        # its noise (a slide too slow for the per-tick test, e.g. on a band edge the
+        # model puts a little off the true one)
+        anchor = state[S.xi_anchor]
+        if anchor != anchor:
+            anchor = xi
+            state[S.xi_anchor] = xi
+        drift = xi + dxc - anchor
+        if drift < -params[C.slide_drift]:
+            sliding = 1
+        elif drift > params[C.slide_drift]:
+            sliding = -1
+    if sliding != 0:
+        state[S.xi_anchor] = math.nan
+    cs = kn.mech_cos_sum(xi, params[C.a], params[C.c])
+    xi = kn.clip_xi(xi + dxc, b)
+    fc, lo, hi = _band(params, xi)
     if sliding > 0:
-        est = hi
+        est = hi + damp
     elif sliding < 0:
-        est = lo
+        est = lo + damp
     else:
-        est = t_try + kc * cs * dxc
+        est = t_try + params[C.coupling] * kc * cs * dxc
         if params[C.fusion] > 0.0:
             # 4. (optional) pull the stuck estimate towards the absolute tension that
             #    Δl_mt,ref implies, T = k_c·(Δl_mt,ref − r·θ_m/k_gear − Δl(ξ̂)), when
@@ -210,10 +243,10 @@ def _estimate(state, params, defl, theta, x_ref, init):
             t_abs = kc * (x_ref - params[C.wheel_radius] * theta / params[C.gear_ratio]
                           - kn.mech_extension(xi, params[C.a], b, params[C.c]))
             est += params[C.fusion] * (t_abs - est)
-    if est < lo:
-        est = lo
-    if est > hi:
-        est = hi
+    if est < lo + min(damp, 0.0):
+        est = lo + min(damp, 0.0)
+    if est > hi + max(damp, 0.0):
+        est = hi + max(damp, 0.0)
     if est < 0.0:
         est = 0.0
     state[S.xi_est] = xi
@@ -321,7 +354,11 @@ class ForceGains:
     the position loop's normal lag, e.g. 1e-3 m); ``tracking_time`` [s]: the force PID's
     back-calculation time T_t, at its fixed output limits and in that window (0: the
     default of :func:`nseca.control.pid.pid_params`, √(T_i·T_d), or T_i for a PI; else
-    ≥ the control period).
+    ≥ the control period); ``stuck_coupling`` (0–1): how much of the ξ̂ correction moves
+    a stuck estimate, through the cable stretch k_c·(cos α + cos β)·Δξ̂ (module
+    docstring); ``slide_drift`` [m]: ξ̂ farther than this from where the pulley stuck
+    means a slow slide (0: no such test; it must exceed ξ̂'s noise, ≈ 1 µm with the
+    KSF50 and a 20 ms correction).
     """
 
     kp: float = 2.0e-4
@@ -335,6 +372,8 @@ class ForceGains:
     fusion_time: float = 0.0
     tracking_margin: float = 0.0
     tracking_time: float = 0.0
+    stuck_coupling: float = 1.0
+    slide_drift: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.pos_derivative_on_error, bool):
@@ -346,6 +385,9 @@ class ForceGains:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                     math.isfinite(v) and v >= 0):
                 raise ParameterError(name, v, "finite and ≥ 0", owner="ForceGains")
+        if self.stuck_coupling > 1.0:
+            raise ParameterError("stuck_coupling", self.stuck_coupling, "in [0, 1]",
+                                 owner="ForceGains")
 
     def replace(self, **changes: Any) -> ForceGains:
         d = asdict(self)
@@ -375,11 +417,18 @@ class ForceController(CompiledController):
         False: the paper's Eq. 21 estimate; True: the stick-band observer.
     safety:
         :class:`~nseca.control.safety.SafetyLimits` (default: generous limits).
+    replan:
+        ``replan(spring_start=F_c)`` → the table again with its feedforward started at
+        the spring-side tension F_c [N] of the first sample's KSF50 reading (the
+        controller's mechanism): :meth:`prepare` calls it when the observer is on (e.g.
+        ``functools.partial(build_table, model, force, dl_mt_ref, dt, feedforward=True)``,
+        :func:`nseca.control.reference.build_table`). None: the table as given.
     """
 
     def __init__(self, model: ControllerModel, table: np.ndarray, gains: ForceGains, *,
                  dt: float, observer: bool = False, safety: SafetyLimits | None = None,
-                 name: str = "force") -> None:
+                 name: str = "force", replan: Callable[..., np.ndarray] | None = None
+                 ) -> None:
         if not isinstance(model, ControllerModel):
             raise ParameterError("model", model, "a ControllerModel", owner="ForceController")
         table = np.ascontiguousarray(table, dtype=float)
@@ -409,6 +458,9 @@ class ForceController(CompiledController):
             "cable_stiffness": model.cable_stiffness, "gear_ratio": model.gear_ratio,
             "wheel_radius": model.wheel_radius, "observer": bool(observer),
             "alpha": dt / (gains.filter_time + dt) if gains.filter_time > 0 else 0.0,
+            "slide_drift": gains.slide_drift,
+            "damping_rate": model.pulley_damping / dt,
+            "coupling": gains.stuck_coupling,
             "grid_max": fmax, "slide_detect": SLIDE_DETECT,
             "fusion": dt / (gains.fusion_time + dt) if gains.fusion_time > 0 else 0.0,
             "tracking_margin": gains.tracking_margin,
@@ -418,6 +470,25 @@ class ForceController(CompiledController):
             "t_load": t_load, "t_unload": t_unload}, owner="ForceController")
         super().__init__(force_kernel, force_reset, params, FORCE_STATE, dt, table,
                          output_names=FORCE_OUTPUT)
+        self.replan = replan
+
+    def prepare(self, meas: np.ndarray) -> None:
+        """With ``replan`` and the observer: the feedforward restarted from where the
+        first reading puts the spring (its spring-side tension F_c, which the stick band
+        lets differ from the end tension the command starts at)."""
+        if self.replan is None or not self.observer:
+            return
+        defl = float(meas[M.spring_deflection])
+        if not math.isfinite(defl):
+            return
+        mech = self.model.mechanism
+        xi = min(max(mech.b - defl, 0.0), mech.b)
+        fc0 = min(max(float(mech.tension(xi)), 0.0), float(mech.peak_tension))
+        table = np.asarray(self.replan(spring_start=fc0), dtype=float)
+        if table.shape != self.table.shape:
+            raise ParameterError("replan", table.shape, f"a table of {self.table.shape}",
+                                 owner="ForceController")
+        self.table[...] = table
 
     def set_force_gains(self, kp: float, ki: float, kd: float = 0.0) -> None:
         """Change the force PID's gains between ticks without a jump of its output

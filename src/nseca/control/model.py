@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from nseca.errors import ParameterError
-from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
+from nseca.mechanism import PulleyFriction, TriangularSpringMechanism, UnloadingFriction
 
 #: Points of the tabulated friction branches (uniform in spring-side tension).
 BRANCH_POINTS = 2049
@@ -43,7 +43,7 @@ if TYPE_CHECKING:  # the control layer reads a profile's nominal values, nothing
     from nseca.hardware.profile import HardwareProfile
 
 
-def _unload_forward(fric: PulleyFriction, t: np.ndarray) -> np.ndarray:
+def _unload_forward(fric: UnloadingFriction | PulleyFriction, t: np.ndarray) -> np.ndarray:
     """F_c = T·(1 + k1u(T)) [N]: spring-side tension on the unloading branch, k1u the fit
     clipped to [−k1_max, k1_max] — signed, unlike the loading branch's Eq. 20: the
     identified branch carries the non-dissipative share of the loss too (a spring rate
@@ -80,11 +80,18 @@ class ControllerModel:
         speed scale ω_ε of the motor friction's smooth sign z/√(1 + z²), z = ω/ω_ε
         [rad/s] (the profile's ``motor.friction_speed``; used by the current-based
         tension of :mod:`nseca.emulation.end_observer`).
+    pulley_damping:
+        viscous damping c_p of the moving pulley [N·s/m], identified from sliding ramps
+        at two rates (:func:`nseca.identify.friction.fit_pulley_damping`): while the
+        pulley slides at ξ̇ the end tension is off its static branch by c_p·|ξ̇|/(cos α
+        + cos β) (above the loading branch, below the unloading one); the friction
+        branches are then the static ones. 0: none modelled (the branches are what one
+        ramp measured, its damping included).
     """
 
     mechanism: TriangularSpringMechanism
     friction: PulleyFriction | None
-    unloading_friction: PulleyFriction | None = None
+    unloading_friction: UnloadingFriction | PulleyFriction | None = None
     cable_stiffness: float = 3.0e4
     gear_ratio: float = 100.0
     wheel_radius: float = 0.003
@@ -96,16 +103,21 @@ class ControllerModel:
     gear_efficiency: float = 0.73
     max_motor_speed: float = 1100.0
     motor_friction_speed: float = 7.0
+    pulley_damping: float = 0.0
     notes: tuple[str, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.mechanism, TriangularSpringMechanism):
             raise ParameterError("mechanism", self.mechanism, "a TriangularSpringMechanism",
                                  owner="ControllerModel")
-        for name in ("friction", "unloading_friction"):
-            v = getattr(self, name)
-            if v is not None and not isinstance(v, PulleyFriction):
-                raise ParameterError(name, v, "a PulleyFriction or None", owner="ControllerModel")
+        if self.friction is not None and not isinstance(self.friction, PulleyFriction):
+            raise ParameterError("friction", self.friction, "a PulleyFriction or None",
+                                 owner="ControllerModel")
+        if self.unloading_friction is not None and not isinstance(
+                self.unloading_friction, (PulleyFriction, UnloadingFriction)):
+            raise ParameterError("unloading_friction", self.unloading_friction,
+                                 "an UnloadingFriction, a PulleyFriction or None",
+                                 owner="ControllerModel")
         for name in ("cable_stiffness", "gear_ratio", "wheel_radius", "torque_constant",
                      "inertia", "current_limit", "max_motor_speed", "gear_efficiency",
                      "motor_friction_speed"):
@@ -113,7 +125,7 @@ class ControllerModel:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                     math.isfinite(v) and v > 0):
                 raise ParameterError(name, v, "finite and > 0", owner="ControllerModel")
-        for name in ("motor_coulomb", "motor_viscous"):
+        for name in ("motor_coulomb", "motor_viscous", "pulley_damping"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ParameterError(name, v, "finite and ≥ 0", owner="ControllerModel")
@@ -147,20 +159,20 @@ class ControllerModel:
                    motor_friction_speed=profile.motor.friction_speed)
 
     def with_friction(self, friction: PulleyFriction | None,
-                      unloading_friction: PulleyFriction | None = None) -> ControllerModel:
+                      unloading_friction: UnloadingFriction | PulleyFriction | None = None
+                      ) -> ControllerModel:
         """The same model with another identified friction."""
         return replace(self, friction=friction, unloading_friction=unloading_friction)
 
     def scaled_friction(self, factor: float) -> ControllerModel:
         """The friction model scaled: k1 → factor·k1 on both branches (robustness tests)."""
-        def sc(f: PulleyFriction | None) -> PulleyFriction | None:
-            return None if f is None else PulleyFriction(f.u * factor, f.v, f.w * factor,
-                                                         f.k1_max)
+        def sc(f: Any) -> Any:
+            return None if f is None else type(f)(f.u * factor, f.v, f.w * factor, f.k1_max)
         return replace(self, friction=sc(self.friction),
                        unloading_friction=sc(self.unloading_friction))
 
     @property
-    def unloading(self) -> PulleyFriction | None:
+    def unloading(self) -> UnloadingFriction | PulleyFriction | None:
         """The unloading-branch fit in use (the mirror of the loading fit if none)."""
         return self.unloading_friction if self.unloading_friction is not None else self.friction
 
@@ -216,6 +228,19 @@ class ControllerModel:
         # (two separate fits, one clipped at k1 ≥ 0 and one signed, could cross)
         return fmax, t_load, np.minimum(self.end_tension_unloading(grid), t_load)
 
+    def damping_tension(self, spring_tension: Any, spring_rate: Any) -> np.ndarray:
+        """The end tension the pulley damping adds while the spring-side tension changes
+        at ``spring_rate`` [N/s] (:attr:`pulley_damping`): c_p·λ(F_c)·Ḟ_c [N], λ the
+        mechanism's :meth:`~nseca.mechanism.TriangularSpringMechanism.damping_lever`
+        (> 0 loading, < 0 unloading; 0 without damping)."""
+        f = np.clip(np.asarray(spring_tension, dtype=float), 0.0, self.max_spring_tension)
+        rate = np.asarray(spring_rate, dtype=float)
+        if self.pulley_damping <= 0.0:
+            return np.zeros(np.broadcast(f, rate).shape)
+        mech = self.mechanism
+        lever = np.asarray(mech.damping_lever(mech.xi_from_tension(f)), dtype=float)
+        return self.pulley_damping * lever * rate
+
     def extension_for_spring_tension(self, spring_tension: Any) -> np.ndarray:
         """Δl(ξ(F_c)) [m] (Eq. 14 through the inverse of Eq. 13), F_c clipped to the range."""
         f = np.clip(np.asarray(spring_tension, dtype=float), 0.0, self.max_spring_tension)
@@ -235,4 +260,5 @@ class ControllerModel:
                 "wheel_radius": self.wheel_radius, "torque_constant": self.torque_constant,
                 "inertia": self.inertia, "current_limit": self.current_limit,
                 "max_motor_speed": self.max_motor_speed,
-                "motor_friction_speed": self.motor_friction_speed, "notes": list(self.notes)}
+                "motor_friction_speed": self.motor_friction_speed,
+                "pulley_damping": self.pulley_damping, "notes": list(self.notes)}

@@ -99,13 +99,29 @@ def shape_reference(model: ControllerModel, force: np.ndarray, dt: float, *,
     return np.interp(s, sg, fg)
 
 
+def _spring_side_plan(model: ControllerModel, static: np.ndarray, start: float
+                      ) -> np.ndarray:
+    """The spring-side tension F_c per tick that holds the end tension ``static`` on the
+    model's static friction band (the play operator on the band's spring-side edges),
+    starting at F_c = ``start``."""
+    lo = np.clip(model.load_spring_side(np.clip(static, 0.0, None)), 0.0,
+                 model.max_spring_tension)
+    hi = np.clip(model.unload_spring_side(np.clip(static, 0.0, None)), 0.0,
+                 model.max_spring_tension)
+    return play_operator(np.ascontiguousarray(lo), np.ascontiguousarray(hi), float(start))
+
+
 def build_table(model: ControllerModel, force: np.ndarray, dl_mt_ref: np.ndarray, dt: float,
-                *, feedforward: bool) -> SampledTable:
+                *, feedforward: bool, spring_start: float | None = None) -> SampledTable:
     """The force controller's table (n, :data:`~nseca.control.force.FORCE_TABLE`): F_ref,
     Δl_mt,ref, Δl_ff, i_ff (module docstring). ``force`` and ``dl_mt_ref`` per tick of
     period ``dt`` [s]; the table declares that period
     (:class:`~nseca.control.rates.SampledTable`), so a controller or a plant ticking at
     another period refuses it (:func:`nseca.control.rates.check_rates`).
+    ``spring_start``: the spring-side tension F_c [N] the play operator starts from (the
+    pulley's state at the start, e.g. what the first KSF50 reading says; None: ``force[0]``,
+    as if the start were frictionless) — a start inside the stick band that the plan
+    misplaces would add Δl(F_c,true) − Δl(F_c,plan) of cable to the whole move.
     """
     dt = check_period("dt", dt, "build_table")
     f = np.asarray(force, dtype=float)
@@ -120,9 +136,13 @@ def build_table(model: ControllerModel, force: np.ndarray, dl_mt_ref: np.ndarray
     table[:, T.dl_mt_ref] = x
     if not feedforward:
         return SampledTable(table, dt)
-    lo = np.clip(model.load_spring_side(f), 0.0, model.max_spring_tension)
-    hi = np.clip(model.unload_spring_side(f), 0.0, model.max_spring_tension)
-    fc = play_operator(np.ascontiguousarray(lo), np.ascontiguousarray(hi), float(f[0]))
+    f0 = float(f[0]) if spring_start is None else float(spring_start)
+    fc = _spring_side_plan(model, f, f0)
+    if model.pulley_damping > 0.0 and f.size >= 3:
+        # sliding at Ḟ_c the pulley damping adds D = c_p·λ·Ḟ_c to the end tension: the
+        # static branch is asked for F − D (one correction: D is a small share)
+        fc = _spring_side_plan(model, f - model.damping_tension(fc, np.gradient(fc, dt)),
+                               f0)
     dl_ff = model.extension_for_spring_tension(fc) + f / model.cable_stiffness
     theta = model.gear_ratio * (x - dl_ff) / model.wheel_radius
     if f.size >= 3:

@@ -42,7 +42,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from nseca.errors import ConvergenceError, FileFormatError, ParameterError
-from nseca.mechanism import PulleyFriction
+from nseca.mechanism import PulleyFriction, UnloadingFriction
 
 #: Starting point of the fit: the paper's values (§5.2).
 PAPER_START = (-0.4077, -0.603, 0.247)
@@ -81,9 +81,14 @@ class FrictionFit:
     message: str = ""
 
     @property
-    def friction(self) -> PulleyFriction:
-        """The fit as a :class:`PulleyFriction` (Eq. 19–21 with the physical clamp);
-        ParameterError if it cannot compensate (:meth:`compensation_problem`)."""
+    def friction(self) -> PulleyFriction | UnloadingFriction:
+        """The fit as the controller's model uses it: a loading fit as a
+        :class:`PulleyFriction` (Eq. 19–21 with the physical clamp; ParameterError if it
+        cannot compensate, :meth:`compensation_problem`), an unloading fit as an
+        :class:`~nseca.mechanism.UnloadingFriction` (signed, clipped to ±k1_max; it never
+        compensates, so the loading branch's monotonicity rule does not apply)."""
+        if self.branch == "unloading":
+            return UnloadingFriction(self.u, self.v, self.w)
         return PulleyFriction(self.u, self.v, self.w)
 
     def compensation_problem(self) -> str | None:
@@ -219,6 +224,57 @@ def _private_trf() -> tuple[Any, Any, Any] | None:
 _TRF = _private_trf()
 
 
+#: The exponents v the projected start scans (:func:`_projected_start`).
+_V_GRID = np.linspace(_LOWER[1], _UPPER[1], 401)
+
+
+def _projected_start(c: np.ndarray, m: np.ndarray, sign: float
+                     ) -> tuple[float, float, float] | None:
+    """The global least-squares (u, v, w) of Eq. 20 by variable projection: for a fixed
+    v the model m·(1 − s·(u·m^v + w)) is linear in u and w, so each v of a grid over the
+    bounds has its exact best (u, w) (a 2×2 normal system) and cost; the best v is refined
+    by a golden-section search between its grid neighbours. Returns None where no v gives
+    (u, w) within the bounds (the multi-start fit then runs). The trust-region fit that
+    follows only polishes this point: one start instead of four, and no local minimum of
+    the ill-conditioned (u, v) valley is mistaken for the fit."""
+    y = c - m  # = −s·(u·m^(v+1) + w·m)
+
+    def solve(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a1 = -sign * m[None, :] * np.power(m[None, :], v[:, None])  # ∂/∂u
+        a2 = -sign * m  # ∂/∂w
+        g11 = np.sum(a1 * a1, axis=1)
+        g12 = a1 @ a2
+        g22 = float(a2 @ a2)
+        b1 = a1 @ y
+        b2 = float(a2 @ y)
+        det = g11 * g22 - g12 * g12
+        u = (b1 * g22 - g12 * b2) / det
+        w = (g11 * b2 - g12 * b1) / det
+        r = a1 * u[:, None] + a2[None, :] * w[:, None] - y[None, :]
+        cost = np.sum(r * r, axis=1)
+        ok = (np.isfinite(cost) & (np.abs(det) > 1e-300) & (u >= _LOWER[0])
+              & (u <= _UPPER[0]) & (w >= _LOWER[2]) & (w <= _UPPER[2]))
+        return np.where(ok, cost, np.inf), u, w
+
+    cost, _u, _w = solve(_V_GRID)
+    i = int(np.argmin(cost))
+    if not np.isfinite(cost[i]):
+        return None
+    lo, hi = _V_GRID[max(i - 1, 0)], _V_GRID[min(i + 1, _V_GRID.size - 1)]
+    g = 0.5 * (math.sqrt(5.0) - 1.0)
+    for _ in range(40):  # golden section on [lo, hi]: 40 steps shrink it by 1e-8
+        a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+        ca, cb = solve(np.array([a, b]))[0]
+        if ca <= cb:
+            hi = b
+        else:
+            lo = a
+    v = np.array([0.5 * (lo + hi), _V_GRID[i]])
+    cv, uv, wv = solve(v)
+    j = int(np.argmin(cv))
+    return float(uv[j]), float(v[j]), float(wv[j])
+
+
 def _fit(c: np.ndarray, m: np.ndarray, sign: float, branch: str,
          x0: tuple[float, float, float]) -> FrictionFit:
     def model(x: np.ndarray) -> np.ndarray:
@@ -239,7 +295,10 @@ def _fit(c: np.ndarray, m: np.ndarray, sign: float, branch: str,
     # filter keep a trial step of the optimizer from leaking numpy warnings regardless.
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        for start in (x0, (x0[0], -1.0, x0[2]), (-x0[0], 0.5, 0.0), (0.0, -0.5, 0.1)):
+        vp = _projected_start(c, m, sign)
+        starts = (vp,) if vp is not None else (
+            x0, (x0[0], -1.0, x0[2]), (-x0[0], 0.5, 0.0), (0.0, -0.5, 0.1))
+        for start in starts:
             try:
                 r = _least_squares_trf(resid, jac, np.asarray(start, dtype=float),
                                        _LOWER, _UPPER)

@@ -227,6 +227,15 @@ class TriangularSpringMechanism:
         s, ds = self._s_ds(x, hyp)
         return out(self.k * (s + (self.b - x) * ds) / s**3, scalar)
 
+    def damping_lever(self, xi: ArrayLike) -> FloatOrArray:
+        """λ = 1/(K·S²) = 1/(|dF_c/dξ|·S) [m/N], K the tangent stiffness, S = cos α + cos β:
+        a pulley sliding at ξ̇ while the spring-side tension changes at Ḟ_c = (dF_c/dξ)·ξ̇
+        has a viscous damping c_p put c_p·|ξ̇|/S = c_p·λ·|Ḟ_c| of end tension beside its
+        static friction branch (the quasi-static pulley, c_p·ξ̇ + fr(g) = g, Eq. 9–12)."""
+        x, hyp, scalar = self._xi(xi, "damping_lever")
+        s, ds = self._s_ds(x, hyp)
+        return out(s / (self.k * (s + (self.b - x) * ds)), scalar)
+
     def secant_stiffness(self, xi: ArrayLike) -> FloatOrArray:
         """The paper's equivalent stiffness K_m = F_c/Δl [N/m] (Eq. 15–16).
 

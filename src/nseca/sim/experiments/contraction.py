@@ -94,8 +94,8 @@ from nseca.emulation.feasibility import (
 from nseca.errors import DomainError, FileFormatError, ParameterError
 from nseca.hardware.limits import RATED_FORCE
 from nseca.muscle.actuator_map import cos_pennation
+from nseca.sim.experiments.gains import VIRTUAL_MUSCLE_GAINS
 from nseca.sim.experiments.setup import (
-    IMPROVED_GAINS,
     PAPER_GAINS,
     ExperimentSetup,
     check_controller,
@@ -155,7 +155,7 @@ def emulation_controller(setup: ExperimentSetup, config: str, muscle: VirtualMus
     imp = config == "improved"
     safety = setup.safety() if force_limit is None else setup.safety(max_tension=force_limit)
     return VirtualMuscleController(
-        muscle, activation, model=model, gains=IMPROVED_GAINS if imp else PAPER_GAINS,
+        muscle, activation, model=model, gains=VIRTUAL_MUSCLE_GAINS if imp else PAPER_GAINS,
         dt=setup.dt, observer=imp, feedforward=imp, safety=safety, estimator=estimator,
         end_position=end_position, end_observer=end_observer, name=config)
 

@@ -18,16 +18,30 @@ PAPER_GAINS = ForceGains(kp=5.0e-5, ki=3.0e-3, kd=0.0, pos_kp=0.2314, pos_ki=4.3
 #: feedforward (its loop gain is set by the stuck-pulley stiffness, the cable's k_c),
 #: a stiffer 40 Hz position loop and a 20 ms observer correction. The PI (k_p 2e-5 m/N,
 #: k_i 3e-3 m/(N·s), twice the nominal-plant tuning's) was chosen on the worst plants of
-#: a 64-plant ensemble (seed 0) and checked on another (seed 1): the integral removes the
-#: estimate's plant-dependent bias after a step's stop in ≈ 0.1 s (docs/ensembles.md).
+#: a 64-plant ensemble (seed 0) and checked on another (seed 1). While the pulley sticks
+#: the estimate follows the motor's motion alone (``stuck_coupling`` 0): the KSF50's
+#: noise and 12 µm steps put ≈ 1 µm of noise on ξ̂, i.e. ≈ 0.06 N through k_c·(cos α +
+#: cos β), which the loop would copy into the tension; a slide too slow for the per-tick
+#: test is caught when ξ̂ leaves the sticking point by ``slide_drift`` 8 µm (≈ 6× that
+#: noise: at 4 µm noise alone triggers it). docs/ensembles.md has the ensembles.
 IMPROVED_GAINS = ForceGains(kp=2.0e-5, ki=3.0e-3, kd=0.0, pos_kp=0.411, pos_ki=10.3,
                             pos_kd=2.29e-3, filter_time=0.02,
-                            pos_derivative_on_error=True)
+                            pos_derivative_on_error=True, stuck_coupling=0.0,
+                            slide_drift=8.0e-6)
+#: The ``improved`` virtual muscle's gains: those of :data:`IMPROVED_GAINS`, but the stuck
+#: estimate follows the corrected ξ̂ (``stuck_coupling`` 1): a moving cable end keeps the
+#: pulley creeping at speeds below both slide tests, and the reading is what sees it
+#: (64 plants, seed 1: contraction RMSE p95 0.59 N with the coupling, 0.94 N without).
+VIRTUAL_MUSCLE_GAINS = IMPROVED_GAINS.replace(stuck_coupling=1.0, slide_drift=0.0)
 #: Reference shaping of the ``improved`` configuration (fractions of the motor's no-load
 #: speed — the identified motor's, :meth:`ExperimentSetup.model_for
 #: <nseca.sim.experiments.setup.ExperimentSetup.model_for>` — and of its current-limited
-#: acceleration). 0.1 for the acceleration reaches the command sooner on plants that end
-#: below it but overshoots more (64-plant ensembles, seeds 0 and 1: p95 overshoot 1.10 %
-#: of the step against 0.88–0.91 % at 0.05; docs/ensembles.md).
-SPEED_FRACTION = 0.93
+#: acceleration). 0.97 of the speed leaves the margin that a plant whose identified
+#: no-load speed is 1–2 % high needs not to fall behind its plan (64 plants, seed 1: at
+#: 0.99 two of them overshoot 1.25–1.35 % of the step; at 0.97 the p95 is 0.64 %); the
+#: paper's loop drives the motor into its voltage limit instead, which is why its rise
+#: time stays ≈ 3 % shorter. 0.1 for the acceleration reaches the command sooner on
+#: plants that end below it but overshoots more (docs/ensembles.md).
+SPEED_FRACTION = 0.97
 ACCEL_FRACTION = 0.05
+

@@ -29,6 +29,7 @@ from nseca.control.force import ForceController, ForceGains
 from nseca.control.model import ControllerModel
 from nseca.control.reference import build_table, isometric_length_reference
 from nseca.control.safety import SafetyLimits
+from nseca.identify.damping import DampingFit, damping_lever, fit_pulley_damping
 from nseca.identify.friction import (
     TENSION_RANGE,
     FrictionFit,
@@ -36,7 +37,7 @@ from nseca.identify.friction import (
     fit_unloading_friction,
     trimmed_mean,
 )
-from nseca.mechanism import PulleyFriction
+from nseca.mechanism import PulleyFriction, UnloadingFriction
 from nseca.sim.engine import simulate
 from nseca.sim.runlog import RunLog
 
@@ -52,6 +53,9 @@ RAMP_RATE = 20.0  # N/s: near the operating sliding speeds (the pulley damping a
 RAMP_SPEED_USE = 0.6
 #: Seconds the sliding ramp holds 1 N at its end (the loop's lag behind the ramp).
 RAMP_TAIL = 0.5
+#: The second sliding ramp's rate, as a fraction of the first's: the two rates separate
+#: the pulley's viscous damping from the static branches (:mod:`nseca.identify.damping`).
+SLOW_RAMP = 0.5
 
 
 def sliding_rate(profile: Any, model: ControllerModel, levels: tuple[float, ...] = LEVELS
@@ -156,11 +160,13 @@ def run_staircase(setup: PlantSetup, make_controller: Any, repeats: int = REPEAT
 
 
 def run_sliding_ramp(setup: PlantSetup, model: ControllerModel, repeats: int = 3,
-                     rate: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                     rate: float | None = None, seed_offset: int = 100
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Triangle of the spring-side tension (1 N → top → 1 N at ``rate`` N/s) with the
     uncompensated ``paper`` loop; per level of LEVELS, the trimmed mean (over repeats) of
     the tension sensor while the pulley slides: (levels, loading T, unloading T) [N].
-    ``rate`` defaults to :func:`sliding_rate` (20 N/s unless the spring is too soft)."""
+    ``rate`` defaults to :func:`sliding_rate` (20 N/s unless the spring is too soft); the
+    repeats run with seeds setup.seed + ``seed_offset`` + j."""
     plant = setup.plant()
     rate = sliding_rate(setup.profile, model) if rate is None else rate  # nominal: a plan
     dt = setup.dt
@@ -178,7 +184,7 @@ def run_sliding_ramp(setup: PlantSetup, model: ControllerModel, repeats: int = 3
         ctl = ForceController(model, table, setup.paper_gains, dt=dt, observer=False,
                               safety=setup.safety(), name="paper-uncompensated")
         log = simulate(plant, ctl, float(t[-1]), initial_tension=1.0,
-                       seed=int(setup.seed) + 100 + j)
+                       seed=int(setup.seed) + seed_offset + j)
         est = np.asarray(log["ctrl_force_est"])
         ten = np.asarray(log["meas_tension"])
         rising = (tau > 0.0) & (tau <= t_up)
@@ -201,8 +207,9 @@ def run_sliding_ramp(setup: PlantSetup, model: ControllerModel, repeats: int = 3
 class Identification:
     """The friction identified on a setup's plant (module docstring):
     the paper's staircase fits (``loading``, ``unloading``: each level held, so they
-    include the pulley's creep during the hold) and the sliding-branch fits of a
-    20 N/s ramp (``sliding_loading``, ``sliding_unloading``: what the ``improved`` controller's
+    include the pulley's creep during the hold) and the static sliding branches of
+    ramps at two rates (``sliding_loading``, ``sliding_unloading``, with the pulley's
+    viscous damping ``damping`` the two rates separate: what the ``improved`` controller's
     stick-band observer needs; creep is tracked by its cable-stretch propagation)."""
 
     loading: FrictionFit
@@ -210,16 +217,22 @@ class Identification:
     sliding_loading: FrictionFit
     sliding_unloading: FrictionFit
     before: StaircaseData
+    damping: DampingFit | None = None
+
+    @property
+    def pulley_damping(self) -> float:
+        """The identified pulley damping c_p [N·s/m] (0 without a two-rate fit)."""
+        return 0.0 if self.damping is None else float(self.damping.pulley_damping)
 
     @staticmethod
-    def _safe(fit: FrictionFit) -> PulleyFriction | None:
+    def _safe(fit: FrictionFit) -> PulleyFriction | UnloadingFriction | None:
         try:
             return fit.friction
         except Exception:  # an unphysical fit: fall back (mirror image / none)
             return None
 
     def model_friction(self, controller: str) -> tuple[PulleyFriction | None,
-                                                       PulleyFriction | None]:
+                                                       UnloadingFriction | None]:
         """(loading, unloading) friction a controller uses: ``paper`` — the staircase
         loading fit (Eq. 21 as in the paper); ``improved`` — both sliding branches. A fit
         that cannot compensate (:meth:`FrictionFit.compensation_problem
@@ -234,7 +247,8 @@ class Identification:
     def to_dict(self) -> dict[str, Any]:
         return {"loading": self.loading.to_dict(), "unloading": self.unloading.to_dict(),
                 "sliding_loading": self.sliding_loading.to_dict(),
-                "sliding_unloading": self.sliding_unloading.to_dict()}
+                "sliding_unloading": self.sliding_unloading.to_dict(),
+                "damping": None if self.damping is None else self.damping.to_dict()}
 
 
 def measurable(tension: Any) -> np.ndarray:
@@ -269,7 +283,8 @@ def identify(setup: PlantSetup, repeats: int = REPEATS) -> Identification:
     model = setup.nominal_model()
     data = run_staircase(setup, uncompensated(setup, model), repeats)
     lv = np.array(LEVELS)
-    lv_r, up, down = run_sliding_ramp(setup, model)
+    lv_r, damping = sliding_branches(setup, model)
+    up, down = damping.loading, damping.unloading
 
     a, b, c, d = (measurable(data.loading), measurable(data.unloading), measurable(up),
                   measurable(down))
@@ -277,7 +292,24 @@ def identify(setup: PlantSetup, repeats: int = REPEATS) -> Identification:
                           unloading=fit_unloading_friction(lv[:-1][b], data.unloading[b]),
                           sliding_loading=fit_friction(lv_r[c], up[c]),
                           sliding_unloading=fit_unloading_friction(lv_r[d], down[d]),
-                          before=data)
+                          before=data, damping=damping)
+
+
+def sliding_branches(setup: PlantSetup, model: ControllerModel
+                     ) -> tuple[np.ndarray, DampingFit]:
+    """The sliding ramp (:func:`run_sliding_ramp`) at its rate r and at
+    :data:`SLOW_RAMP`·r; (levels, the pulley damping and static branches they give,
+    :func:`~nseca.identify.damping.fit_pulley_damping` with the levers of the nominal
+    ``model``'s mechanism)."""
+    rate = sliding_rate(setup.profile, model)
+    rates = (rate, SLOW_RAMP * rate)
+    runs = [run_sliding_ramp(setup, model, rate=r, seed_offset=100 * (j + 1))
+            for j, r in enumerate(rates)]
+    lv = runs[0][0]
+    lever = damping_lever(model.mechanism, lv)
+    fit = fit_pulley_damping(lever, rates, [u for _l, u, _d in runs],
+                             [d for _l, _u, d in runs])
+    return lv, fit
 
 
 class IdentificationCache:

@@ -25,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import math
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -253,6 +254,7 @@ class ExperimentSetup:
                  if _RIG_MODEL_FIELDS[k] in changes}
         if motor:
             changes["max_motor_speed"] = self.profile.replace(**motor).no_load_speed
+        changes["pulley_damping"] = ident.pulley_damping
         return replace(model, **changes, notes=(*model.notes, "motor and cable constants "
                        f"identified on the rig: {', '.join(sorted(changes)) or 'none'}"))
 
@@ -291,9 +293,11 @@ class ExperimentSetup:
                                 accel_fraction=ACCEL_FRACTION)
         table = build_table(model, f, x, self.dt, feedforward=improved)
         g = gains if gains is not None else (IMPROVED_GAINS if improved else self.paper_gains)
+        replan = (partial(build_table, model, f, x, self.dt, feedforward=True) if improved
+                  else None)
         return ForceController(model, table, g, dt=self.dt, observer=improved,
                                safety=self.safety() if safety is None else safety,
-                               name=config)
+                               name=config, replan=replan)
 
     def to_dict(self) -> dict[str, Any]:
         return {"profile": self.profile.to_dict(), "mechanism": self.mechanism.to_dict(),
