@@ -52,7 +52,13 @@ Per control tick (sensor sample only — the tension sensor is never read):
 4. **Inner loops** (Fig. 7b): the motor position PID over the driver's current loop
    (:func:`nseca.control.position.position_loop_step`), with a current feedforward
    (``improved``: holding current + inertia + nominal motor friction).
-5. **Safety** (:mod:`nseca.control.safety`) before all of it: a fault latches the
+5. **Plan clock** (``ForceGains.plan_hold``, optional): the table's force, feedforward and
+   current rows are read at a fractional tick of their own that slows while the motor
+   lags its reference (a plan shaped faster than the motor is then followed at the
+   supply's limit, its braking intact), with the position PI's integral tracking the
+   measured current (``ForceGains.current_track``) so the saturated run winds nothing up.
+   Δl_mt,ref stays on the control tick.
+6. **Safety** (:mod:`nseca.control.safety`) before all of it: a fault latches the
    release or hold state.
 
 Diagnostics (RunLog ``ctrl_*`` columns): ``force_est`` [N], ``force_ref`` [N],
@@ -118,7 +124,7 @@ _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 FORCE_PARAMS = Layout("ForceParams", [
     "k", "a", "b", "c", "cable_stiffness", "gear_ratio", "wheel_radius",
     "observer", "alpha", "damping_rate", "coupling", "slide_drift", "grid_max",
-    "slide_detect", "fusion", "tracking_margin",
+    "slide_detect", "fusion", "tracking_margin", "plan_hold", "current_track",
     ("force_pid", PID_PARAMS), ("position_pid", PID_PARAMS), ("safety", SAFETY_PARAMS),
     ("t_load", BRANCH_POINTS), ("t_unload", BRANCH_POINTS)])
 #: Its state: the two PIDs, the tension estimate T̂ [N] and the observer's spring state ξ̂
@@ -127,7 +133,8 @@ FORCE_PARAMS = Layout("ForceParams", [
 #: unloading, 0 stuck), ξ̂ where the pulley stuck [m] (NaN while sliding), the supervisor.
 FORCE_STATE = Layout("ForceState", [
     ("force_pid", PID_STATE), ("position_pid", PID_STATE), "tension_est", "xi_est",
-    "theta_prev", "x_prev", "i_cmd", "sliding", "xi_anchor", ("safety", SAFETY_STATE)])
+    "theta_prev", "x_prev", "i_cmd", "sliding", "xi_anchor", "plan_k",
+    ("safety", SAFETY_STATE)])
 #: Its per-tick table (:func:`nseca.control.reference.build_table`).
 FORCE_TABLE = Layout("ForceTable", ["force_ref", "dl_mt_ref", "dl_ff", "i_ff"])
 #: Its outputs: the command, then the diagnostics (module docstring).
@@ -258,11 +265,25 @@ def _estimate(state, params, defl, theta, x_ref, init):
 @nb.njit(**_JIT)
 def force_kernel(t, k, meas, state, params, table, out):
     """One tick of the cascaded force controller (module docstring)."""
+    hold = params[C.plan_hold]
     row = table_row(table, k)
-    f_ref = table[row, T.force_ref]
     x_ref = table[row, T.dl_mt_ref]
-    dl_ff = table[row, T.dl_ff]
-    i_ff = table[row, T.i_ff]
+    if hold > 0.0:
+        # the plan's own clock (it waits for a motor at its limit, below): the rows
+        # interpolated at its fractional tick
+        pk = state[S.plan_k]
+        kp_ = int(pk)
+        frac = pk - kp_
+        r0 = table_row(table, kp_)
+        r1 = table_row(table, kp_ + 1)
+        f_ref = table[r0, T.force_ref] + frac * (table[r1, T.force_ref] - table[r0, T.force_ref])
+        dl_ff = table[r0, T.dl_ff] + frac * (table[r1, T.dl_ff] - table[r0, T.dl_ff])
+        i_ff = table[r0, T.i_ff] + frac * (table[r1, T.i_ff] - table[r0, T.i_ff])
+    else:
+        kp_ = k
+        f_ref = table[row, T.force_ref]
+        dl_ff = table[row, T.dl_ff]
+        i_ff = table[row, T.i_ff]
     defl = meas[M.spring_deflection]
     theta = meas[M.motor_angle]
     cur = meas[M.motor_current]
@@ -306,6 +327,18 @@ def force_kernel(t, k, meas, state, params, table, out):
                   dl_real + margin)
     theta_ref = params[C.gear_ratio] * (x_ref - dl_ref) / params[C.wheel_radius]
     i = position_loop_step(state, S.position_pid, params, C.position_pid, theta_ref, theta, i_ff)
+    track = params[C.current_track]
+    if track > 0.0 and cur == cur:
+        # the driver realizes only the current its supply allows: the position PI's
+        # integral tracks a window around the measured current (u = −i)
+        pid_track(state, S.position_pid, params, C.position_pid, -cur - track, -cur + track)
+    if hold > 0.0:
+        # the plan waits while the motor lags its reference by more than the hold in
+        # the plan's direction of motion (it runs at the voltage limit)
+        d = table[table_row(table, kp_ + 1), T.dl_ff] - table[table_row(table, kp_), T.dl_ff]
+        lag = (theta - theta_ref) if d > 0.0 else (theta_ref - theta) if d < 0.0 else 0.0
+        rate = 1.0 if lag <= hold else max(0.0, 2.0 - lag / hold)
+        state[S.plan_k] += rate
     out[CMD.current] = i
     out[CMD.enabled] = 1.0
     out[O.theta_ref] = theta_ref
@@ -329,6 +362,7 @@ def force_reset(t, k, meas, state, params, table):
         state[S.tension_est] = 0.0
         return
     est = _estimate(state, params, defl, theta, x_ref, 1)
+    state[S.plan_k] = k
     dl0 = x_ref - params[C.wheel_radius] * theta / params[C.gear_ratio]
     pid_reset(state, S.force_pid, params, C.force_pid, f_ref, est, dl0 - dl_ff)
     i0 = cur if cur == cur else 0.0
@@ -358,7 +392,14 @@ class ForceGains:
     a stuck estimate, through the cable stretch k_c·(cos α + cos β)·Δξ̂ (module
     docstring); ``slide_drift`` [m]: ξ̂ farther than this from where the pulley stuck
     means a slow slide (0: no such test; it must exceed ξ̂'s noise, ≈ 1 µm with the
-    KSF50 and a 20 ms correction).
+    KSF50 and a 20 ms correction); ``plan_hold`` [rad]: the table runs on a plan clock
+    of its own (rows interpolated at a fractional tick) that slows down — to a stop at
+    twice this lag — while the motor lags θ_ref by more than this in the plan's
+    direction, so a plan faster than the motor is followed at the motor's limit and its
+    braking curve kept (0: the table at the control tick; a table written online, as
+    the virtual muscle's, needs 0); ``current_track`` [A]: the position PI's integral
+    tracks a window of ± this around the measured current (what the driver realizes at
+    its voltage limit, :func:`nseca.control.pid.pid_track`; 0: off).
     """
 
     kp: float = 2.0e-4
@@ -374,6 +415,8 @@ class ForceGains:
     tracking_time: float = 0.0
     stuck_coupling: float = 1.0
     slide_drift: float = 0.0
+    plan_hold: float = 0.0
+    current_track: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.pos_derivative_on_error, bool):
@@ -459,6 +502,7 @@ class ForceController(CompiledController):
             "wheel_radius": model.wheel_radius, "observer": bool(observer),
             "alpha": dt / (gains.filter_time + dt) if gains.filter_time > 0 else 0.0,
             "slide_drift": gains.slide_drift,
+            "plan_hold": gains.plan_hold, "current_track": gains.current_track,
             "damping_rate": model.pulley_damping / dt,
             "coupling": gains.stuck_coupling,
             "grid_max": fmax, "slide_detect": SLIDE_DETECT,

@@ -83,9 +83,13 @@ def shape_reference(model: ControllerModel, force: np.ndarray, dt: float, *,
     """Time-optimal-ish version of the tension command ``force`` [N per tick] (module
     docstring): cable speed ≤ speed_fraction·(no-load speed)·r/k_gear, cable acceleration
     ≤ accel_fraction·k_t·i_max/J·r/k_gear."""
-    for name, v in (("speed_fraction", speed_fraction), ("accel_fraction", accel_fraction)):
-        if not (math.isfinite(v) and 0 < v <= 1):
-            raise ParameterError(name, v, "in (0, 1]", owner="shape_reference")
+    if not (math.isfinite(speed_fraction) and 0 < speed_fraction <= 2):
+        raise ParameterError("speed_fraction", speed_fraction, "in (0, 2] (above 1 the plan "
+                             "outruns the motor: for a loop whose plan waits for it, "
+                             "ForceGains.plan_hold)", owner="shape_reference")
+    if not (math.isfinite(accel_fraction) and 0 < accel_fraction <= 1):
+        raise ParameterError("accel_fraction", accel_fraction, "in (0, 1]",
+                             owner="shape_reference")
     f = np.asarray(force, dtype=float)
     fmax = float(np.max(f)) * 1.05 + 1.0
     fg = np.linspace(0.0, fmax, 4001)

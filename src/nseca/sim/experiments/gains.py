@@ -24,24 +24,31 @@ PAPER_GAINS = ForceGains(kp=5.0e-5, ki=3.0e-3, kd=0.0, pos_kp=0.2314, pos_ki=4.3
 #: cos β), which the loop would copy into the tension; a slide too slow for the per-tick
 #: test is caught when ξ̂ leaves the sticking point by ``slide_drift`` 8 µm (≈ 6× that
 #: noise: at 4 µm noise alone triggers it). docs/ensembles.md has the ensembles.
+#: The plan rides the motor's voltage limit: it is shaped at 103 % of the identified
+#: no-load speed and waits (``plan_hold`` 0.3 rad of lag, its rows interpolated at its own
+#: fractional clock) for a motor that cannot follow, while the position loop's integral
+#: tracks the current the driver realizes (``current_track`` ±0.2 A), so nothing winds up
+#: during the saturated run and the braking curve is executed as planned.
 IMPROVED_GAINS = ForceGains(kp=2.0e-5, ki=3.0e-3, kd=0.0, pos_kp=0.411, pos_ki=10.3,
                             pos_kd=2.29e-3, filter_time=0.02,
                             pos_derivative_on_error=True, stuck_coupling=0.0,
-                            slide_drift=8.0e-6)
+                            slide_drift=8.0e-6, plan_hold=0.3, current_track=0.2)
 #: The ``improved`` virtual muscle's gains: those of :data:`IMPROVED_GAINS`, but the stuck
 #: estimate follows the corrected ξ̂ (``stuck_coupling`` 1): a moving cable end keeps the
 #: pulley creeping at speeds below both slide tests, and the reading is what sees it
-#: (64 plants, seed 1: contraction RMSE p95 0.59 N with the coupling, 0.94 N without).
-VIRTUAL_MUSCLE_GAINS = IMPROVED_GAINS.replace(stuck_coupling=1.0, slide_drift=0.0)
+#: (64 plants, seed 1: contraction RMSE p95 0.59 N with the coupling, 0.94 N without);
+#: and no plan clock: the virtual muscle writes its table row by row as it runs.
+VIRTUAL_MUSCLE_GAINS = IMPROVED_GAINS.replace(stuck_coupling=1.0, slide_drift=0.0,
+                                              plan_hold=0.0, current_track=0.0)
 #: Reference shaping of the ``improved`` configuration (fractions of the motor's no-load
 #: speed — the identified motor's, :meth:`ExperimentSetup.model_for
 #: <nseca.sim.experiments.setup.ExperimentSetup.model_for>` — and of its current-limited
-#: acceleration). 0.97 of the speed leaves the margin that a plant whose identified
-#: no-load speed is 1–2 % high needs not to fall behind its plan (64 plants, seed 1: at
-#: 0.99 two of them overshoot 1.25–1.35 % of the step; at 0.97 the p95 is 0.64 %); the
-#: paper's loop drives the motor into its voltage limit instead, which is why its rise
-#: time stays ≈ 3 % shorter. 0.1 for the acceleration reaches the command sooner on
-#: plants that end below it but overshoots more (docs/ensembles.md).
-SPEED_FRACTION = 0.97
+#: acceleration). Above 1: the plan outruns the motor and waits for it (``plan_hold``
+#: above), so the motor runs at its voltage limit like the paper's loop, whatever the
+#: identified speed's error (64 plants, seed 1: rise time p95 0.379 s, the paper's
+#: 0.380 s; without the plan clock 0.97 was the most the plan could ask: at 0.99 two
+#: plants overshot 1.25–1.35 % of the step). 0.1 for the acceleration reaches the
+#: command sooner on plants that end below it but overshoots more (docs/ensembles.md).
+SPEED_FRACTION = 1.03
 ACCEL_FRACTION = 0.05
 
