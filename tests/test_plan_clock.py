@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nseca.control.force import S, ForceController, ForceGains
+from nseca.control.force import ForceController, ForceGains, S
 from nseca.control.model import ControllerModel
 from nseca.control.reference import build_table, isometric_length_reference
 from nseca.interface import SensorSample
