@@ -69,12 +69,12 @@ FAULTS: dict[int, tuple[str, str, str]] = {
 #: The supervisor's parameter slice (:meth:`SafetyLimits.params`): on (1/0), tension limit
 #: [N], current limit [A], the driver's limit [A], motor-angle travel [rad], speed limit
 #: [rad/s], slack tension [N] and time [s], stuck-sensor motor travel [rad], saturation
-#: time [s] and stall speed [rad/s], valid spring readings [m], current-sensor range [A],
-#: control period [s].
+#: time [s], stall speed [rad/s] and current shortfall [A], valid spring readings [m],
+#: current-sensor range [A], control period [s].
 SAFETY_PARAMS = Layout("SafetyParams", [
     "enabled", "max_tension", "max_current", "current_limit", "theta_min", "theta_max",
     "max_speed", "slack_tension", "slack_time", "stuck_angle", "saturation_time",
-    "stall_speed", "spring_lo", "spring_hi", "current_range", "dt"])
+    "stall_speed", "saturation_shortfall", "spring_lo", "spring_hi", "current_range", "dt"])
 #: The supervisor's state slice: the latched fault code, the angle held in the hold state
 #: [rad], the slack and saturation timers [s], the last spring reading [m] and the motor
 #: angle when it last changed [rad], the fault's time [s], the filtered motor speed
@@ -108,8 +108,11 @@ class SafetyLimits:
     stuck_travel:
         cable travel [m] the motor may make while the displacement reading stays
         bit-identical before the sensor counts as stuck (release).
-    saturation_time, stall_speed:
-        current command at the driver limit with |speed| < ``stall_speed`` [rad/s] for
+    saturation_time, stall_speed, saturation_shortfall:
+        a current command at the driver limit — or a measured current more than
+        ``saturation_shortfall`` [A] short of the command (a driver that limits below the
+        model's limit, while the position loop's current tracking keeps the command off
+        it, ``ForceGains.current_track``) — with |speed| < ``stall_speed`` [rad/s] for
         ``saturation_time`` [s] is driver saturation (release).
     spring_reading:
         (lo, hi) valid displacement readings [m]; at or beyond them the sensor is out of
@@ -129,13 +132,15 @@ class SafetyLimits:
     stuck_travel: float = 0.002
     saturation_time: float = 0.25
     stall_speed: float = 20.0
+    saturation_shortfall: float = 0.15
     spring_reading: tuple[float, float] = (-0.0019, 0.0479)
     current_range: float = 6.0
     enabled: bool = True
 
     def __post_init__(self) -> None:
         for name in ("max_tension", "max_current", "max_speed", "slack_tension", "slack_time",
-                     "stuck_travel", "saturation_time", "stall_speed", "current_range"):
+                     "stuck_travel", "saturation_time", "stall_speed", "current_range",
+                     "saturation_shortfall"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                     math.isfinite(v) and v > 0):
@@ -185,6 +190,7 @@ class SafetyLimits:
             "slack_time": self.slack_time,
             "stuck_angle": self.stuck_travel * gear_ratio / wheel_radius,
             "saturation_time": self.saturation_time, "stall_speed": self.stall_speed,
+            "saturation_shortfall": self.saturation_shortfall,
             "spring_lo": self.spring_reading[0], "spring_hi": self.spring_reading[1],
             "current_range": self.current_range, "dt": dt}, owner="SafetyLimits")
 
@@ -260,7 +266,9 @@ def supervise(s, s0, p, p0, t, spring, theta, current, tension_est, tension_read
             elif abs(current) > p[p0 + SP.max_current]:
                 code = OVER_CURRENT
         if code == 0:
-            if abs(i_cmd_prev) >= 0.999 * p[p0 + SP.current_limit] \
+            short = current == current and \
+                abs(i_cmd_prev) - abs(current) > p[p0 + SP.saturation_shortfall]
+            if (abs(i_cmd_prev) >= 0.999 * p[p0 + SP.current_limit] or short) \
                     and abs(s[s0 + SS.speed]) < p[p0 + SP.stall_speed]:
                 s[s0 + SS.saturation_timer] += dt
             else:
