@@ -211,3 +211,36 @@ def test_a_slow_slide_is_caught_by_the_drift_from_the_sticking_point():
     # without the drift test the per-tick test (2 µm per tick) never sees this slide
     none = _observer_run(IMPROVED_GAINS.replace(slide_drift=0.0), defl)
     assert np.all(none == 0)
+
+
+def test_compensation_errors_refuse_an_unloading_fit_by_name():
+    from nseca.identify.friction import compensation_errors
+
+    u, v, w = PLANT44
+    t = LEVELS * 1.15
+    fit = fit_unloading_friction(t * (1.0 + (u * t**v + w)), t)
+    with pytest.raises(ParameterError, match="fit"):
+        compensation_errors(fit, fit.command, fit.measured)
+
+
+def test_a_replanned_table_is_restored_when_the_next_run_has_no_reading():
+    # replan rewrites the table in place from the first reading; a later run whose first
+    # reading is not finite runs on the table as given, not on the last run's replan
+    from functools import partial
+
+    from nseca.control.force import ForceController
+    from nseca.interface import SensorSample
+    from nseca.sim.experiments.gains import IMPROVED_GAINS
+
+    model = ControllerModel(mechanism=MECH, friction=PulleyFriction.paper())
+    f = 10.0 + 4.0 * np.arange(300) * 1e-3  # inside the stick band of F_c 9 … 11 N
+    x = isometric_length_reference(f.size)
+    table = build_table(model, f, x, 1e-3, feedforward=True)
+    given = np.array(table)
+    ctl = ForceController(model, table, IMPROVED_GAINS, dt=1e-3, observer=True,
+                          replan=partial(build_table, model, f, x, 1e-3, feedforward=True))
+    d = MECH.b - float(MECH.xi_from_tension(9.0))  # the spring 1 N below the command
+    ctl.reset(SensorSample(0.0, d, 0.0, 0.0))
+    assert not np.allclose(np.asarray(ctl.table), given)
+    ctl.reset(SensorSample(0.0, float("nan"), 0.0, 0.0))
+    np.testing.assert_array_equal(np.asarray(ctl.table), given)

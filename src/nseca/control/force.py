@@ -116,8 +116,9 @@ _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 #: correction gain α, the pulley damping per control period c_p/T_s [N/m], the stuck
 #: estimate's coupling to the ξ̂ correction, the slow-slide drift [m], the friction
 #: tables' largest spring-side tension [N], the sliding detection threshold [m], the
-#: fusion gain and the force PID's tracking margin m [m]
-#: (0: no tracking anti-windup); then its blocks: the force PID, the
+#: fusion gain, the force PID's tracking margin m [m] (0: no tracking anti-windup), the
+#: plan clock's hold [rad] and the position PI's current-tracking window [A] (0: off);
+#: then its blocks: the force PID, the
 #: position PID, the safety supervisor, and the end tension on the loading and the
 #: unloading branch at BRANCH_POINTS spring-side tensions
 #: (:meth:`~nseca.control.model.ControllerModel.branch_table`).
@@ -130,7 +131,8 @@ FORCE_PARAMS = Layout("ForceParams", [
 #: Its state: the two PIDs, the tension estimate T̂ [N] and the observer's spring state ξ̂
 #: [m], the motor angle [rad] and Δl_mt,ref [m] of the previous tick, the current
 #: commanded in the previous tick [A], the observer's sliding state (+1 loading, −1
-#: unloading, 0 stuck), ξ̂ where the pulley stuck [m] (NaN while sliding), the supervisor.
+#: unloading, 0 stuck), ξ̂ where the pulley stuck [m] (NaN while sliding), the plan
+#: clock's fractional tick, the supervisor.
 FORCE_STATE = Layout("ForceState", [
     ("force_pid", PID_STATE), ("position_pid", PID_STATE), "tension_est", "xi_est",
     "theta_prev", "x_prev", "i_cmd", "sliding", "xi_anchor", "plan_k",
@@ -358,6 +360,8 @@ def force_reset(t, k, meas, state, params, table):
     theta = meas[M.motor_angle]
     cur = meas[M.motor_current]
     safety_reset(state, S.safety, defl, theta)
+    state[S.plan_k] = k
+    state[S.xi_anchor] = math.nan
     if not (defl == defl and theta == theta):
         state[S.tension_est] = 0.0
         return
@@ -515,6 +519,7 @@ class ForceController(CompiledController):
         super().__init__(force_kernel, force_reset, params, FORCE_STATE, dt, table,
                          output_names=FORCE_OUTPUT)
         self.replan = replan
+        self._given_table = self.table.copy() if replan is not None else None
 
     def prepare(self, meas: np.ndarray) -> None:
         """With ``replan`` and the observer: the feedforward restarted from where the
@@ -523,7 +528,8 @@ class ForceController(CompiledController):
         if self.replan is None or not self.observer:
             return
         defl = float(meas[M.spring_deflection])
-        if not math.isfinite(defl):
+        if not math.isfinite(defl):  # no reading to start from: the table as given
+            self.table[...] = self._given_table
             return
         mech = self.model.mechanism
         xi = min(max(mech.b - defl, 0.0), mech.b)

@@ -82,7 +82,7 @@ class ControllerModel:
         tension of :mod:`nseca.emulation.end_observer`).
     pulley_damping:
         viscous damping c_p of the moving pulley [N·s/m], identified from sliding ramps
-        at two rates (:func:`nseca.identify.friction.fit_pulley_damping`): while the
+        at two rates (:func:`nseca.identify.damping.fit_pulley_damping`): while the
         pulley slides at ξ̇ the end tension is off its static branch by c_p·|ξ̇|/(cos α
         + cos β) (above the loading branch, below the unloading one); the friction
         branches are then the static ones. 0: none modelled (the branches are what one

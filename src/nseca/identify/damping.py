@@ -4,7 +4,7 @@ While the pulley slides at speed ξ̇ its quasi-static balance (docs/architectur
 plant's pulley: c_p·ξ̇ + fr(g) = g) puts the end tension off the static friction branch
 by the damping's share:
 
-    T(F_c, Ḟ_c) = T_static(F_c) ± c_p·|ξ̇|/S,   |ξ̇| = |Ḟ_c|/(|dF_c/dξ|·S)
+    T(F_c, Ḟ_c) = T_static(F_c) ± c_p·|ξ̇|/S,   |ξ̇| = |Ḟ_c|/|dF_c/dξ|
 
 (+ loading, − unloading; S = cos α + cos β, Eq. 10–11; F_c the spring-side tension,
 Eq. 9–12). So at a level F_c a ramp of the spring-side tension at rate r measures

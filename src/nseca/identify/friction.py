@@ -393,7 +393,14 @@ def compensation_errors(fit: FrictionFit | PulleyFriction, command: Any,
     data (as for :func:`fit_friction`) or the fit cannot compensate
     (:meth:`FrictionFit.compensation_problem` says why)."""
     c, m = _check_pairs(command, measured)
-    fr = fit.friction if isinstance(fit, FrictionFit) else fit
+    if isinstance(fit, FrictionFit):
+        problem = fit.compensation_problem()
+        if problem is not None:
+            raise ParameterError("fit", fit.branch, f"a fit Eq. 21 can apply ({problem})",
+                                 owner="compensation_errors")
+        fr = fit.friction
+    else:
+        fr = fit
     before = np.abs(m - c)
     after = np.abs(m - np.asarray(fr.compensate(c)))
     return {"max_error_before_n": float(before.max()),

@@ -315,9 +315,10 @@ def sliding_branches(setup: PlantSetup, model: ControllerModel
 class IdentificationCache:
     """The friction identifications of this process, computed once per setup.
 
-    An identification takes ten staircases and three ramps (seconds of simulation), and
-    every controller built on a setup needs it: :meth:`get` computes it on first use
-    (:func:`identify`) and returns the same :class:`Identification` afterwards.
+    An identification takes ten staircases and six ramps (two rates, three each; seconds
+    of simulation), and every controller built on a setup needs it: :meth:`get` computes
+    it on first use (:func:`identify`) and returns the same :class:`Identification`
+    afterwards.
 
     Keyed by ``(ExperimentSetup.key, repeats)``: the key hashes everything the
     identification depends on (hardware profile, mechanism, true friction, spring-rate
