@@ -87,18 +87,6 @@ class StepBound:
         return asdict(self)
 
 
-def _cable_speeds(profile: HardwareProfile, tension: np.ndarray) -> np.ndarray:
-    """:func:`~nseca.hardware.limits.max_cable_speed` at each tension [m/s] (the same
-    arithmetic, on arrays)."""
-    m, d = profile.motor, profile.driver
-    tau = m.coulomb_friction + tension * profile.wheel.radius / (
-        profile.reducer.ratio * profile.reducer.efficiency)
-    i = np.minimum(tau / m.torque_constant, d.current_limit)
-    w = (d.supply_voltage - m.resistance * i) / (
-        m.torque_constant + m.resistance * m.viscous_friction / m.torque_constant)
-    return np.maximum(0.0, w) * profile.wheel.radius / profile.reducer.ratio
-
-
 @nb.njit(cache=True, nogil=True)
 def _speed_sweeps(forces, ds, vlim, ratio, mass, kt, res, vbus, imax, eta, tc, bm):
     """The step's speed profile along the loading path: the forward sweep at full
@@ -144,7 +132,7 @@ def min_step_time(profile: HardwareProfile, mechanism: TriangularSpringMechanism
     s = s - s[0]
     ds = np.diff(s)
 
-    vlim = _cable_speeds(pr, forces)  # steady top speed at F
+    vlim = max_cable_speed(pr, forces)  # steady top speed at F
     vf, vb, stall = _speed_sweeps(forces, ds, vlim, ratio, mass, kt, res, vbus, imax, eta,
                                   tc, bm)
     if stall >= 0:

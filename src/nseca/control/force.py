@@ -282,7 +282,7 @@ def force_kernel(t, k, meas, state, params, table, out):
         dl_ff = table[r0, T.dl_ff] + frac * (table[r1, T.dl_ff] - table[r0, T.dl_ff])
         i_ff = table[r0, T.i_ff] + frac * (table[r1, T.i_ff] - table[r0, T.i_ff])
     else:
-        kp_ = k
+        r0 = r1 = row
         f_ref = table[row, T.force_ref]
         dl_ff = table[row, T.dl_ff]
         i_ff = table[row, T.i_ff]
@@ -337,7 +337,7 @@ def force_kernel(t, k, meas, state, params, table, out):
     if hold > 0.0:
         # the plan waits while the motor lags its reference by more than the hold in
         # the plan's direction of motion (it runs at the voltage limit)
-        d = table[table_row(table, kp_ + 1), T.dl_ff] - table[table_row(table, kp_), T.dl_ff]
+        d = table[r1, T.dl_ff] - table[r0, T.dl_ff]
         lag = (theta - theta_ref) if d > 0.0 else (theta_ref - theta) if d < 0.0 else 0.0
         rate = 1.0 if lag <= hold else max(0.0, 2.0 - lag / hold)
         state[S.plan_k] += rate

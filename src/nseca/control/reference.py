@@ -108,10 +108,9 @@ def _spring_side_plan(model: ControllerModel, static: np.ndarray, start: float
     """The spring-side tension F_c per tick that holds the end tension ``static`` on the
     model's static friction band (the play operator on the band's spring-side edges),
     starting at F_c = ``start``."""
-    lo = np.clip(model.load_spring_side(np.clip(static, 0.0, None)), 0.0,
-                 model.max_spring_tension)
-    hi = np.clip(model.unload_spring_side(np.clip(static, 0.0, None)), 0.0,
-                 model.max_spring_tension)
+    end = np.clip(static, 0.0, None)
+    lo = np.clip(model.load_spring_side(end), 0.0, model.max_spring_tension)
+    hi = np.clip(model.unload_spring_side(end), 0.0, model.max_spring_tension)
     return play_operator(np.ascontiguousarray(lo), np.ascontiguousarray(hi), float(start))
 
 

@@ -15,6 +15,10 @@ The bounds that also need a mechanism (tension rate, minimum step time) are in
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
+
 from nseca.hardware.profile import HardwareProfile
 
 #: The actuator's design maximum output force [N] (paper §3.3): the force the emulated
@@ -32,19 +36,21 @@ SAFETY_FRACTION = 1.0 / 3.0
 SAFETY_MARGIN = 1.2
 
 
-def max_motor_speed(profile: HardwareProfile, tension: float = 0.0) -> float:
-    """Largest steady motor speed [rad/s] while winding in against ``tension`` [N]."""
+def max_motor_speed(profile: HardwareProfile, tension: Any = 0.0) -> Any:
+    """Largest steady motor speed [rad/s] while winding in against ``tension`` [N] (a
+    float, or an array for an array of tensions)."""
     m, d = profile.motor, profile.driver
-    tau = m.coulomb_friction + tension * profile.wheel.radius / (
+    tau = m.coulomb_friction + np.asarray(tension, dtype=float) * profile.wheel.radius / (
         profile.reducer.ratio * profile.reducer.efficiency)
-    i = min(tau / m.torque_constant, d.current_limit)
-    w = (d.supply_voltage - m.resistance * i) / (
-        m.torque_constant + m.resistance * m.viscous_friction / m.torque_constant)
-    return max(0.0, w)
+    i = np.minimum(tau / m.torque_constant, d.current_limit)
+    w = np.maximum(0.0, (d.supply_voltage - m.resistance * i) / (
+        m.torque_constant + m.resistance * m.viscous_friction / m.torque_constant))
+    return float(w) if np.ndim(tension) == 0 else w
 
 
-def max_cable_speed(profile: HardwareProfile, tension: float = 0.0) -> float:
-    """Largest cable speed [m/s] at the winding wheel while pulling ``tension`` [N]."""
+def max_cable_speed(profile: HardwareProfile, tension: Any = 0.0) -> Any:
+    """Largest cable speed [m/s] at the winding wheel while pulling ``tension`` [N] (a
+    float, or an array for an array of tensions)."""
     return max_motor_speed(profile, tension) * profile.wheel.radius / profile.reducer.ratio
 
 
