@@ -8,10 +8,12 @@ contraction} on 2 cores, against today's per-experiment functions in a plain loo
   region (``warmup_s``), so the forked workers inherit the compiled functions; their
   start-up is inside ``wall_s``.
 * **baseline**: in this process, for each of the first ``serial_baseline_variants``
-  seeds: ``ExperimentSetup(plant_seed=s)``, ``IDENTIFICATIONS.get`` (and, for
-  ``improved``, ``setup.rig_identification()``, which the controller's model needs), then
-  ``run_experiment(name, setup, controller)`` for step, sine and contraction — timed per
-  experiment and scaled to ``variants`` (``serial_baseline_s``);
+  seeds: ``ExperimentSetup(plant_seed=s)``, the identification the controller's model is
+  built from (``paper``: ``IDENTIFICATIONS.get``, the staircase and the ramps;
+  ``improved``: ``IDENTIFICATIONS.sliding``, the ramps, and
+  ``setup.rig_identification()``), then ``run_experiment(name, setup, controller)`` for
+  step, sine and contraction — timed per experiment and scaled to ``variants``
+  (``serial_baseline_s``);
   ``speedup`` = serial_baseline_s / wall_s.
 * ``plant_floor_s``: what the compiled plant alone costs for this work on ``workers``
   cores — the plant ticks one plant's experiments simulate (counted during the baseline,
@@ -58,9 +60,11 @@ def _member(seed: int | None, controller: str, times: dict[str, float] | None = 
         t[name] = t.get(name, 0.0) + time.perf_counter() - t0
 
     setup = ExperimentSetup(plant_seed=seed)
-    timed("identification", IDENTIFICATIONS.get, setup)
-    if controller == "improved":
+    if controller == "improved":  # what its model is built from
+        timed("identification", IDENTIFICATIONS.sliding, setup)
         timed("rig_identification", setup.rig_identification)
+    else:
+        timed("identification", IDENTIFICATIONS.get, setup)
     for name in EXPERIMENTS[1:]:
         timed(name, run_experiment, name, setup, controller)
     IDENTIFICATIONS.clear()  # bounded memory; every plant identifies anew anyway

@@ -12,6 +12,7 @@ import pytest
 
 from nseca.cli import main
 from nseca.errors import ParameterError
+from nseca.io.jsonout import to_jsonable
 from nseca.sim.ensemble import (
     ENSEMBLE_EXPERIMENTS,
     member_setup,
@@ -203,9 +204,9 @@ def test_both_controllers_on_one_task_per_plant_identify_each_plant_once(monkeyp
     calls: list[str] = []
     real = idm.identify
 
-    def counting(setup, repeats=idm.REPEATS):
+    def counting(setup, repeats=idm.REPEATS, sliding=None):
         calls.append(setup.key)
-        return real(setup, repeats)
+        return real(setup, repeats, sliding)
 
     monkeypatch.setattr(idm, "identify", counting)
     idm.IDENTIFICATIONS.clear()  # the nominal plant may be cached by an earlier test
@@ -218,3 +219,43 @@ def test_both_controllers_on_one_task_per_plant_identify_each_plant_once(monkeyp
             json.dumps(alone.to_dict(members=True), sort_keys=True)
     with pytest.raises(ParameterError, match="controllers"):
         run_ensembles("step", n=1, controllers=("paper", "paper"), workers=1)
+
+
+def test_an_improved_plant_runs_only_the_sliding_ramps_and_gets_the_same_part(monkeypatch):
+    # the improved controller's model needs the sliding ramps, not the paper's ten
+    # staircases: an improved member never runs one, and the part it identifies alone is
+    # the one a full identification (staircase first or not) holds, to the bit
+    import nseca.sim.experiments.identification as idm
+    from nseca.sim.ensemble import Plan, run_member
+
+    stairs: list[int] = []
+    real = idm.run_staircase
+
+    def counting(setup, make_controller, repeats=idm.REPEATS, keep_logs=1):
+        stairs.append(repeats)
+        return real(setup, make_controller, repeats, keep_logs)
+
+    monkeypatch.setattr(idm, "run_staircase", counting)
+    out = run_member(Plan(("identification",), "improved", ExperimentSetup()), 31)
+    assert stairs == []
+    m = out["identification"]["metrics"]
+    assert set(m) == {"sliding_loading_rmse_n", "sliding_unloading_rmse_n",
+                      "pulley_damping_n_s_m"}
+    setup = member_setup(ExperimentSetup(), 31)
+    cache = idm.IdentificationCache()
+    alone = cache.sliding(setup)
+    assert alone.pulley_damping == m["pulley_damping_n_s_m"] > 0
+    full = cache.get(setup, 3)  # reuses the part: one staircase run, no ramps again
+    assert stairs == [3] and len(cache) == 1
+    fresh = idm.identify(setup, 3)
+
+    def same(a, b) -> bool:
+        return json.dumps(to_jsonable(a.to_dict()), sort_keys=True) == \
+            json.dumps(to_jsonable(b.to_dict()), sort_keys=True)
+
+    assert same(full.sliding, alone) and same(fresh, full)
+    assert same(cache.sliding(setup), alone)
+    cache.discard(setup.key)
+    assert len(cache) == 0
+    with pytest.raises(ParameterError, match="staircase"):
+        alone.model_friction("paper")

@@ -20,6 +20,7 @@ from nseca.io.jsonout import to_jsonable
 from nseca.mechanism import PulleyFriction, TriangularSpringMechanism
 from nseca.sim.experiments.identify_rig import (
     PHASES,
+    SCRIPT_TAIL,
     Nominal,
     RigScript,
     Segment,
@@ -306,3 +307,35 @@ def test_the_script_runs_its_segments_and_its_guard():
                       current_max=0.5, tension_max=3.0)
     log = simulate(plant, guard, 0.5, initial_tension=1.0)
     assert np.asarray(log["cmd_current"])[-1] == 0.0  # the tension guard stopped it
+
+
+def test_a_run_ends_its_tail_after_the_script_and_is_the_full_runs_prefix():
+    # the engine ends a run end_delay ticks after the script's done output, on both loops;
+    # the rows it keeps are those of a run that went on to its duration, to the bit
+    from nseca.sim.engine import simulate
+
+    plant = Plant(NOMINAL, DESIGN)
+
+    def script() -> RigScript:
+        return RigScript([Segment("ramp", rate=0.5, trigger="tension_above", threshold=4.0,
+                                  timeout=2.0), Segment("end")],
+                         1e-3, current_max=0.5, tension_max=50.0)
+
+    full_script = script()
+    full_script.end_output = None
+    full = simulate(plant, full_script, 2.1, initial_tension=1.0, seed=4)
+    done = int(np.flatnonzero(np.asarray(full["ctrl_done"]) > 0.5)[0])
+    assert 100 < done < 1500
+    for compiled in (True, False):
+        log = simulate(plant, script(), 2.1, initial_tension=1.0, seed=4, compiled=compiled)
+        assert len(log) == done + round(SCRIPT_TAIL / 1e-3) + 1 < len(full)
+        for col in ("cmd_current", "meas_tension", "theta", "tension"):
+            np.testing.assert_array_equal(np.asarray(log[col]),
+                                          np.asarray(full[col])[:len(log)])
+    bad = script()
+    bad.end_output = "speed_x"
+    with pytest.raises(ParameterError, match="end_output"):
+        simulate(plant, bad, 0.1, initial_tension=1.0)
+    bad.end_output, bad.end_delay = "done", -1
+    with pytest.raises(ParameterError, match="end_delay"):
+        simulate(plant, bad, 0.1, initial_tension=1.0)

@@ -358,6 +358,27 @@ class CompiledController:
         self.output_names = tuple(output_names)
         self.out = np.zeros(COMMAND.size + len(self.output_names))
         self._meas = MEASUREMENT.zeros()
+        #: The output (a name of ``output_names``) that ends a run once it exceeds 0.5,
+        #: and the ticks the run goes on after that (:meth:`end_spec`); None: runs last
+        #: their duration.
+        self.end_output: str | None = None
+        self.end_delay = 0
+
+    def end_spec(self) -> np.ndarray:
+        """(index in ``out`` of :attr:`end_output` or −1, :attr:`end_delay` ticks): what
+        the engine's loop ends a run on (:func:`nseca.sim.engine.tick_loop`)."""
+        if self.end_output is None:
+            return np.array([-1.0, 0.0])
+        if self.end_output not in self.output_names:
+            raise ParameterError("end_output", self.end_output,
+                                 f"one of the outputs {list(self.output_names)}",
+                                 owner=type(self).__name__)
+        if isinstance(self.end_delay, bool) or not isinstance(self.end_delay, int) or \
+                self.end_delay < 0:
+            raise ParameterError("end_delay", self.end_delay, "an integer ≥ 0 (ticks)",
+                                 owner=type(self).__name__)
+        return np.array([float(COMMAND.size + self.output_names.index(self.end_output)),
+                         float(self.end_delay)])
 
     def tick(self, t: float) -> int:
         """Tick index of time ``t`` [s]: round(t/dt)."""

@@ -25,6 +25,11 @@ Per tick k (t_k = k·dt), both for Python and compiled controllers:
 3. the row is logged (command, sample, true state at t_k);
 4. the plant advances to t_k+1 under the command (not after the last row).
 
+A controller may end a run before ``duration``: a compiled one whose
+:meth:`~nseca.control.pid.CompiledController.end_spec` names an output (a rig script's
+``done``) ends it that many ticks after the output first exceeds 0.5 — the log then
+has fewer rows, the same ones the full run would have begun with.
+
 Both loops run the plant's one tick (:mod:`nseca.actuator.stepper`: ``plant_sense``,
 ``plant_actuate``, ``plant_integrate``). A :class:`~nseca.control.pid.CompiledController`
 runs inside one compiled loop (its kernel is the same function its Python ``step`` calls;
@@ -86,12 +91,16 @@ DC = kn.DC
 def tick_loop(kernel, reset_kernel, plant, control, logs, n_ticks):
     """The tick loop of a compiled controller: ``plant`` = the stepper's
     :meth:`~nseca.actuator.stepper.PlantStepper.tick_args`, ``control`` = the controller's
-    (state, params, table, out), ``logs`` = :func:`_log_buffers`. Returns the first tick
-    with a non-finite command, or −1."""
-    cstate, cparams, ctable, out = control
+    (state, params, table, out, end) (``end``: :meth:`CompiledController.end_spec
+    <nseca.control.pid.CompiledController.end_spec>`), ``logs`` = :func:`_log_buffers`.
+    Returns (the first tick with a non-finite command or −1, the last row run: n_ticks,
+    or ``end[1]`` ticks after the controller's output ``end[0]`` first exceeded 0.5)."""
+    cstate, cparams, ctable, out, end = control
     log_y, log_meas, log_out, log_iref, log_x = logs
     y, p, sp, traj, noise, hist, delays, work, n_sub, h, dt = plant  # TICK_ARGS
     meas = np.zeros(log_meas.shape[1])
+    end_output = int(end[0])
+    last = n_ticks
     for k in range(n_ticks + 1):
         x_end = plant_sense(k, meas, y, p, sp, traj, noise, hist, delays, n_sub, dt)  # 1.
         if k == 0:
@@ -107,10 +116,13 @@ def tick_loop(kernel, reset_kernel, plant, control, logs, n_ticks):
         log_iref[k] = iref
         log_x[k] = x_end
         if not abs(out[CMD.current]) < math.inf:  # NaN or ±inf: stop, as the Python path does
-            return k
-        if k < n_ticks:
-            plant_integrate(k, iref, out[CMD.enabled], y, p, traj, work, n_sub, h)  # 4.
-    return -1
+            return k, k
+        if end_output >= 0 and last == n_ticks and out[end_output] > 0.5:
+            last = min(n_ticks, k + int(end[1]))
+        if k >= last:
+            return -1, k
+        plant_integrate(k, iref, out[CMD.enabled], y, p, traj, work, n_sub, h)  # 4.
+    return -1, n_ticks
 
 
 #: The generic loop (kept under its old name).
@@ -121,7 +133,8 @@ _LOOPS: dict[tuple[Any, Any], Callable[..., int]] = {}
 
 
 def register_loop(kernel: Any, reset_kernel: Any, loop: Callable[..., int]) -> None:
-    """Run controllers with these kernels in ``loop(plant, control, logs, n_ticks)``: a
+    """Run controllers with these kernels in ``loop(plant, control, logs, n_ticks)``
+    (returning :func:`tick_loop`'s pair): a
     module-level ``@njit(cache=True)`` function that returns
     ``tick_loop(kernel, reset_kernel, plant, control, logs, n_ticks)`` with the kernels as
     its globals (so numba caches it; the same machine code as :func:`tick_loop`)."""
@@ -129,8 +142,9 @@ def register_loop(kernel: Any, reset_kernel: Any, loop: Callable[..., int]) -> N
 
 
 def compiled_loop(kernel: Any, reset_kernel: Any) -> Callable[..., int]:
-    """The loop ``(plant, control, logs, n_ticks) -> first bad tick or −1`` for these
-    kernels: the registered cached one, else :func:`tick_loop` bound to them."""
+    """The loop ``(plant, control, logs, n_ticks) -> (first bad tick or −1, last row)``
+    for these kernels: the registered cached one, else :func:`tick_loop` bound to
+    them."""
     loop = _LOOPS.get((kernel, reset_kernel))
     if loop is not None:
         return loop
@@ -164,11 +178,14 @@ register_loop(_position._kernel, _position._reset, _position_loop)
 
 def _python_loop(stepper: PlantStepper, controller: Controller, n_ticks: int,
                  diag: tuple[str, ...], log_y: np.ndarray, log_meas: np.ndarray,
-                 log_out: np.ndarray, log_iref: np.ndarray, log_x: np.ndarray) -> None:
+                 log_out: np.ndarray, log_iref: np.ndarray, log_x: np.ndarray) -> int:
     """The tick loop of a Python controller, through the Actuator seam (the same tick:
-    ``read`` senses, ``advance`` actuates and integrates)."""
+    ``read`` senses, ``advance`` actuates and integrates); ends as :func:`tick_loop` does
+    on a compiled controller's end output. Returns the last row run."""
     act = SimulatedActuator.from_stepper(stepper)
     get_diag = getattr(controller, "last_diagnostics", None)
+    end = _end_spec(controller)
+    last = n_ticks
     for k in range(n_ticks + 1):
         sample = act.read()
         if k == 0:
@@ -183,8 +200,19 @@ def _python_loop(stepper: PlantStepper, controller: Controller, n_ticks: int,
             log_out[k, COMMAND.size:] = get_diag()
         log_iref[k] = stepper.actuate(cmd.current, cmd.enabled)
         log_x[k] = stepper.x_end()
-        if k < n_ticks:
-            act.advance()
+        if end[0] >= 0 and last == n_ticks and log_out[k, int(end[0])] > 0.5:
+            last = min(n_ticks, k + int(end[1]))
+        if k >= last:
+            return k
+        act.advance()
+    return n_ticks
+
+
+def _end_spec(controller: Any) -> np.ndarray:
+    """The controller's end output and delay (:meth:`CompiledController.end_spec
+    <nseca.control.pid.CompiledController.end_spec>`; none for other controllers)."""
+    spec = getattr(controller, "end_spec", None)
+    return spec() if callable(spec) else np.array([-1.0, 0.0])
 
 
 def _log_buffers(n_rows: int, n_diag: int) -> tuple[np.ndarray, ...]:
@@ -263,17 +291,20 @@ def simulate(plant: Plant, controller: Controller, duration: float, *,
         c.state[:] = 0.0
         c.out[:] = 0.0
         c.prepare(stepper.measure().copy())  # the sample tick 0 of the loop senses
-        bad = compiled_loop(c.kernel, c.reset_kernel)(
-            stepper.tick_args(), (c.state, c.params, c.table, c.out),
+        bad, last = compiled_loop(c.kernel, c.reset_kernel)(
+            stepper.tick_args(), (c.state, c.params, c.table, c.out, _end_spec(c)),
             (log_y, log_meas, log_out, log_iref, log_x), n_ticks)
         if bad >= 0:
             raise DomainError(f"the controller commanded a non-finite current "
                               f"{float(log_out[bad, CMD.current])!r} A at t = "
                               f"{bad * dt_:.6g} s")
     else:
-        _python_loop(stepper, controller, n_ticks, diag, log_y, log_meas, log_out, log_iref,
-                     log_x)
+        last = _python_loop(stepper, controller, n_ticks, diag, log_y, log_meas, log_out,
+                            log_iref, log_x)
     wall = time.perf_counter() - wall0
+    if last < n_ticks:  # the controller ended the run
+        log_y, log_meas, log_out, log_iref, log_x = (
+            a[:last + 1] for a in (log_y, log_meas, log_out, log_iref, log_x))
     return _make_log(plant, controller, dt_, n_sub, seed, log_y, log_meas, log_out, log_iref,
                      log_x, diag, wall, use_compiled, meta)
 

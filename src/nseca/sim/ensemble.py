@@ -40,7 +40,10 @@ identification is computed once.
 Besides the registry's controlled experiments (friction, step, sine, bode, contraction,
 isometric, quick-release; not the controller-independent limits and passive runs),
 ``identification`` is an ensemble experiment of its own: the friction identification
-every controller is built on (its fits' residuals).
+the controller is built on (its fits' residuals): the staircase for ``paper``, the
+sliding ramps (and the pulley damping they separate) for ``improved``. A plant runs only
+the protocols its controllers need — an ``improved`` ensemble never runs the paper's
+ten staircases.
 """
 
 from __future__ import annotations
@@ -58,15 +61,24 @@ from nseca.sim.experiments.registry import REGISTRY
 from nseca.sim.experiments.setup import ExperimentSetup, check_controller
 from nseca.sim.experiments.spec import Metric
 
-#: The friction identification as an ensemble experiment (module docstring): its metrics.
-IDENTIFICATION_METRICS = (
-    Metric("loading_rmse_n", "N", "RMS residual of the Eq. 20 loading-branch fit to the "
-           "staircase (tension sensor)"),
-    Metric("unloading_rmse_n", "N", "RMS residual of the unloading-branch fit"),
-    Metric("sliding_loading_rmse_n", "N", "RMS residual of the sliding-ramp loading fit"),
-    Metric("sliding_unloading_rmse_n", "N", "RMS residual of the sliding-ramp unloading "
-           "fit"),
-)
+#: The friction identification as an ensemble experiment (module docstring): its metrics
+#: for each controller — the fits of the part that controller's model is built from (the
+#: ``paper`` controller's staircase, the ``improved`` controller's sliding ramps).
+IDENTIFICATION_METRICS: dict[str, tuple[Metric, ...]] = {
+    "paper": (
+        Metric("loading_rmse_n", "N", "RMS residual of the Eq. 20 loading-branch fit to "
+               "the staircase (tension sensor)"),
+        Metric("unloading_rmse_n", "N", "RMS residual of the unloading-branch fit"),
+    ),
+    "improved": (
+        Metric("sliding_loading_rmse_n", "N", "RMS residual of the sliding-ramp loading "
+               "fit"),
+        Metric("sliding_unloading_rmse_n", "N", "RMS residual of the sliding-ramp "
+               "unloading fit"),
+        Metric("pulley_damping_n_s_m", "N·s/m", "the pulley damping the two ramp rates "
+               "separate", better="none"),
+    ),
+}
 #: Experiments an ensemble runs: the registry's controlled ones and ``identification``.
 ENSEMBLE_EXPERIMENTS: tuple[str, ...] = (
     "identification", *(e.name for e in REGISTRY if e.controlled))
@@ -93,9 +105,11 @@ def check_experiments(names: str | Sequence[str]) -> tuple[str, ...]:
     return out
 
 
-def metrics_of(name: str) -> tuple[Metric, ...]:
-    """The declared metrics of ensemble experiment ``name``."""
-    return IDENTIFICATION_METRICS if name == "identification" else REGISTRY[name].metrics
+def metrics_of(name: str, controller: str = "improved") -> tuple[Metric, ...]:
+    """The declared metrics of ensemble experiment ``name`` for ``controller``."""
+    if name == "identification":
+        return IDENTIFICATION_METRICS[check_controller(controller)]
+    return REGISTRY[name].metrics
 
 
 @dataclass(frozen=True)
@@ -129,14 +143,21 @@ def _number(v: Any) -> float:
         else math.nan
 
 
-def _identification_member(setup: ExperimentSetup) -> dict[str, Any]:
+def _identification_member(setup: ExperimentSetup, controller: str) -> dict[str, Any]:
+    """The ``identification`` experiment of one plant for ``controller``: the part of the
+    friction identification its model uses (:data:`IDENTIFICATION_METRICS`)."""
     from nseca.sim.experiments.identification import IDENTIFICATIONS
 
-    ident = IDENTIFICATIONS.get(setup)
-    fits = {"loading_rmse_n": ident.loading, "unloading_rmse_n": ident.unloading,
-            "sliding_loading_rmse_n": ident.sliding_loading,
-            "sliding_unloading_rmse_n": ident.sliding_unloading}
-    return {"metrics": {k: float(f.rmse_n) for k, f in fits.items()}, "bound": {},
+    if controller == "paper":
+        ident = IDENTIFICATIONS.get(setup)
+        values = {"loading_rmse_n": ident.loading.rmse_n,
+                  "unloading_rmse_n": ident.unloading.rmse_n}
+    else:
+        part = IDENTIFICATIONS.sliding(setup)
+        values = {"sliding_loading_rmse_n": part.sliding_loading.rmse_n,
+                  "sliding_unloading_rmse_n": part.sliding_unloading.rmse_n,
+                  "pulley_damping_n_s_m": part.pulley_damping}
+    return {"metrics": {k: float(v) for k, v in values.items()}, "bound": {},
             "fault": "ok"}
 
 
@@ -162,7 +183,7 @@ def run_member(plan: Plan, plant_seed: int | None) -> dict[str, Any]:
             out: dict[str, dict[str, Any]] = {}
             for name in plan.experiments:
                 if name == "identification":
-                    out[name] = _identification_member(setup)
+                    out[name] = _identification_member(setup, controller)
                     continue
                 entry = REGISTRY[name]
                 result = entry.run(setup, controller, **options.get(name, {}))
@@ -328,7 +349,7 @@ def run_ensembles(experiments: str | Sequence[str], *, n: int, controllers: Sequ
                      **({"scheduler": scheduler} if scheduler is not None else {}))
     return {c: {name: EnsembleResult(experiment=name, controller=c, n=int(n),
                                      seed=int(seed), plant_seeds=tuple(seeds),
-                                     metrics=metrics_of(name), nominal=rows[0][c][name],
+                                     metrics=metrics_of(name, c), nominal=rows[0][c][name],
                                      members=tuple(r[c][name] for r in rows[1:]))
                 for name in names}
             for c in ctrls}

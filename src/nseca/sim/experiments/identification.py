@@ -3,8 +3,10 @@
 Steps 1–2 of the ``friction`` experiment (:mod:`nseca.sim.experiments.friction`): the
 ``paper`` force loop with *no* friction model runs an up-and-down staircase of tension
 commands (:func:`run_staircase`, the tension sensor averaged per level, repeats combined
-by the trimmed mean) and a 20 N/s triangle of the spring-side tension
-(:func:`run_sliding_ramp`); Eq. 20 is fitted to each branch (:class:`Identification`).
+by the trimmed mean) and triangles of the spring-side tension at two rates
+(:func:`run_sliding_ramp`); Eq. 20 is fitted to each branch (:class:`Identification`;
+the ramps' part alone, :class:`SlidingIdentification`, is all the ``improved``
+controller needs and is computed without the staircase when nothing else asks for it).
 
 Every controller built on a setup compensates with the friction identified on *that*
 setup's plant (:meth:`ExperimentSetup.identified_model
@@ -204,13 +206,56 @@ def run_sliding_ramp(setup: PlantSetup, model: ControllerModel, repeats: int = 3
 
 
 @dataclass(frozen=True)
+class SlidingIdentification:
+    """The static sliding branches of the ramps at two rates (``sliding_loading``,
+    ``sliding_unloading``) and the pulley's viscous damping the two rates separate
+    (``damping``): all the ``improved`` controller's friction model needs (its stick-band
+    observer; creep is tracked by its cable-stretch propagation). Six ramps, ≈ 33 s of
+    plant time — a tenth of the paper's staircase, which it does not need."""
+
+    sliding_loading: FrictionFit
+    sliding_unloading: FrictionFit
+    damping: DampingFit | None = None
+
+    @property
+    def pulley_damping(self) -> float:
+        """The identified pulley damping c_p [N·s/m] (0 without a two-rate fit)."""
+        return 0.0 if self.damping is None else float(self.damping.pulley_damping)
+
+    def model_friction(self, controller: str = "improved"
+                       ) -> tuple[PulleyFriction | None, UnloadingFriction | None]:
+        """(loading, unloading) friction of the ``improved`` controller: both sliding
+        branches (a fit that cannot compensate: None, see
+        :meth:`Identification.model_friction`). The ``paper`` controller's comes from the
+        staircase, which this part does not hold (ParameterError)."""
+        if controller != "improved":
+            from nseca.errors import ParameterError
+
+            raise ParameterError("controller", controller, "improved (the paper controller "
+                                 "needs the staircase: Identification)",
+                                 owner="SlidingIdentification")
+        return _safe(self.sliding_loading), _safe(self.sliding_unloading)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"sliding_loading": self.sliding_loading.to_dict(),
+                "sliding_unloading": self.sliding_unloading.to_dict(),
+                "damping": None if self.damping is None else self.damping.to_dict()}
+
+
+def _safe(fit: FrictionFit) -> PulleyFriction | UnloadingFriction | None:
+    try:
+        return fit.friction
+    except Exception:  # an unphysical fit: fall back (mirror image / none)
+        return None
+
+
+@dataclass(frozen=True)
 class Identification:
     """The friction identified on a setup's plant (module docstring):
     the paper's staircase fits (``loading``, ``unloading``: each level held, so they
-    include the pulley's creep during the hold) and the static sliding branches of
-    ramps at two rates (``sliding_loading``, ``sliding_unloading``, with the pulley's
-    viscous damping ``damping`` the two rates separate: what the ``improved`` controller's
-    stick-band observer needs; creep is tracked by its cable-stretch propagation)."""
+    include the pulley's creep during the hold) and the sliding part
+    (:class:`SlidingIdentification`: ``sliding_loading``, ``sliding_unloading``,
+    ``damping``)."""
 
     loading: FrictionFit
     unloading: FrictionFit
@@ -220,16 +265,15 @@ class Identification:
     damping: DampingFit | None = None
 
     @property
+    def sliding(self) -> SlidingIdentification:
+        """The sliding part (what the ``improved`` controller uses)."""
+        return SlidingIdentification(self.sliding_loading, self.sliding_unloading,
+                                     self.damping)
+
+    @property
     def pulley_damping(self) -> float:
         """The identified pulley damping c_p [N·s/m] (0 without a two-rate fit)."""
-        return 0.0 if self.damping is None else float(self.damping.pulley_damping)
-
-    @staticmethod
-    def _safe(fit: FrictionFit) -> PulleyFriction | UnloadingFriction | None:
-        try:
-            return fit.friction
-        except Exception:  # an unphysical fit: fall back (mirror image / none)
-            return None
+        return self.sliding.pulley_damping
 
     def model_friction(self, controller: str) -> tuple[PulleyFriction | None,
                                                        UnloadingFriction | None]:
@@ -241,14 +285,12 @@ class Identification:
         not used: that controller then runs without that branch's compensation, and the
         ``friction`` experiment reports the fit and why (``compensation_problem``)."""
         if controller == "paper":
-            return self._safe(self.loading), None
-        return self._safe(self.sliding_loading), self._safe(self.sliding_unloading)
+            return _safe(self.loading), None
+        return self.sliding.model_friction(controller)
 
     def to_dict(self) -> dict[str, Any]:
         return {"loading": self.loading.to_dict(), "unloading": self.unloading.to_dict(),
-                "sliding_loading": self.sliding_loading.to_dict(),
-                "sliding_unloading": self.sliding_unloading.to_dict(),
-                "damping": None if self.damping is None else self.damping.to_dict()}
+                **self.sliding.to_dict()}
 
 
 def measurable(tension: Any) -> np.ndarray:
@@ -276,23 +318,33 @@ def uncompensated(setup: PlantSetup, model: ControllerModel) -> Any:
     return make
 
 
-def identify(setup: PlantSetup, repeats: int = REPEATS) -> Identification:
+def identify(setup: PlantSetup, repeats: int = REPEATS,
+             sliding: SlidingIdentification | None = None) -> Identification:
     """Identify the friction on the setup's plant, uncached (module docstring): the
-    staircase with ``repeats`` repeats, then the sliding ramp. Use
-    :data:`IDENTIFICATIONS` to compute it once per setup."""
+    staircase with ``repeats`` repeats, then the sliding part (:func:`identify_sliding`,
+    unless ``sliding`` is given). Use :data:`IDENTIFICATIONS` to compute it once per
+    setup."""
     model = setup.nominal_model()
     data = run_staircase(setup, uncompensated(setup, model), repeats)
     lv = np.array(LEVELS)
-    lv_r, damping = sliding_branches(setup, model)
-    up, down = damping.loading, damping.unloading
-
-    a, b, c, d = (measurable(data.loading), measurable(data.unloading), measurable(up),
-                  measurable(down))
+    part = identify_sliding(setup) if sliding is None else sliding
+    a, b = measurable(data.loading), measurable(data.unloading)
     return Identification(loading=fit_friction(lv[a], data.loading[a]),
                           unloading=fit_unloading_friction(lv[:-1][b], data.unloading[b]),
-                          sliding_loading=fit_friction(lv_r[c], up[c]),
-                          sliding_unloading=fit_unloading_friction(lv_r[d], down[d]),
-                          before=data, damping=damping)
+                          sliding_loading=part.sliding_loading,
+                          sliding_unloading=part.sliding_unloading,
+                          before=data, damping=part.damping)
+
+
+def identify_sliding(setup: PlantSetup) -> SlidingIdentification:
+    """The sliding part alone, uncached (:func:`sliding_branches`, Eq. 20 fitted to each
+    static branch): what the ``improved`` controller needs, without the staircase."""
+    lv_r, damping = sliding_branches(setup, setup.nominal_model())
+    up, down = damping.loading, damping.unloading
+    c, d = measurable(up), measurable(down)
+    return SlidingIdentification(sliding_loading=fit_friction(lv_r[c], up[c]),
+                                 sliding_unloading=fit_unloading_friction(lv_r[d], down[d]),
+                                 damping=damping)
 
 
 def sliding_branches(setup: PlantSetup, model: ControllerModel
@@ -315,54 +367,73 @@ def sliding_branches(setup: PlantSetup, model: ControllerModel
 class IdentificationCache:
     """The friction identifications of this process, computed once per setup.
 
-    An identification takes ten staircases and six ramps (two rates, three each; seconds
-    of simulation), and every controller built on a setup needs it: :meth:`get` computes
-    it on first use (:func:`identify`) and returns the same :class:`Identification`
-    afterwards.
+    A full identification takes ten staircases and six ramps (two rates, three each; ≈ 340
+    s of plant time), and every controller built on a setup needs a part of it: the
+    ``paper`` controller the staircase fits (:meth:`get`), the ``improved`` controller
+    only the sliding part (:meth:`sliding`, the six ramps). Each is computed on first use
+    and returned afterwards; a full identification reuses a sliding part computed before
+    (and :meth:`sliding` the full one's), so a plant never runs a protocol twice.
 
-    Keyed by ``(ExperimentSetup.key, repeats)``: the key hashes everything the
-    identification depends on (hardware profile, mechanism, true friction, spring-rate
-    error, seed) and nothing else, so two setups that differ only in the emulated muscle
-    share one identification, and a run with other ``repeats`` gets its own. The cache
-    lives in one process: the workers of ``nseca reproduce`` and ``sim.batch`` each
-    identify for themselves, which gives the same numbers (the runs are seeded). It is not
-    locked; use it from one thread.
+    Keyed by ``(ExperimentSetup.key, repeats)`` (a sliding part alone: ``(key,
+    "sliding")``): the key hashes everything the identification depends on (hardware
+    profile, mechanism, true friction, spring-rate error, seed) and nothing else, so two
+    setups that differ only in the emulated muscle share one identification, and a run with
+    other ``repeats`` gets its own. The cache lives in one process: the workers of ``nseca
+    reproduce`` and ``sim.batch`` each identify for themselves, which gives the same
+    numbers (the runs are seeded). It is not locked; use it from one thread.
     """
 
     def __init__(self) -> None:
         self._items: dict[tuple[str, int], Identification] = {}
+        self._sliding: dict[str, SlidingIdentification] = {}  # parts with no full one yet
 
     def get(self, setup: PlantSetup, repeats: int = REPEATS) -> Identification:
         """The identification of ``setup`` with ``repeats`` staircase repeats, computed
         on the first call for this key."""
         key = (setup.key, int(repeats))
         if key not in self._items:
-            self._items[key] = identify(setup, repeats)
+            self._items[key] = identify(setup, repeats, sliding=self._sliding_of(setup.key))
+            self._sliding.pop(setup.key, None)
         return self._items[key]
 
-    def __iter__(self) -> Iterator[tuple[str, int]]:
-        """The ``(setup key, repeats)`` pairs identified so far, oldest first."""
-        return iter(tuple(self._items))
+    def sliding(self, setup: PlantSetup) -> SlidingIdentification:
+        """The sliding part of ``setup``'s identification (:func:`identify_sliding`),
+        computed on the first call unless a full identification has it already."""
+        part = self._sliding_of(setup.key)
+        if part is None:
+            part = self._sliding[setup.key] = identify_sliding(setup)
+        return part
+
+    def _sliding_of(self, setup_key: str) -> SlidingIdentification | None:
+        full = next((v for k, v in self._items.items() if k[0] == setup_key), None)
+        return full.sliding if full is not None else self._sliding.get(setup_key)
+
+    def __iter__(self) -> Iterator[tuple[str, int | str]]:
+        """The ``(setup key, repeats)`` pairs identified so far, oldest first, then
+        ``(setup key, "sliding")`` of the sliding parts identified alone."""
+        return iter((*self._items, *((k, "sliding") for k in self._sliding)))
 
     def __contains__(self, key: object) -> bool:
-        return key in self._items
+        return key in tuple(self)
 
     def __len__(self) -> int:
-        return len(self._items)
+        return len(self._items) + len(self._sliding)
 
     def clear(self) -> None:
         """Forget every identification (the next :meth:`get` computes again)."""
         self._items.clear()
+        self._sliding.clear()
 
     def discard(self, setup_key: str) -> None:
         """Forget the identifications of the setup with key ``setup_key`` (every
-        ``repeats``): what an ensemble does after each plant, so that a worker running
-        many plants does not keep each one's staircase logs."""
+        ``repeats``, and its sliding part): what an ensemble does after each plant, so that
+        a worker running many plants does not keep each one's staircase logs."""
         for key in [k for k in self._items if k[0] == setup_key]:
             del self._items[key]
+        self._sliding.pop(setup_key, None)
 
 
 #: The process's identification cache: :meth:`ExperimentSetup.identified_model
-#: <nseca.sim.experiments.setup.ExperimentSetup.identified_model>` and the ``friction``
-#: experiment read it.
+#: <nseca.sim.experiments.setup.ExperimentSetup.identified_model>`, the ``friction``
+#: experiment and the ensembles' ``identification`` read it.
 IDENTIFICATIONS = IdentificationCache()

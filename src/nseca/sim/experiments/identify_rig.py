@@ -126,6 +126,8 @@ SCRIPT_TABLE = Layout("RigScriptTable", ["kind", "rate", "value", "trigger", "th
 SCRIPT_PARAMS = Layout("RigScriptParams", ["current_max", "tension_max", "window", "dt",
                                            ("pid", PID_PARAMS)])
 _WINDOW_MAX = 64
+#: Seconds a script's run goes on after its end (``done``).
+SCRIPT_TAIL = 0.05
 #: Its memory: the current, the segment, its start (tick, angle) and the extremes of the
 #: angle and the KSF50 reading since, the mark, the speed estimate, done, the encoder ring
 #: buffer, the position loop.
@@ -358,6 +360,10 @@ class RigScript(CompiledController):
                                     owner="RigScript")
         super().__init__(_script_kernel, _script_reset, params, SCRIPT_STATE, dt, table,
                          output_names=SCRIPT_OUTPUT)
+        # a run ends SCRIPT_TAIL s after the script's end (no plant time is spent on the
+        # timeouts it did not use)
+        self.end_output = "done"
+        self.end_delay = round(SCRIPT_TAIL / dt)
 
     @property
     def max_duration(self) -> float:
@@ -583,24 +589,13 @@ def staircase_script(nominal: Nominal) -> list[Segment]:
     return [*segs, Segment("end")]
 
 
-def _truncate(log: RunLog, extra: float = 0.05) -> RunLog:
-    """The log up to ``extra`` s after the script's end (``ctrl_done``)."""
-    done = np.flatnonzero(np.asarray(log["ctrl_done"]) > 0.5)
-    if done.size == 0:
-        return log
-    dt = float(log.meta["dt"])
-    n = min(len(log), int(done[0]) + round(extra / dt) + 1)
-    return RunLog({k: v[:n] for k, v in log.columns.items()}, log.meta)
-
-
 def _run_script(plant: Plant, nominal: Nominal, segments: list[Segment], phase: str,
                 seed: int, state: np.ndarray) -> RunLog:
     script = _script(nominal, segments)
     meta = {"protocol": "identify-rig", "phase": phase, "end_position": 0.0,
             "script": [s.to_dict() for s in segments]}
-    log = simulate(plant, script, script.max_duration + 0.1, initial_state=state, seed=seed,
-                   meta=meta)
-    return _truncate(log)
+    return simulate(plant, script, script.max_duration + 0.1, initial_state=state,
+                    seed=seed, meta=meta)
 
 
 def _windows(log: RunLog, segments: list[Segment]) -> list[list[Any]]:

@@ -234,12 +234,17 @@ class ExperimentSetup:
         branches and the rig's motor and cable constants for ``improved``
         (:meth:`rig_identification`: k_t, J, motor friction, η, k_c; nominal where the
         rig's logs cannot identify one)."""
-        return self.model_for(controller, IDENTIFICATIONS.get(self))
+        check_controller(controller)
+        ident = (IDENTIFICATIONS.get(self) if controller == "paper"
+                 else IDENTIFICATIONS.sliding(self))
+        return self.model_for(controller, ident)
 
     def model_for(self, controller: str, ident: Any) -> ControllerModel:
         """The ``controller``'s model from a friction identification ``ident`` of this
         plant (:class:`~nseca.sim.experiments.identification.Identification`, e.g. one
-        with other repeats) — what :meth:`identified_model` builds from the cached one."""
+        with other repeats, or for ``improved`` its
+        :class:`~nseca.sim.experiments.identification.SlidingIdentification`) — what
+        :meth:`identified_model` builds from the cached one."""
         check_controller(controller)
         model = self.nominal_model().with_friction(*ident.model_friction(controller))
         if controller == "paper":
