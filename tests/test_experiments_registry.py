@@ -97,11 +97,13 @@ class _Setup:
 def test_identification_cache_computes_once_per_setup_key_and_repeats(monkeypatch):
     from nseca.sim.experiments import identification
 
+    from types import SimpleNamespace
+
     calls = []
 
-    def fake(setup, repeats):
-        calls.append((setup.key, repeats))
-        return object()
+    def fake(setup, repeats, sliding=None):
+        calls.append((setup.key, repeats, sliding))
+        return SimpleNamespace(sliding=f"ramps of {setup.key}")
 
     monkeypatch.setattr(identification, "identify", fake)
     cache = IdentificationCache()
@@ -109,7 +111,9 @@ def test_identification_cache_computes_once_per_setup_key_and_repeats(monkeypatc
     assert cache.get(_Setup("k1")) is a  # another object with the same key: the same one
     b = cache.get(_Setup("k1"), 3)
     assert b is not a and cache.get(_Setup("k2")) is not a
-    assert calls == [("k1", 10), ("k1", 3), ("k2", 10)]
+    # a second staircase of a plant reuses its sliding ramps
+    assert calls == [("k1", 10, None), ("k1", 3, "ramps of k1"), ("k2", 10, None)]
+    assert cache.sliding(_Setup("k2")) == "ramps of k2"  # from the full one: no new run
     assert tuple(cache) == (("k1", 10), ("k1", 3), ("k2", 10)) and ("k1", 3) in cache
     cache.clear()
     assert len(cache) == 0

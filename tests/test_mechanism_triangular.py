@@ -288,6 +288,28 @@ def test_inverse_of_tiny_tension_is_relatively_exact():
         assert m.tension(m.xi_from_tension(f)) == pytest.approx(f, rel=1e-9)
 
 
+@pytest.mark.parametrize("m", SETS)
+def test_inverse_with_rod_friction_balances_the_rods_pull(m):
+    """ξ with F_c(ξ) + F_rod/S(ξ) = F (the slider just moving against the rods' Coulomb
+    friction): the balance holds to 1e-12 on arrays and scalars alike, F_rod = 0 is the
+    plain inverse bit for bit, and too little pull leaves the slider at ξ = b."""
+    rod = 0.3
+    f = np.linspace(0.0, 0.999 * m.peak_tension, 2001)
+    xi = m.xi_from_tension(f, rod_friction=rod)
+    s = m.cos_alpha(xi) + m.cos_beta(xi)
+    moving = f * (m.cos_alpha(m.b) + m.cos_beta(m.b)) > rod
+    np.testing.assert_allclose((m.tension(xi) + rod / s)[moving], f[moving], rtol=1e-12,
+                               atol=8 * EPS * m.peak_tension)
+    assert np.all(xi[~moving] == m.b) and np.all(np.diff(xi) <= 0)
+    assert [m.xi_from_tension(float(x), rod_friction=rod) for x in f[::100]] == \
+        pytest.approx(xi[::100], rel=1e-13, abs=4 * EPS * m.b)
+    np.testing.assert_array_equal(m.xi_from_tension(f, rod_friction=0.0),
+                                  m.xi_from_tension(f))
+    for bad in (-0.1, math.nan, math.inf, "0.3"):
+        with pytest.raises(ParameterError, match="rod_friction"):
+            m.xi_from_tension(f, rod_friction=bad)
+
+
 @settings(deadline=None, max_examples=60)
 @given(m=params)
 def test_properties_over_parameter_domain(m):

@@ -43,16 +43,7 @@ def _loading_path(profile: HardwareProfile, mech: TriangularSpringMechanism,
     quasi-static loading branch: Δl(ξ) + F/k_c with F_c(ξ) = F − ΔT(F) − F_rod/C(ξ)."""
     f = np.asarray(tensions, dtype=float)
     fs = friction.spring_side_tension(f) if friction is not None else f.copy()
-    target = fs.copy()
-    for _ in range(50):
-        fsc = np.clip(target, 0.0, mech.peak_tension)
-        xi = np.asarray(mech.xi_from_tension(fsc), dtype=float)
-        cs = np.asarray(mech.cos_alpha(xi) + mech.cos_beta(xi), dtype=float)  # −dΔl/dξ
-        new = np.clip(fs - coulomb / cs, 0.0, None)
-        if np.allclose(new, target, rtol=0, atol=1e-13):
-            break
-        target = new
-    xi = mech.xi_from_tension(np.clip(target, 0.0, mech.peak_tension))
+    xi = mech.xi_from_tension(np.clip(fs, 0.0, mech.peak_tension), rod_friction=coulomb)
     return np.asarray(mech.extension(xi), dtype=float) + f / profile.cable.stiffness
 
 

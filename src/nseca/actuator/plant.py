@@ -121,6 +121,13 @@ class PlantMode:
         return {"name": self.name, "rate": self.rate, "time_constant": self.time_constant}
 
 
+#: :meth:`Plant.fastest_modes` by :meth:`Plant._modes_key`, and
+#: :meth:`Plant.max_stable_step` by ("max_step", key) (the same plant is built once per
+#: simulation; they are computed once per process), at most ``_MODES_MAX`` entries.
+_MODES: dict[tuple[Any, ...], Any] = {}
+_MODES_MAX = 256
+
+
 class Plant:
     """The true actuator plant: hardware profile + mechanism + friction + load.
 
@@ -321,6 +328,11 @@ class Plant:
         """
         if self._modes is not None:
             return list(self._modes)
+        key = self._modes_key()
+        cached = _MODES.get(key)
+        if cached is not None:
+            self._modes = cached
+            return list(cached)
         p = self.params
         m = self.mechanism
         xi = np.linspace(0.0, m.b, 301)
@@ -374,7 +386,18 @@ class Plant:
             modes.append(PlantMode("end mass on the cable",
                                    math.sqrt(p[P.cable_stiffness] / p[P.load_mass])))
         self._modes = tuple(sorted(modes, key=lambda md: -md.rate))
+        if len(_MODES) >= _MODES_MAX:
+            _MODES.clear()
+        _MODES[key] = self._modes
         return list(self._modes)
+
+    def _modes_key(self) -> tuple[Any, ...]:
+        """Everything :meth:`fastest_modes` reads: the plant's parameter vector, the
+        mechanism, the friction, the driver's bandwidth and whether the load is dynamic."""
+        f = self.friction
+        return (self.params.tobytes(), tuple(self.mechanism.to_dict().items()),
+                None if f is None else tuple(sorted(f.to_dict().items())),
+                self.profile.driver.current_bandwidth, bool(self.load.dynamic))
 
     def max_stable_step(self) -> float:
         """Largest plant step [s] that keeps every mode inside RK4's stability region with
@@ -382,6 +405,10 @@ class Plant:
         if self._max_step is not None:
             return self._max_step
         modes = self.fastest_modes()
+        key = ("max_step", *self._modes_key())
+        if key in _MODES:
+            self._max_step = _MODES[key]
+            return self._max_step
 
         def ok(h: float) -> bool:
             return max(m.amplification(h) for m in modes) <= 1.0 + 1e-12
@@ -393,7 +420,7 @@ class Plant:
         while hi - lo > 1e-4 * lo:
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-        self._max_step = lo
+        self._max_step = _MODES[key] = lo
         return lo
 
     def stable_substeps(self, dt: float | None = None) -> int:

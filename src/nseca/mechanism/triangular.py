@@ -248,18 +248,27 @@ class TriangularSpringMechanism:
 
     # -- inverses -------------------------------------------------------------------------
 
-    def xi_from_tension(self, tension: ArrayLike) -> FloatOrArray:
-        """ξ [m] with F_c(ξ) = ``tension`` [N], tension ∈ [0, peak_tension].
+    def xi_from_tension(self, tension: ArrayLike, rod_friction: float = 0.0
+                        ) -> FloatOrArray:
+        """ξ [m] with F_c(ξ) = ``tension`` [N], tension ∈ [0, peak_tension]; with a
+        ``rod_friction`` F_rod ≥ 0 [N] (the guide rods' Coulomb friction, which the
+        cables' pull along the rods, S(ξ) = cos α + cos β times theirs, must overcome
+        while the spring is being compressed) the ξ with F_c(ξ) + F_rod/S(ξ) = tension
+        (b where tension·S(b) ≤ F_rod: too little pull to move the slider).
 
-        Solves F·S(ξ) − k(b − ξ) = 0 (concave and strictly increasing in ξ) by Newton's
-        method, safeguarded by the closed-form bracket b − F·S(b)/k ≤ ξ ≤ b − F·S(0)/k
-        (from S(0) ≤ S ≤ S(b)) and started at its left end, where Newton converges
-        monotonically. The result reproduces ``tension`` to ≤ 1e-12 relative, down to an
-        absolute floor of about k·ulp(b)/S(b) ≤ eps·peak_tension set by the float spacing
-        of ξ near b.
+        Solves F·S(ξ) − k(b − ξ) − F_rod = 0 (concave and strictly increasing in ξ) by
+        Newton's method, safeguarded by the closed-form bracket b − (F·S(b) − F_rod)/k ≤ ξ
+        ≤ b − (F·S(0) − F_rod)/k (from S(0) ≤ S ≤ S(b)) and started at its left end,
+        where Newton converges monotonically. The result reproduces ``tension`` to ≤
+        1e-12 relative, down to an absolute floor of about k·ulp(b)/S(b) ≤
+        eps·peak_tension set by the float spacing of ξ near b.
         """
         f, scalar = self._tension_arg(tension, "xi_from_tension")
-        return out(self._xi_from_tension(f, scalar), scalar)
+        rod = real_scalar(rod_friction)
+        if rod is None or not (math.isfinite(rod) and rod >= 0.0):
+            raise ParameterError("rod_friction", rod_friction, "a finite force ≥ 0 N",
+                                 owner=f"{_OWNER}.xi_from_tension")
+        return out(self._xi_from_tension(f, scalar, rod), scalar)
 
     def xi_from_extension(self, extension: ArrayLike) -> FloatOrArray:
         """ξ [m] with Δl(ξ) = ``extension`` [m], extension ∈ [0, stroke].
@@ -341,35 +350,36 @@ class TriangularSpringMechanism:
     def _extension(self, x: Any, hyp: Hypot) -> Any:
         return (self.b - x) * self._g(x, hyp)
 
-    def _xi_from_tension(self, f: Any, scalar: bool) -> Any:
+    def _xi_from_tension(self, f: Any, scalar: bool, rod: float = 0.0) -> Any:
         k, b = self.k, self.b
         where = f"{_OWNER}.xi_from_tension"
         tol, ftol = 4 * _EPS * b, 4 * _EPS * k * b
         if scalar:
             f = float(f)
-            if f == 0.0:
+            if f * self._sb <= rod:  # F = 0 without rod friction
                 return b
-            if f >= self._peak:
+            if rod == 0.0 and f >= self._peak:
                 return 0.0
-            lo = min(max(b - f * (self._sb / k), 0.0), b)
-            hi = min(max(b - f * (self._s0 / k), 0.0), b)
+            lo = min(max(b - (f * self._sb - rod) / k, 0.0), b)
+            hi = min(max(b - (f * self._s0 - rod) / k, 0.0), b)
 
             def residual1(x: float) -> tuple[float, float]:
                 s, ds = self._s_ds(x, math.hypot)
-                return f * s - k * (b - x), f * ds + k
+                return f * s - k * (b - x) - rod, f * ds + k
 
             return newton_bracketed_scalar(residual1, lo, lo, hi, tol, where, ftol)
         flat = f.ravel()
-        lo = np.clip(b - flat * (self._sb / k), 0.0, b)
-        hi = np.clip(b - flat * (self._s0 / k), 0.0, b)
+        lo = np.clip(b - (flat * self._sb - rod) / k, 0.0, b)
+        hi = np.clip(b - (flat * self._s0 - rod) / k, 0.0, b)
 
         def residual(x: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             s, ds = self._s_ds(x, np.hypot)
             fi = flat[idx]
-            return fi * s - k * (b - x), fi * ds + k
+            return fi * s - k * (b - x) - rod, fi * ds + k
 
         xi = newton_bracketed(residual, lo, lo, hi, tol, where, ftol)
-        xi = np.where(flat == 0, b, np.where(flat >= self._peak, 0.0, xi))
+        top = (flat >= self._peak) if rod == 0.0 else np.zeros(flat.shape, dtype=bool)
+        xi = np.where(flat * self._sb <= rod, b, np.where(top, 0.0, xi))
         return xi.reshape(f.shape)
 
     def _xi_from_extension(self, dl: Any, scalar: bool) -> Any:

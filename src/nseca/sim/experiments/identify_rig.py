@@ -90,11 +90,17 @@ from nseca.sim.experiments.gains import PAPER_GAINS
 from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, values
 from nseca.sim.runlog import RunLog
 
-__all__ = ["PHASES", "PROTOCOL", "Nominal", "RigProtocolResult", "RigScript", "Segment",
-           "plant_truth", "run_identify_rig", "run_phases", "write_rig_logs"]
+__all__ = ["MODEL_PHASES", "PHASES", "PROTOCOL", "SCRIPT_TAIL", "Nominal", "RigProtocolResult",
+           "RigScript", "Segment", "plant_truth", "run_identify_rig", "run_phases",
+           "write_rig_logs"]
 
 #: The protocol's phases, in the order they run.
 PHASES = ("free-run", "taut-ramps", "stick", "staircase")
+#: The phases a controller's model constants come from (k_t, J, motor friction, η, k_c:
+#: :meth:`ExperimentSetup.rig_identification
+#: <nseca.sim.experiments.setup.ExperimentSetup.rig_identification>`); ``staircase``
+#: gives the pulley-loss split alone, which no controller uses.
+MODEL_PHASES = PHASES[:3]
 
 # --- the rig script: a compiled interpreter of current segments ------------------------
 
@@ -791,14 +797,17 @@ def run_phases(setup_or_plant: Any = None, *, seed: int | None = None,
 
 
 def run_identify_rig(setup_or_plant: Any = None, *, seed: int | None = None,
-                     nominal: Nominal | None = None) -> RigProtocolResult:
-    """Run the whole protocol (:func:`run_phases`) and identify the rig from its logs with
-    the nominal values (:func:`nseca.identify.rig.identify_rig`)."""
+                     nominal: Nominal | None = None, phases: tuple[str, ...] = PHASES
+                     ) -> RigProtocolResult:
+    """Run the protocol's ``phases`` (default the whole protocol; :func:`run_phases`) and
+    identify the rig from their logs with the nominal values
+    (:func:`nseca.identify.rig.identify_rig`; what a left-out phase gives is reported as
+    not identified)."""
     from nseca.identify.rig import identify_rig
 
     plant, nom, _ = _nominal_and_plant(setup_or_plant, nominal)
     wall0 = time.perf_counter()
-    logs = run_phases(setup_or_plant, seed=seed, nominal=nom)
+    logs = run_phases(setup_or_plant, seed=seed, nominal=nom, phases=phases)
     ident = identify_rig(logs, nom.profile, nom.mechanism)
     wall = time.perf_counter() - wall0
     durations = {str(log.meta["phase"]): float(log.t[-1]) for log in logs}

@@ -25,7 +25,7 @@ from __future__ import annotations
 import hashlib
 import math
 from dataclasses import dataclass, field, replace
-from functools import partial
+from functools import cached_property, partial
 from typing import Any
 
 import numpy as np
@@ -165,11 +165,12 @@ class ExperimentSetup:
     def dt(self) -> float:
         return self.profile.control_period
 
-    @property
+    @cached_property
     def key(self) -> str:
         """A stable hash of what the plant and the controller's model depend on (not the
         emulated muscle): the key of the identification cache
-        (:class:`.identification.IdentificationCache`)."""
+        (:class:`.identification.IdentificationCache`). Computed once per setup (a
+        frozen dataclass: ``replace`` makes a new one)."""
         h = hashlib.sha256()
         h.update(self.profile.to_toml().encode())
         h.update(repr(sorted(self.mechanism.to_dict().items())).encode())
@@ -186,7 +187,7 @@ class ExperimentSetup:
         self.plant()
         return self
 
-    @property
+    @cached_property
     def true_profile(self) -> HardwareProfile:
         """The true plant's profile: the nominal one drawn within its tolerances
         (``plant_seed``), or the nominal one (``plant_seed`` None)."""
@@ -264,13 +265,16 @@ class ExperimentSetup:
                        f"identified on the rig: {', '.join(sorted(changes)) or 'none'}"))
 
     def rig_identification(self) -> Any:
-        """The ``identify-rig`` protocol's identification on this setup's plant
-        (:class:`~nseca.identify.rig.RigIdentification`), computed once per setup."""
+        """The ``identify-rig`` protocol's identification of the controller's model
+        constants on this setup's plant (:class:`~nseca.identify.rig.RigIdentification`
+        of the phases they come from,
+        :data:`~nseca.sim.experiments.identify_rig.MODEL_PHASES`: the pulley-loss split
+        is left out), computed once per setup."""
         key = self.key
         if key not in _RIG_CACHE:
-            from nseca.sim.experiments.identify_rig import run_identify_rig
+            from nseca.sim.experiments.identify_rig import MODEL_PHASES, run_identify_rig
 
-            _RIG_CACHE[key] = run_identify_rig(self).identification
+            _RIG_CACHE[key] = run_identify_rig(self, phases=MODEL_PHASES).identification
         return _RIG_CACHE[key]
 
     def forget_identifications(self) -> None:
