@@ -95,9 +95,9 @@ class _Setup:
 
 
 def test_identification_cache_computes_once_per_setup_key_and_repeats(monkeypatch):
-    from nseca.sim.experiments import identification
-
     from types import SimpleNamespace
+
+    from nseca.sim.experiments import identification
 
     calls = []
 
