@@ -200,9 +200,12 @@ def test_contraction_on_the_emulator_matches_the_simulation(emulator, setup, tmp
     the same command latency: the motion starts at the sample the run's first command
     answers (the end's trajectory equal to the float32 of the SAMPLE), the Hill reference
     at the measured end equal, every sample logged, and the RMSE against it within 0.2 N
-    of the simulation's (measured: paper 1.481 vs 1.486 N, improved 1.998 vs 1.983 N —
-    at this latency; both render worse than at none, 1.26 and 0.35 N: docs/hardware.md,
-    "Latency")."""
+    of the range the simulation gives over sensor-noise seeds 0–5: the link's timing and
+    float32 values perturb the run as another noise draw does, and the paper loop's
+    stick-slip then falls into one of two limit cycles (1.27 or 1.48 N over seeds 0–7;
+    a device run read 1.27 against the seed-0 simulation's 1.48 N); improved 1.88–2.05 N
+    — at this latency; both render
+    worse than at none, 1.26 and 0.35 N: docs/hardware.md, "Latency")."""
     emu = emulator("--motion", "contraction", "--command-latency", str(CONTRACTION_LATENCY),
                    tension=None, duration=60.0)
     act = _device(emu, setup)
@@ -214,7 +217,11 @@ def test_contraction_on_the_emulator_matches_the_simulation(emulator, setup, tmp
     stats = emu.stats()
     latent = replace(setup, profile=setup.profile.replace(
         **{"mcu.command_latency": CONTRACTION_LATENCY}))
-    sim = run_contraction(latent, controller, model=setup.identified_model(controller))
+    model = setup.identified_model(controller)
+    sim = run_contraction(latent, controller, model=model)
+    spread = [sim.metrics["rmse_n"], *(run_contraction(latent, controller, model=model,
+                                                       seed=k).metrics["rmse_n"]
+                                       for k in range(1, 6))]
     res = runner.results[0]
     assert res.link["lost"] == 0 and res.stop_reason is None
     steps = stats["command_steps"]  # by plant step of effect after their sample
@@ -223,8 +230,8 @@ def test_contraction_on_the_emulator_matches_the_simulation(emulator, setup, tmp
     # the same motion, from the same t = 0 (float32 on the link: ≤ 1e-8 m)
     assert _trace_rmse(dev.length_m, sim.length_m) <= 1e-6
     assert _trace_rmse(dev.hill_total_n, sim.hill_total_n) <= 0.05
-    assert abs(dev.metrics["rmse_n"] - sim.metrics["rmse_n"]) <= 0.2, (
-        dev.metrics["rmse_n"], sim.metrics["rmse_n"], steps)
+    assert min(spread) - 0.2 <= dev.metrics["rmse_n"] <= max(spread) + 0.2, (
+        dev.metrics["rmse_n"], spread, steps)
     _assert_lossless(tmp_path / "run0" / "samples.csv", res)
 
 
