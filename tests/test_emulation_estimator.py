@@ -159,6 +159,40 @@ def test_end_observer_sees_a_stuck_pulley_through_the_current():
     assert miss > 0.5 * (tension.max() - tension.min()) / model.cable_stiffness
 
 
+def test_end_observer_velocity_measurement_lags_only_by_its_filters():
+    """Step 2b on the same constructed motion, told the rendered force (the true tension):
+    the measurement ṁ + Ṫ/k_c is v_e exactly in continuous time (Eq. 18 differentiated),
+    so what is left is its filters' lag — the force's rate is taken one sample late and at
+    the middle of its difference (1.5·dt) and through the first-order ``rate_time``, the
+    tracking filter on m delays by ≈ 1.5 ticks (forward Euler) — times the rates'
+    derivatives: |T̈|/k_c·(τ_r + 1.5·dt) + 1.5·dt·|m̈| (11 µm/s here; measured 5.5 µm/s,
+    the Kalman gain weights it below 1). Without the rate filter the bound shrinks and so
+    does the error (measured 3.0 µm/s)."""
+    from nseca.emulation.end_observer import EndObserverSettings, observe_series
+
+    setup = ExperimentSetup()
+    model = ControllerModel.from_profile(setup.profile, setup.mechanism)
+    dt = 1e-3
+    t, x, v, tension, defl, theta, cur = _stuck_pulley_motion(model, dt, 4001)
+    late = t > 2.5
+    t_dd = 30.0  # |T̈| [N/s²] of the constructed tension
+    m_dd = 0.002 + t_dd / model.cable_stiffness  # |m̈| = |A − T̈/k_c| [m/s²]
+    errors = []
+    for rate_time in (0.005, 0.0):
+        st = EndObserverSettings(bias_time=0.0, rate_time=rate_time)
+        o = observe_series(model, st, dt, defl, theta, cur, float(tension[0]),
+                           force=tension)
+        bound = t_dd / model.cable_stiffness * (rate_time + 1.5 * dt) + 1.5 * dt * m_dd
+        err = float(np.max(np.abs(o["velocity"][late] - v[late])))
+        assert err < bound
+        assert np.max(np.abs(o["position"][late] - x[late])) < 1e-6
+        errors.append(err)
+    assert errors[1] < errors[0]
+    with pytest.raises(ParameterError, match="force"):
+        observe_series(model, EndObserverSettings(), dt, defl, theta, cur, 0.0,
+                       force=tension[:-1])
+
+
 def test_end_observer_bad_settings():
     from nseca.emulation.end_observer import EndObserverSettings, observe_series
 
@@ -168,6 +202,12 @@ def test_end_observer_bad_settings():
         EndObserverSettings(jerk_density=-1.0)
     with pytest.raises(ParameterError, match="fusion_time"):
         EndObserverSettings(fusion_time=math.nan)
+    with pytest.raises(ParameterError, match="velocity_noise"):
+        EndObserverSettings(velocity_noise=-1e-3)
+    with pytest.raises(ParameterError, match="velocity_bandwidth"):
+        EndObserverSettings(velocity_bandwidth=100.0).params(
+            ControllerModel.from_profile(ExperimentSetup().profile,
+                                         ExperimentSetup().mechanism), 1e-3)
     setup = ExperimentSetup()
     model = ControllerModel.from_profile(setup.profile, setup.mechanism)
     with pytest.raises(ParameterError, match="spring_deflection"):

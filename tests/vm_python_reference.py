@@ -215,7 +215,8 @@ class PythonVirtualMuscle:
             fs = self.force.state
             t_obs = math.nan if init else float(fs[FS.tension_est])
             end_observer_update(self._os, self._op, float(d), float(th), i,
-                                self._t0, init, self._oo, t_obs, float(fs[FS.sliding]))
+                                self._t0, init, self._oo, t_obs, float(fs[FS.sliding]),
+                                math.nan if init else float(self._vm[VS.force_prev]))
             x_known, v_known = float(self._oo[OO.position]), float(self._oo[OO.velocity])
         ref_vm_update(self._es, self._ep, self._hc, self._fh, self._lo, self._hi, self._dl,
                   self._vm, float(d), float(th), self._f_est(init), x_known,

@@ -257,7 +257,8 @@ def _vm_inputs(meas, state, params, table, k, init):
         t_obs = math.nan if init else state[FS.tension_est]
         oo = state[_OO[0]:_OO[1]]
         end_observer_update(state[_OS[0]:_OS[1]], params[_OP[0]:_OP[1]], d, th, i,
-                            params[VP.t_init], init, oo, t_obs, state[FS.sliding])
+                            params[VP.t_init], init, oo, t_obs, state[FS.sliding],
+                            math.nan if init else state[_VM[0] + VS.force_prev])
         x_known = oo[OO.position]
         v_known = oo[OO.velocity]
     vm = state[_VM[0]:_VM[1]]

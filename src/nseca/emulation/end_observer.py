@@ -24,7 +24,8 @@ current sample (this alignment halves the error of the naive one in fast transie
 
 then low-passed by two first-order stages of time constant τ_q (``dob_time``):
 T_d = (k_gear/r)·Q[τ_L], Q = 1/(1 + τ_q s)² (discrete). The current noise (5 mA ≈ 3.6 N of
-tension per sample) leaves ≈ 0.5 N at τ_q = 20 ms (measured against the true tension).
+tension per sample) leaves ≈ 0.5 N at τ_q = 20 ms (measured against the true tension;
+∝ 1/√τ_q for white current noise).
 
 **2. Kalman filter on the end motion.** State (x_e, v_e, a_e): end position, velocity and
 acceleration, driven by white jerk of density q_j (``jerk_density``). The same Q applied
@@ -34,6 +35,20 @@ both terms), only the end's remains. For the discrete two-stage filter and the o
 alignment, Q[x](t − dt) = x − (2τ_q + dt)·ẋ + (3τ_q² + 3τ_q·dt + dt²/2)·ẍ + … (Taylor
 expansion at s = 0), which is the measurement row H: the lag is part of the model and
 x̂_e, v̂_e have none. Noise σ_z (``measurement_noise``).
+
+**2b. The Eq. 18 velocity as a second measurement.** Differentiating Eq. 18,
+v_e = ṁ + Ṫ/k_c: the sensor part's rate (a third-order tracking filter on m, as the
+paper's estimator, ``velocity_bandwidth``) plus the tension's rate, for which the
+controller has the force it renders (the previous tick's reference, its rate through a
+first-order filter of ``rate_time``). It has no lag to speak of, but the KSF50's and the
+encoder's quantization make it noisy and its Ṫ is the reference's, not the cable's —
+the noise σ_v (``velocity_noise``) weights it against the current path's position
+measurement, whose filter (Q and the jerk model) lags: alone, that left a low-frequency
+velocity error (0.44–0.46 mm/s at p95 over 64 plants against Eq. 18's 0.34). A scalar
+update with row H = [0, 1, 0] after the position update. It is a measurement of the
+filter, not the Hill model's input: the reference's rate reaches the Hill model only
+through the filter (the direct sum, ṁ + Ḟ_ref/k_c, is an algebraic loop through the
+force–velocity slope and unstable).
 
 **3. Bias calibration.** While the pulley slides, the force controller's stick-band
 observer puts T on the identified band edge, independently of the current. After 3τ_q of
@@ -50,16 +65,25 @@ prediction then sees the end move) and the Hill model's length, v̂_e its veloci
 force controller's stuck estimate relaxes towards k_c·(x̂_e − r·θ_m/k_gear − Δl(ξ̂)) with
 ``fusion_time`` (:class:`~nseca.control.force.ForceGains`).
 
-Measured (``contraction``, improved, default settings, seeds 0–3): RMSE 0.64–0.68 N
-(Eq. 18 alone: 5.8–6.2 N; without the fusion step: 1.05–2.7 N; without the bias
-calibration: 0.62–0.68 N; told the trajectory: 0.48–0.67 N). **Limit**: the current
-path is only as good as the nominal motor model — τ_c·k_gear/r ≈ 40 N of tension, the
-gearmotor's friction is comparable to its load torque. Seed 0 with the controller's
-model off (the plant unchanged): τ_c ±3 % → 1.24–1.33 N, ±10 % → 3.5–3.6 N; k_t ±5 % →
-1.8–2.6 N; η ±3 % → 1.6–1.9 N; J +10 % → 0.68 N, −10 % → 1.19 N; ω_ε 5 instead of
-7 rad/s → 0.76 N; k_c +10 % → 0.63 N. On hardware the motor's current-to-torque map
-would have to be identified on the rig (with the tension sensor, as the paper does for
-the pulley friction) to ≈ 2 %.
+Measured (``contraction``, improved, the nominal twin, noise seeds 0–3): RMSE
+0.37–0.44 N, end-velocity RMSE 0.39–0.42 mm/s (Eq. 18 alone: 1.13–1.19 N and
+1.02–1.07 mm/s; without the fusion step: 0.49–0.75 N; without the bias calibration:
+0.38–0.42 N). Tuned over drawn plants, not the nominal one (``nseca ensemble
+contraction --n 64``, p95, seeds 0/1/2). Without step 2b: τ_q = 30 ms gives RMSE
+0.55/0.58/0.58 N, largest error 2.07/2.08/2.25 N, velocity 0.46/0.44/0.46 mm/s, against
+0.55/0.61/0.65 N, 2.04/2.43/4.06 N at 20 ms (slightly better on the nominal plant);
+25, 35 and 40 ms, and q_j 2e-6 or 5e-6, are worse; ≤ 15 ms destabilizes plants whose
+friction is far from the model's. With step 2b (σ_v 1 mm/s, 8 Hz, 5 ms): velocity
+0.34/0.32/0.33 mm/s, RMSE 0.55/0.56/0.56 N, largest error 2.24/2.43/2.58 N; σ_v 0.7 mm/s
+→ 0.32 mm/s but 2.43–2.73 N; 0.3 mm/s → 0.67 mm/s and 0.76 N; 2 mm/s → 0.39–0.41 mm/s.
+**Limit**: the current path is only as good as the nominal motor model — τ_c·k_gear/r ≈
+40 N of tension, the gearmotor's friction is comparable to its load torque. Seed 0 with
+the controller's model off and the plant unchanged (measured when the observer was
+introduced, τ_q = 20 ms, from a 0.66 N baseline): τ_c ±3 % → 1.24–1.33 N, ±10 % →
+3.5–3.6 N; k_t ±5 % → 1.8–2.6 N; η ±3 % → 1.6–1.9 N; J +10 % → 0.68 N, −10 % → 1.19 N;
+ω_ε 5 instead of 7 rad/s → 0.76 N; k_c +10 % → 0.63 N. On hardware the motor's current-
+to-torque map would have to be identified on the rig (with the tension sensor, as the
+paper does for the pulley friction) to ≈ 2 %.
 SI units.
 """
 
@@ -85,11 +109,13 @@ _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 #: [N·m·s/rad] friction, reducer loss 1/η − 1, friction speed ω_ε [rad/s], cable stiffness
 #: k_c [N/m]; the low-pass gain and time constant τ_q [s], the mechanism a, b, c [m], the
 #: jerk density q_j, the measurement variance σ_z² [m²], the bias gain, the sliding ticks
-#: before calibrating, the inertia gate [N].
+#: before calibrating, the inertia gate [N]; the velocity measurement's tracking-filter ω0
+#: [rad/s], its variance σ_v² [m²/s²] (0: off) and the force-rate filter's gain.
 OBSERVER_PARAMS = Layout("EndObserverParams", [
     "dt", "rn", "torque_constant", "inertia", "coulomb", "viscous", "gear_loss",
     "friction_speed", "cable_stiffness", "alpha", "tau", "a", "b", "c", "jerk_density",
-    "noise_var", "bias_gain", "bias_run", "bias_gate"])
+    "noise_var", "bias_gain", "bias_run", "bias_gate", "velocity_w0", "velocity_var",
+    "rate_alpha"])
 #: The Kalman filter's 3×3 covariance, row-major.
 COVARIANCE = Layout("Covariance3", ["p00", "p01", "p02", "p10", "p11", "p12", "p20", "p21",
                                     "p22"])
@@ -98,10 +124,13 @@ COVARIANCE = Layout("Covariance3", ["p00", "p01", "p02", "p10", "p11", "p12", "p
 #: (x̂_e, v̂_e, â_e), the covariance, the current-path tension T_d [N], the previous current
 #: sample [A] and sensor length [m], the force observer's estimate through Q [N], the
 #: current-path bias while the motor pays out / winds in [N], the ticks the pulley has been
-#: sliding, the inertia term J·θ̈_m/(1 − (1/η − 1)σ) through Q [N·m].
+#: sliding, the inertia term J·θ̈_m/(1 − (1/η − 1)σ) through Q [N·m]; the tracking
+#: filter on m (m̂ [m], ṁ [m/s], m̈ [m/s²]), the previous rendered force [N] and its
+#: filtered rate [N/s].
 OBSERVER_STATE = Layout("EndObserverState", [
     "theta", "speed", "tau1", "tau2", "m1", "m2", "x", "v", "a", ("cov", COVARIANCE),
-    "t_d", "i_prev", "m_prev", "obs1", "obs2", "bias_out", "bias_in", "run", "j1", "j2"])
+    "t_d", "i_prev", "m_prev", "obs1", "obs2", "bias_out", "bias_in", "run", "j1", "j2",
+    "mx", "mv", "ma", "f_prev", "f_rate"])
 #: Outputs of :func:`end_observer_update` (the keys of :func:`observe_series`).
 OBSERVER_OUTPUT = Layout("EndObserverOutput", [
     "position", "velocity", "acceleration", "current_tension", "raw_length"])
@@ -115,11 +144,13 @@ _NOO = OBSERVER_OUTPUT.size
 
 @nb.njit(**_JIT)
 def end_observer_update(s, p, defl, theta, current, t_init, init, out, t_obs=math.nan,
-                        sliding=0.0):
+                        sliding=0.0, force=math.nan):
     """One tick (module docstring). ``t_init``: the tension to start from at ``init`` = 1
     (the controller's first estimate) [N]; ``t_obs``, ``sliding``: the force controller's
     stick-band estimate [N] and sliding state (±1, 0: stuck) of the previous tick (bias
-    calibration; NaN: none). ``out``: :data:`OBSERVER_OUTPUT` (x̂_e, v̂_e, â_e, T_d, m)."""
+    calibration; NaN: none); ``force``: the force rendered, the previous tick's
+    reference [N] (step 2b; NaN: no velocity measurement). ``out``:
+    :data:`OBSERVER_OUTPUT` (x̂_e, v̂_e, â_e, T_d, m)."""
     m = kn.sensed_mt_length(defl, theta, p[OP.rn], p[OP.a], p[OP.b], p[OP.c])
     dt = p[OP.dt]
     if init == 1:
@@ -133,6 +164,8 @@ def end_observer_update(s, p, defl, theta, current, t_init, init, out, t_obs=mat
         s[Q.m_prev] = m
         s[Q.i_prev] = current
         s[Q.x] = m + t_init / p[OP.cable_stiffness]
+        s[Q.mx] = m
+        s[Q.f_prev] = t_init
         s[Q.cov + CV.p00] = (1.0 / p[OP.cable_stiffness]) ** 2  # (1 N of tension)²
         s[Q.cov + CV.p11] = 1e-6                                # (1 mm/s)²
         s[Q.cov + CV.p22] = 1e-4                                # (10 mm/s²)²
@@ -229,6 +262,31 @@ def end_observer_update(s, p, defl, theta, current, t_init, init, out, t_obs=mat
     s[Q.cov + CV.p11] = n11 - k1 * ph1
     s[Q.cov + CV.p12] = s[Q.cov + CV.p21] = n12 - k1 * ph2
     s[Q.cov + CV.p22] = n22 - k2 * ph2
+    # ... and with the rendered force's Eq. 18 velocity (step 2b): ṁ from a tracking
+    #     filter on m plus the force's rate / k_c, a measurement of v_e (row H = [0, 1, 0])
+    if p[OP.velocity_var] > 0.0 and force == force:
+        w0 = p[OP.velocity_w0]
+        e = m - s[Q.mx]
+        mv = s[Q.mv]
+        s[Q.mx] += dt * (mv + 3.0 * w0 * e)
+        s[Q.mv] += dt * (s[Q.ma] + 3.0 * w0 * w0 * e)
+        s[Q.ma] += dt * (w0 * w0 * w0 * e)
+        s[Q.f_rate] += p[OP.rate_alpha] * ((force - s[Q.f_prev]) / dt - s[Q.f_rate])
+        s[Q.f_prev] = force
+        p00, p01, p02 = s[Q.cov + CV.p00], s[Q.cov + CV.p01], s[Q.cov + CV.p02]
+        p11, p12, p22 = s[Q.cov + CV.p11], s[Q.cov + CV.p12], s[Q.cov + CV.p22]
+        sv = p11 + p[OP.velocity_var]
+        k0, k1, k2 = p01 / sv, p11 / sv, p12 / sv
+        innov = s[Q.mv] + s[Q.f_rate] / p[OP.cable_stiffness] - v
+        x += k0 * innov
+        v += k1 * innov
+        a += k2 * innov
+        s[Q.cov + CV.p00] = p00 - k0 * p01
+        s[Q.cov + CV.p01] = s[Q.cov + CV.p10] = p01 - k0 * p11
+        s[Q.cov + CV.p02] = s[Q.cov + CV.p20] = p02 - k0 * p12
+        s[Q.cov + CV.p11] = p11 - k1 * p11
+        s[Q.cov + CV.p12] = s[Q.cov + CV.p21] = p12 - k1 * p12
+        s[Q.cov + CV.p22] = p22 - k2 * p12
     s[Q.x], s[Q.v], s[Q.a] = x, v, a
     s[Q.t_d] = t_d
     out[OO.position] = x
@@ -246,21 +304,28 @@ class EndObserverSettings:
     stuck-pulley estimate relaxes towards the tension this end estimate implies with
     this time constant (:class:`nseca.control.force.ForceGains` ``fusion_time``);
     ``bias_time`` [s]: time constant of the bias calibration while the pulley slides
-    (0: off)."""
+    (0: off); ``velocity_noise`` σ_v [m/s] of the Eq. 18 velocity measurement (step 2b;
+    0: off), ``velocity_bandwidth`` [Hz] of its tracking filter on m, ``rate_time`` [s]
+    of the first-order filter on the rendered force's rate."""
 
-    dob_time: float = 0.02
+    dob_time: float = 0.03
     jerk_density: float = 3.0e-6
     measurement_noise: float = 3.0e-5
     fusion_time: float = 0.1
     bias_time: float = 0.3
     bias_gate: float = 1.0
+    velocity_noise: float = 1.0e-3
+    velocity_bandwidth: float = 8.0
+    rate_time: float = 0.005
 
     def __post_init__(self) -> None:
         own = "EndObserverSettings"
         for name, lo, hi in (("dob_time", 1e-4, 1.0), ("jerk_density", 1e-12, 1e6),
                              ("measurement_noise", 1e-9, 1e-1),
                              ("fusion_time", 0.0, 100.0),
-                             ("bias_time", 0.0, 100.0), ("bias_gate", 0.0, 1e6)):
+                             ("bias_time", 0.0, 100.0), ("bias_gate", 0.0, 1e6),
+                             ("velocity_noise", 0.0, 1.0), ("velocity_bandwidth", 1e-3, 100.0),
+                             ("rate_time", 0.0, 1.0)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                     math.isfinite(v) and lo <= v <= hi):
@@ -268,6 +333,11 @@ class EndObserverSettings:
 
     def params(self, model: ControllerModel, dt: float) -> np.ndarray:
         """The kernel's parameter array for ``model`` at control period ``dt`` [s]."""
+        w0 = 2 * math.pi * self.velocity_bandwidth
+        if w0 * dt > 0.3:
+            raise ParameterError("velocity_bandwidth", self.velocity_bandwidth,
+                                 f"≤ {0.3 / (2 * math.pi * dt):.4g} Hz at dt = {dt} s "
+                                 "(forward-Euler tracking filter)", owner="EndObserverSettings")
         m = model.mechanism
         return OBSERVER_PARAMS.pack({
             "dt": dt, "rn": model.wheel_radius / model.gear_ratio,
@@ -279,7 +349,10 @@ class EndObserverSettings:
             "tau": self.dob_time, "a": m.a, "b": m.b, "c": m.c,
             "jerk_density": self.jerk_density, "noise_var": self.measurement_noise ** 2,
             "bias_gain": dt / (self.bias_time + dt) if self.bias_time > 0 else 0.0,
-            "bias_run": math.ceil(3.0 * self.dob_time / dt), "bias_gate": self.bias_gate},
+            "bias_run": math.ceil(3.0 * self.dob_time / dt), "bias_gate": self.bias_gate,
+            "velocity_w0": w0,
+            "velocity_var": self.velocity_noise ** 2,
+            "rate_alpha": dt / (self.rate_time + dt)},
             owner="EndObserverSettings")
 
     def to_dict(self) -> dict[str, Any]:
@@ -287,28 +360,33 @@ class EndObserverSettings:
 
 
 @nb.njit(**_JIT)
-def _series(p, defl, theta, current, t0, out):
+def _series(p, defl, theta, current, force, t0, out):
     s = np.zeros(_NQ)
     o = np.zeros(_NOO)
     for k in range(defl.shape[0]):
-        end_observer_update(s, p, defl[k], theta[k], current[k], t0, 1 if k == 0 else 0, o)
+        end_observer_update(s, p, defl[k], theta[k], current[k], t0, 1 if k == 0 else 0, o,
+                            math.nan, 0.0, force[k - 1] if k > 0 else math.nan)
         for q in range(o.shape[0]):
             out[k, q] = o[q]
 
 
 def observe_series(model: ControllerModel, settings: EndObserverSettings, dt: float,
                    spring_deflection: Any, motor_angle: Any, motor_current: Any,
-                   initial_tension: float) -> dict[str, np.ndarray]:
+                   initial_tension: float, force: Any = None) -> dict[str, np.ndarray]:
     """The end observer run over recorded sensor series (same kernel as the controller):
     ``position`` x̂_e [m], ``velocity`` v̂_e [m/s], ``acceleration`` [m/s²],
-    ``current_tension`` T_d [N] (lagged by Q) and ``raw_length`` m [m] per sample."""
+    ``current_tension`` T_d [N] (lagged by Q) and ``raw_length`` m [m] per sample.
+    ``force``: the rendered force per sample [N] for the velocity measurement (step 2b;
+    the observer uses the previous sample's, as the controller does); None: without it."""
     d = np.ascontiguousarray(spring_deflection, dtype=float)
     th = np.ascontiguousarray(motor_angle, dtype=float)
     cur = np.ascontiguousarray(motor_current, dtype=float)
-    if not (d.shape == th.shape == cur.shape) or d.ndim != 1:
-        raise ParameterError("spring_deflection/motor_angle/motor_current",
-                             (d.shape, th.shape, cur.shape), "1-D arrays of equal length",
-                             owner="observe_series")
+    f = np.full(d.shape, math.nan) if force is None else np.ascontiguousarray(force,
+                                                                               dtype=float)
+    if not (d.shape == th.shape == cur.shape == f.shape) or d.ndim != 1:
+        raise ParameterError("spring_deflection/motor_angle/motor_current/force",
+                             (d.shape, th.shape, cur.shape, f.shape),
+                             "1-D arrays of equal length", owner="observe_series")
     out = np.zeros((d.size, OBSERVER_OUTPUT.size))
-    _series(settings.params(model, dt), d, th, cur, float(initial_tension), out)
+    _series(settings.params(model, dt), d, th, cur, f, float(initial_tension), out)
     return {name: out[:, OBSERVER_OUTPUT.offset(name)] for name in OBSERVER_OUTPUT.fields}
