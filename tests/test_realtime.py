@@ -203,9 +203,9 @@ def test_contraction_on_the_emulator_matches_the_simulation(emulator, setup, tmp
     of the range the simulation gives over sensor-noise seeds 0–5: the link's timing and
     float32 values perturb the run as another noise draw does, and the paper loop's
     stick-slip then falls into one of two limit cycles (1.27 or 1.48 N over seeds 0–7;
-    a device run read 1.27 against the seed-0 simulation's 1.48 N); improved 1.88–2.05 N
-    — at this latency; both render
-    worse than at none, 1.26 and 0.35 N: docs/hardware.md, "Latency")."""
+    a device run read 1.27 against the seed-0 simulation's 1.48 N); improved 1.42–1.56 N
+    — at this latency; both render worse than at none, 1.26 and 0.40 N: docs/hardware.md,
+    "Latency")."""
     emu = emulator("--motion", "contraction", "--command-latency", str(CONTRACTION_LATENCY),
                    tension=None, duration=60.0)
     act = _device(emu, setup)
