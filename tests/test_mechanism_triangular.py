@@ -386,3 +386,33 @@ def test_rounding_slack_at_upper_ends():
         m.xi_from_extension(m.stroke * (1 + 1e-12))
     with pytest.raises(DomainError, match=r"tension = -1e-300 N is negative"):
         m.xi_from_tension(-1e-300)
+
+
+@pytest.mark.parametrize("m", SETS)
+@pytest.mark.parametrize("rod", [0.0, 0.7])
+def test_array_inverse_is_the_scalar_inverse(m, rod):
+    """The compiled array inverse (kernels.xi_from_tension_into) runs the scalar path's
+    safeguarded Newton iteration with √(a² + ξ²) in place of hypot: both stop within a few
+    ulp of the root, so they agree to 1e-13 relative (or 16 ulp of b near ξ = 0, where the
+    root is small); the special cases (ξ = b below the rods' friction, 0 at the peak) are
+    the same values."""
+    f = np.concatenate([np.linspace(0.0, m.peak_tension, 3001), [m.peak_tension]])
+    arr = m.xi_from_tension(f, rod_friction=rod)
+    one = np.array([m.xi_from_tension(float(x), rod_friction=rod) for x in f])
+    np.testing.assert_allclose(arr, one, rtol=1e-13, atol=16 * EPS * m.b)
+    assert np.array_equal(arr == m.b, one == m.b) and np.array_equal(arr == 0.0, one == 0.0)
+
+
+def test_array_inverse_reports_the_element_that_did_not_converge():
+    """With too few Newton steps the kernel returns the first unconverged index (the
+    caller's ConvergenceError names it); with enough, −1."""
+    from nseca.mechanism import kernels
+
+    m = DEFAULT_MECHANISM
+    f = np.array([0.0, 10.0, 20.0])
+    out = np.empty(3)
+    args = (m.k, m.a, m.b, m.c, m._sb, m._s0, m.peak_tension, 0.0, 4 * EPS * m.b,
+            4 * EPS * m.k * m.b)
+    assert kernels.xi_from_tension_into(f, *args, 1, out) == 1  # F = 0 needs no step
+    assert kernels.xi_from_tension_into(f, *args, 200, out) == -1
+    np.testing.assert_allclose(m.tension(out[1:]), f[1:], rtol=1e-12)

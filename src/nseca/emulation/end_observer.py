@@ -74,7 +74,7 @@ contraction --n 64``, p95, seeds 0/1/2). Without step 2b: τ_q = 30 ms gives RMS
 0.55/0.61/0.65 N, 2.04/2.43/4.06 N at 20 ms (slightly better on the nominal plant);
 25, 35 and 40 ms, and q_j 2e-6 or 5e-6, are worse; ≤ 15 ms destabilizes plants whose
 friction is far from the model's. With step 2b (σ_v 1 mm/s, 8 Hz, 5 ms): velocity
-0.34/0.32/0.33 mm/s, RMSE 0.55/0.56/0.56 N, largest error 2.24/2.43/2.58 N; σ_v 0.7 mm/s
+0.34/0.32/0.33 mm/s, RMSE 0.55/0.56/0.56 N, largest error 2.24/2.43/2.45 N; σ_v 0.7 mm/s
 → 0.32 mm/s but 2.43–2.73 N; 0.3 mm/s → 0.67 mm/s and 0.76 N; 2 mm/s → 0.39–0.41 mm/s.
 **Limit**: the current path is only as good as the nominal motor model — τ_c·k_gear/r ≈
 40 N of tension, the gearmotor's friction is comparable to its load torque. Seed 0 with

@@ -81,3 +81,68 @@ def sensed_mt_length(deflection, theta, rn, a, b, c):
     spring-deflection reading [m] and the motor angle θ_m [rad]; ``rn`` = r/k_gear [m/rad].
     The cable's own stretch is not included."""
     return rn * theta + mech_extension(xi_from_reading(deflection, b), a, b, c)
+
+
+#: 4 ulp of 1 (the bracket-width stop of :func:`nseca.mechanism._solve.newton_bracketed`).
+_EPS4 = 4.0 * 2.220446049250313e-16
+
+
+@nb.njit(**_JIT)
+def xi_from_tension_into(tension, k, a, b, c, s_b, s_0, peak, rod, tol, ftol, max_iter,
+                         out):
+    """ξ [m] with F_c(ξ) + F_rod/S(ξ) = F for each F of ``tension`` into ``out``: the
+    root of F·S(ξ) − k(b − ξ) − F_rod (concave, strictly increasing) by the safeguarded
+    Newton iteration of :func:`nseca.mechanism._solve.newton_bracketed_scalar` (the same
+    rules, step for step), on the bracket b − (F·S(b) − F_rod)/k ≤ ξ ≤ b − (F·S(0) −
+    F_rod)/k started at its left end (:meth:`TriangularSpringMechanism.xi_from_tension`);
+    ``s_b``, ``s_0``: S(b), S(0). ξ = b where F·S(b) ≤ F_rod, 0 at F ≥ ``peak`` without
+    rod friction. Returns −1, or the index of the first element that did not converge in
+    ``max_iter`` steps (its ``out`` then holds the last iterate)."""
+    a2 = a * a
+    for j in range(tension.size):
+        f = tension[j]
+        if f * s_b <= rod:
+            out[j] = b
+            continue
+        if rod == 0.0 and f >= peak:
+            out[j] = 0.0
+            continue
+        lo = min(max(b - (f * s_b - rod) / k, 0.0), b)
+        hi = min(max(b - (f * s_0 - rod) / k, 0.0), b)
+        x = lo
+        dx_old = abs(hi - lo)
+        done = False
+        for _ in range(max_iter):
+            r1 = math.sqrt(a2 + x * x)
+            r2 = math.sqrt(a2 + (x + c) * (x + c))
+            res = f * (x / r1 + (x + c) / r2) - k * (b - x) - rod
+            df = f * (a2 / (r1 * r1 * r1) + a2 / (r2 * r2 * r2)) + k
+            if res == 0.0:
+                done = True
+                break
+            if res < 0.0:
+                lo = x
+            else:
+                hi = x
+            x_new = x - res / df if df != 0.0 else math.nan
+            quiet = abs(res) <= ftol
+            outside = not (lo <= x_new <= hi)
+            if quiet and outside:
+                x_new = min(max(x_new, lo), hi)
+            slow = (abs(2.0 * res) > abs(dx_old * df) and not quiet
+                    and not abs(x_new - x) <= tol)
+            bad = (outside and not quiet) or slow
+            if bad:
+                x_new = 0.5 * (lo + hi)
+            step = abs(x_new - x)
+            x = x_new
+            dx_old = step
+            width = hi - lo
+            if (((step <= tol or quiet) and not bad) or width <= _EPS4 * max(abs(lo), abs(hi))
+                    or width <= 1e-3 * tol):
+                done = True
+                break
+        out[j] = x
+        if not done:
+            return j
+    return -1
