@@ -143,6 +143,27 @@ _NOO = OBSERVER_OUTPUT.size
 
 
 @nb.njit(**_JIT)
+def _measure(s, x, v, a, h0, h1, h2, innov, r):
+    """Kalman update of the end state (x, v, a) with one scalar measurement of row
+    h = [h0, h1, h2], innovation ``innov`` and variance r: P·h, s = hᵀPh + r, K = Ph/s,
+    P ← P − K·(Ph)ᵀ on the symmetric covariance in ``s``; returns the updated state."""
+    p00, p01, p02 = s[Q.cov + CV.p00], s[Q.cov + CV.p01], s[Q.cov + CV.p02]
+    p11, p12, p22 = s[Q.cov + CV.p11], s[Q.cov + CV.p12], s[Q.cov + CV.p22]
+    ph0 = p00 * h0 + p01 * h1 + p02 * h2
+    ph1 = p01 * h0 + p11 * h1 + p12 * h2
+    ph2 = p02 * h0 + p12 * h1 + p22 * h2
+    sv = h0 * ph0 + h1 * ph1 + h2 * ph2 + r
+    k0, k1, k2 = ph0 / sv, ph1 / sv, ph2 / sv
+    s[Q.cov + CV.p00] = p00 - k0 * ph0
+    s[Q.cov + CV.p01] = s[Q.cov + CV.p10] = p01 - k0 * ph1
+    s[Q.cov + CV.p02] = s[Q.cov + CV.p20] = p02 - k0 * ph2
+    s[Q.cov + CV.p11] = p11 - k1 * ph1
+    s[Q.cov + CV.p12] = s[Q.cov + CV.p21] = p12 - k1 * ph2
+    s[Q.cov + CV.p22] = p22 - k2 * ph2
+    return x + k0 * innov, v + k1 * innov, a + k2 * innov
+
+
+@nb.njit(**_JIT)
 def end_observer_update(s, p, defl, theta, current, t_init, init, out, t_obs=math.nan,
                         sliding=0.0, force=math.nan):
     """One tick (module docstring). ``t_init``: the tension to start from at ``init`` = 1
@@ -247,21 +268,10 @@ def end_observer_update(s, p, defl, theta, current, t_init, init, out, t_obs=mat
     h0 = 1.0
     h1 = -(2.0 * tau + dt)
     hh = 3.0 * tau * tau + 3.0 * tau * dt + 0.5 * dt * dt
-    ph0 = n00 * h0 + n01 * h1 + n02 * hh
-    ph1 = n01 * h0 + n11 * h1 + n12 * hh
-    ph2 = n02 * h0 + n12 * h1 + n22 * hh
-    sv = h0 * ph0 + h1 * ph1 + hh * ph2 + p[OP.noise_var]
-    innov = z - (h0 * x + h1 * v + hh * a)
-    k0, k1, k2 = ph0 / sv, ph1 / sv, ph2 / sv
-    x += k0 * innov
-    v += k1 * innov
-    a += k2 * innov
-    s[Q.cov + CV.p00] = n00 - k0 * ph0
-    s[Q.cov + CV.p01] = s[Q.cov + CV.p10] = n01 - k0 * ph1
-    s[Q.cov + CV.p02] = s[Q.cov + CV.p20] = n02 - k0 * ph2
-    s[Q.cov + CV.p11] = n11 - k1 * ph1
-    s[Q.cov + CV.p12] = s[Q.cov + CV.p21] = n12 - k1 * ph2
-    s[Q.cov + CV.p22] = n22 - k2 * ph2
+    s[Q.cov + CV.p00], s[Q.cov + CV.p01], s[Q.cov + CV.p02] = n00, n01, n02
+    s[Q.cov + CV.p11], s[Q.cov + CV.p12], s[Q.cov + CV.p22] = n11, n12, n22
+    x, v, a = _measure(s, x, v, a, h0, h1, hh, z - (h0 * x + h1 * v + hh * a),
+                       p[OP.noise_var])
     # ... and with the rendered force's Eq. 18 velocity (step 2b): ṁ from a tracking
     #     filter on m plus the force's rate / k_c, a measurement of v_e (row H = [0, 1, 0])
     if p[OP.velocity_var] > 0.0 and force == force:
@@ -273,20 +283,9 @@ def end_observer_update(s, p, defl, theta, current, t_init, init, out, t_obs=mat
         s[Q.ma] += dt * (w0 * w0 * w0 * e)
         s[Q.f_rate] += p[OP.rate_alpha] * ((force - s[Q.f_prev]) / dt - s[Q.f_rate])
         s[Q.f_prev] = force
-        p00, p01, p02 = s[Q.cov + CV.p00], s[Q.cov + CV.p01], s[Q.cov + CV.p02]
-        p11, p12, p22 = s[Q.cov + CV.p11], s[Q.cov + CV.p12], s[Q.cov + CV.p22]
-        sv = p11 + p[OP.velocity_var]
-        k0, k1, k2 = p01 / sv, p11 / sv, p12 / sv
-        innov = s[Q.mv] + s[Q.f_rate] / p[OP.cable_stiffness] - v
-        x += k0 * innov
-        v += k1 * innov
-        a += k2 * innov
-        s[Q.cov + CV.p00] = p00 - k0 * p01
-        s[Q.cov + CV.p01] = s[Q.cov + CV.p10] = p01 - k0 * p11
-        s[Q.cov + CV.p02] = s[Q.cov + CV.p20] = p02 - k0 * p12
-        s[Q.cov + CV.p11] = p11 - k1 * p11
-        s[Q.cov + CV.p12] = s[Q.cov + CV.p21] = p12 - k1 * p12
-        s[Q.cov + CV.p22] = p22 - k2 * p12
+        x, v, a = _measure(s, x, v, a, 0.0, 1.0, 0.0,
+                           s[Q.mv] + s[Q.f_rate] / p[OP.cable_stiffness] - v,
+                           p[OP.velocity_var])
     s[Q.x], s[Q.v], s[Q.a] = x, v, a
     s[Q.t_d] = t_d
     out[OO.position] = x
