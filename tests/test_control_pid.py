@@ -132,6 +132,31 @@ def test_position_controller_is_a_compiled_controller_with_sign_convention():
     assert c2.last_diagnostics() == (10.0,)
 
 
+def test_relative_position_reference_is_a_motion_from_the_start_angle():
+    # An incremental encoder's zero is wherever the board powered up: a relative
+    # reference [0, 0.1, 0.2, ...] started at θ_m = 5 rad tracks 5, 5.1, 5.2, ... and
+    # commands exactly what the absolute reference [5, 5.1, ...] does from that start.
+    ref = 0.1 * np.arange(20)
+    rel = MotorPositionController(0.2, 1.0, 0.001, dt=0.001, current_limit=3.0,
+                                  reference=ref, relative=True)
+    ab = MotorPositionController(0.2, 1.0, 0.001, dt=0.001, current_limit=3.0,
+                                 reference=ref + 5.0)
+    s = SensorSample(t=0.0, spring_deflection=0.0, motor_angle=5.0, motor_current=0.0)
+    rel.reset(s)
+    ab.reset(s)
+    for k in range(20):
+        s = SensorSample(t=k * 0.001, spring_deflection=0.0, motor_angle=5.0 + 0.05 * k,
+                         motor_current=0.0)
+        assert rel.step(s).current == ab.step(s).current
+        assert rel.last_diagnostics() == pytest.approx((5.0 + 0.1 * k,), abs=1e-12)
+    # absolute by default: the same start gives the reference itself
+    absolute = MotorPositionController(0.2, dt=0.001, current_limit=3.0, reference=ref)
+    s = SensorSample(t=0.0, spring_deflection=0.0, motor_angle=5.0, motor_current=0.0)
+    absolute.reset(s)
+    absolute.step(s)
+    assert absolute.last_diagnostics() == (0.0,)
+
+
 def test_gains_for_bandwidth_give_the_requested_closed_loop():
     # For a pure inertia J with PD (kp, kd): s² + kd·kt/J·s + kp·kt/J → ωn, ζ.
     j, kt = 1.4e-7, 0.0215

@@ -23,7 +23,9 @@ from nseca.sim.experiments.setup import CONTROLLERS
 #: Experiments a device can run: those at a fixed cable end, and the contraction on a rig
 #: that moves the end (``nseca emulate --motion contraction``).
 DEVICE_EXPERIMENTS = ("step", "sine", "contraction")
-MODELS = ("nominal", "twin")
+#: The device experiments at a fixed cable end (a rig that holds it).
+FIXED_END_EXPERIMENTS = ("step", "sine")
+MODELS = ("nominal", "twin", "device")
 
 FLAGS = {"seed": "--seed", "controller": "--controller", "osim": "--osim",
          "muscle": "--design"}
@@ -49,10 +51,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="controller configuration (default: paper)")
     p.add_argument("--model", choices=MODELS, default="nominal",
                    help="what the controller knows of the plant: 'nominal' (the profile's "
-                        "datasheet values, no friction compensation; default) or 'twin' "
+                        "datasheet values, no friction compensation; default), 'twin' "
                         "(identified on the simulated twin of the profile: friction and, "
-                        "for improved, the rig's constants — identification on the device "
-                        "itself is not done yet)")
+                        "for improved, the rig's constants) or 'device' (identified on "
+                        "this device before the run, at its fixed end: the sliding ramps "
+                        "and, for improved, identify-rig's motor and cable phases, about "
+                        "80 s; for paper the friction staircase too, about 6 min; the rig "
+                        "is preloaded between runs; not for contraction, whose rig moves "
+                        "the end from the first armed command)")
     add_plant(p)
     add_seed(p, "seed of the twin's identification (with --model twin)")
     p.add_argument("--log", metavar="DIR", help="write every device sample (samples.csv per "
@@ -86,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
     from nseca.device.link import open_port
     from nseca.io.outguard import check_output, mark_dir
     from nseca.sim.experiments import REGISTRY
+    from nseca.sim.experiments.identify_rig import Nominal, RigPreload
     from nseca.sim.experiments.setup import load_setup
     from nseca.sim.realtime import DeviceRunner, SafeStateError
 
@@ -96,9 +103,13 @@ def run(args: argparse.Namespace) -> int:
                              "muscle of the model)")
     if not 9600 <= args.baud <= 100_000_000:
         raise ParameterError("--baud", args.baud, "in [9600, 100000000]")
+    if args.model == "device" and args.name not in FIXED_END_EXPERIMENTS:
+        raise ParameterError("--model", "device", f"'nominal' or 'twin' for {args.name}: "
+                             "the identification runs at a fixed cable end, and this "
+                             "experiment's rig moves the end from the first armed command")
     setup = load_setup(args.profile, args.design, seed=args.seed, osim=args.osim)
     model = setup.nominal_model() if args.model == "nominal" else None
-    if model is None:  # identified on the twin, before the port is touched
+    if args.model == "twin":  # identified on the twin, before the port is touched
         setup.identified_model(args.controller)
     log_dir = None
     if args.log is not None:
@@ -122,12 +133,21 @@ def run(args: argparse.Namespace) -> int:
                             "link": link.stats.to_dict()})
             return 0
         actuator.arm()
+        stage = [args.name]
         runner = DeviceRunner(actuator, log_dir=log_dir, realtime=not args.no_realtime,
-                              progress=lambda t: print(f"\r{args.name}: t = {t:4.1f} s",
-                                                       end="", file=sys.stderr))
+                              progress=lambda t: print(f"\r{stage[0]}: t = {t:4.1f} s ",
+                                                       end="", file=sys.stderr),
+                              preload=RigPreload(Nominal(setup.profile, setup.mechanism)))
         entry = REGISTRY[args.name]
+        device = replace(setup, runner=runner)
         try:
-            result = entry.run(replace(setup, runner=runner), args.controller, model=model)
+            if args.model == "device":
+                stage[0] = "identifying on the device"
+                model = device.identify_model(args.controller)
+                print(f"\nidentified on the device in {len(runner.results)} runs",
+                      file=sys.stderr)
+                stage[0] = args.name
+            result = entry.run(device, args.controller, model=model)
         except SafeStateError as exc:
             interrupted = exc.result.stop_reason.startswith("interrupted")
             print("\ninterrupted: motor released, log closed" if interrupted
@@ -140,6 +160,8 @@ def run(args: argparse.Namespace) -> int:
         finally:
             print(file=sys.stderr)
         d = {**result.to_dict(), "armed": True, "stop_reason": None, **_link_loop(runner)}
+        if args.model == "device":
+            d["model"] = {"source": "identified on the device", **model.to_dict()}
         if log_dir is not None:
             from nseca.io.jsonout import dumps
 
@@ -162,7 +184,8 @@ def _link_loop(runner) -> dict:
         return {"link": {}, "loop": {}}
     last = runner.results[-1]
     return {"link": last.link, "loop": last.loop.to_dict(),
-            "runs": [{"stop_reason": r.stop_reason, "link": r.link,
+            "runs": [{"phase": r.log.meta.get("phase", r.log.meta.get("experiment")),
+                      "stop_reason": r.stop_reason, "link": r.link,
                       "loop": r.loop.to_dict()} for r in runner.results]}
 
 

@@ -259,6 +259,8 @@ class ControllerModel:
                 "cable_stiffness": self.cable_stiffness, "gear_ratio": self.gear_ratio,
                 "wheel_radius": self.wheel_radius, "torque_constant": self.torque_constant,
                 "inertia": self.inertia, "current_limit": self.current_limit,
+                "motor_coulomb": self.motor_coulomb, "motor_viscous": self.motor_viscous,
+                "gear_efficiency": self.gear_efficiency,
                 "max_motor_speed": self.max_motor_speed,
                 "motor_friction_speed": self.motor_friction_speed,
                 "pulley_damping": self.pulley_damping, "notes": list(self.notes)}

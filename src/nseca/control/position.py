@@ -38,15 +38,20 @@ from nseca.layout import Layout
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
-#: :class:`MotorPositionController`'s parameters: its PID, then whether it starts from
-#: the measured current (1) or from the feedforward (0). Its state is one
-#: :data:`~nseca.control.pid.PID_STATE`.
-POSITION_PARAMS = Layout("PositionParams", [("pid", PID_PARAMS), "start_from_measured"])
+#: :class:`MotorPositionController`'s parameters: its PID, whether it starts from the
+#: measured current (1) or from the feedforward (0), and whether its reference is
+#: relative to the angle it starts at (1) or absolute (0).
+POSITION_PARAMS = Layout("PositionParams", [("pid", PID_PARAMS), "start_from_measured",
+                                            "relative"])
+#: Its state: one :data:`~nseca.control.pid.PID_STATE`, then the reference's offset [rad]
+#: (θ_m at the start − θ_ref's first value with a relative reference, else 0).
+POSITION_STATE = Layout("PositionState", [("pid", PID_STATE), "offset"])
 #: Its per-tick table: θ_ref [rad], current feedforward i_ff [A].
 POSITION_TABLE = Layout("PositionTable", ["theta_ref", "i_ff"])
 #: Its outputs: the command, then θ_ref.
 POSITION_OUTPUT = output_layout("PositionOutput", ["theta_ref"])
 PM = POSITION_PARAMS.index
+PS = POSITION_STATE.index
 PT = POSITION_TABLE.index
 PO = POSITION_OUTPUT.index
 
@@ -68,9 +73,9 @@ def position_loop_reset(s, s0, p, p0, theta_ref, theta, i0):
 @nb.njit(**_JIT)
 def _kernel(t, k, meas, state, params, table, out):
     row = table_row(table, k)
-    theta_ref = table[row, PT.theta_ref]
+    theta_ref = table[row, PT.theta_ref] + state[PS.offset]
     i_ff = table[row, PT.i_ff] if table.shape[1] > PT.i_ff else 0.0
-    out[CMD.current] = position_loop_step(state, 0, params, PM.pid, theta_ref,
+    out[CMD.current] = position_loop_step(state, PS.pid, params, PM.pid, theta_ref,
                                           meas[M.motor_angle], i_ff)
     out[CMD.enabled] = 1.0
     out[PO.theta_ref] = theta_ref
@@ -81,8 +86,11 @@ def _reset(t, k, meas, state, params, table):
     row = table_row(table, k)
     i_ff = table[row, PT.i_ff] if table.shape[1] > PT.i_ff else 0.0
     i0 = meas[M.motor_current] if params[PM.start_from_measured] > 0.5 else i_ff
-    position_loop_reset(state, 0, params, PM.pid, table[row, PT.theta_ref],
-                        meas[M.motor_angle], i0)
+    theta = meas[M.motor_angle]
+    relative = params[PM.relative] > 0.5 and theta == theta
+    state[PS.offset] = theta - table[row, PT.theta_ref] if relative else 0.0
+    position_loop_reset(state, PS.pid, params, PM.pid,
+                        table[row, PT.theta_ref] + state[PS.offset], theta, i0)
 
 
 def gains_for_bandwidth(inertia: float, torque_constant: float, bandwidth: float, *,
@@ -118,6 +126,10 @@ class MotorPositionController(CompiledController):
         optional current feedforward [A] per tick (or constant).
     start_from_measured_current:
         bumpless start from the measured current (else from the feedforward).
+    relative:
+        the reference is a motion from the angle the run starts at: θ_ref + (θ_m at the
+        start − θ_ref's first value), for an encoder whose zero is wherever the board
+        powered up (else θ_ref is absolute).
     **pid_options:
         ``tf``, ``antiwindup``, ``tracking_time``, ``setpoint_weight``, ``derivative_on``.
     """
@@ -125,14 +137,16 @@ class MotorPositionController(CompiledController):
     def __init__(self, kp: float, ki: float = 0.0, kd: float = 0.0, *, dt: float,
                  current_limit: float, reference: float | np.ndarray = 0.0,
                  feedforward: float | np.ndarray = 0.0,
-                 start_from_measured_current: bool = True, **pid_options) -> None:
+                 start_from_measured_current: bool = True, relative: bool = False,
+                 **pid_options) -> None:
         if not (math.isfinite(current_limit) and current_limit > 0):
             raise ParameterError("current_limit", current_limit, "finite and > 0 A",
                                  owner="MotorPositionController")
         pp = pid_params(kp, ki, kd, dt=dt, output_limits=(-current_limit, current_limit),
                         owner="MotorPositionController", **pid_options)
         params = POSITION_PARAMS.pack({"pid": pp,
-                                       "start_from_measured": start_from_measured_current},
+                                       "start_from_measured": start_from_measured_current,
+                                       "relative": relative},
                                       owner="MotorPositionController")
         ref = np.atleast_1d(np.asarray(reference, dtype=float))
         ff = np.atleast_1d(np.asarray(feedforward, dtype=float))
@@ -147,5 +161,5 @@ class MotorPositionController(CompiledController):
         if not np.all(np.isfinite(table)):
             raise ParameterError("reference", "non-finite values", "finite angles in rad",
                                  owner="MotorPositionController")
-        super().__init__(_kernel, _reset, params, PID_STATE, dt, table,
+        super().__init__(_kernel, _reset, params, POSITION_STATE, dt, table,
                          output_names=POSITION_OUTPUT)

@@ -250,7 +250,9 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
     its sample's expected arrival. ``log_dir``: where ``samples.csv`` goes
     (None: no sample log). ``realtime``: ask for ``SCHED_FIFO``
     (:func:`nseca.pacing.request_realtime`). ``progress(t)`` is called about every 0.5 s
-    of run time.
+    of run time. A compiled controller that names an end output
+    (:meth:`~nseca.control.pid.CompiledController.end_spec`: a rig script) ends the run
+    that many ticks after it, as in the simulation.
     """
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise ParameterError("duration", duration, "a finite time > 0 s")
@@ -260,6 +262,12 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
     link = actuator.link
     n_ticks = round(duration / period)
     names, get_diag = _diag_getter(controller)
+    # a compiled controller may end its run (CompiledController.end_spec: a rig script
+    # ends SCRIPT_TAIL after its last segment), as the simulation's loop ends it
+    spec = getattr(controller, "end_spec", None)
+    end_out, end_delay = (spec() if callable(spec) else (-1.0, 0.0))
+    end_col = 11 + int(end_out) - COMMAND.size if end_out >= 0 and get_diag else -1
+    end_k = -1
     rows = np.full((n_ticks + 1, 11 + len(names)), np.nan)
     jitter = np.zeros(n_ticks + 1)
     wake = np.full(n_ticks + 1, np.nan)  # NaN: a tick that did not sleep (catch-up)
@@ -426,6 +434,11 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
             if progress is not None and kk * period >= next_progress:
                 progress(kk * period)
                 next_progress += 0.5
+            if end_col >= 0:
+                if end_k < 0 and row[end_col] > 0.5:
+                    end_k = kk + int(end_delay)
+                if 0 <= end_k <= kk:
+                    break
     finally:
         link.release()
         if stop is not None:
@@ -558,17 +571,24 @@ class DeviceRunner:
     ``nseca emulate --motion contraction``); the log then has the measured ``x_end`` and
     ``v_end``. The run's initial tension (``initial_tension``, or that of a static
     ``initial_state``) is checked against the tension sensor (within
-    ``preload_tolerance`` N) before the motor is commanded — preload the rig (``nseca
-    emulate --initial-tension``) when it is not. Every run's
-    :class:`RealtimeResult` is kept in :attr:`results`; a run that ended in the safe
-    state raises :class:`SafeStateError`.
+    ``preload_tolerance`` N) before the motor is commanded. At a fixed end, with a
+    ``preload`` (``preload(tension, target)`` → a controller that brings the cable from
+    the sensor's reading to the run's tension: :class:`~nseca.sim.experiments.
+    identify_rig.RigPreload`), a rig that is not there is first preloaded by a run of
+    its own (``meta["phase"] = "preload"``); without one, or for a moving end (whose rig
+    starts its motion at the first armed command), preload the rig by hand (``nseca
+    emulate --initial-tension`` or ``--motion``). Every run's :class:`RealtimeResult`
+    (a preload's too) is kept in :attr:`results`; a run that ended in the safe state
+    raises :class:`SafeStateError`.
     """
 
     def __init__(self, actuator: Any, *, log_dir: str | os.PathLike[str] | None = None,
                  safety: RealtimeSafety | None = None, realtime: bool = True,
                  preload_tolerance: float = 1.0, end_tolerance: float = 1e-3,
-                 progress: Callable[[float], None] | None = None) -> None:
+                 progress: Callable[[float], None] | None = None,
+                 preload: Callable[[float, float], Any] | None = None) -> None:
         self.actuator = actuator
+        self.preload = preload
         self.log_dir = None if log_dir is None else Path(log_dir)
         self.safety = safety
         self.realtime = realtime
@@ -612,18 +632,34 @@ class DeviceRunner:
         if moving:
             self._check_end(plant, s, initial_state, meta)
         tension = math.nan if s is None else float(s.tension_n)
-        if not abs(tension - initial_tension) <= self.preload_tolerance:
+        off = not abs(tension - initial_tension) <= self.preload_tolerance
+        if off and self.preload is not None and not moving and math.isfinite(tension):
+            pre = self.preload(tension, initial_tension)
+            self._run(plant, pre, float(pre.max_duration) + 0.1,
+                      {"phase": "preload", "preload_n": initial_tension}, seed)
+            link.poll()
+            s = link.latest
+            tension = math.nan if s is None else float(s.tension_n)
+            off = not abs(tension - initial_tension) <= self.preload_tolerance
+        if off:
+            how = ("the preload run ended there" if self.preload is not None and not moving
+                   else "preload the rig (nseca emulate --initial-tension "
+                   f"{initial_tension:.3g}{' or --motion' if moving else ''})")
             raise ParameterError(
                 "initial tension", f"{tension:.3g} N",
                 f"within {self.preload_tolerance:g} N of the run's preload "
-                f"{initial_tension:.3g} N: preload the rig (nseca emulate --initial-tension "
-                f"{initial_tension:.3g}{' or --motion' if moving else ''})")
+                f"{initial_tension:.3g} N: {how}")
+        return self._run(plant, controller, duration, meta, seed).log
+
+    def _run(self, plant: Any, controller: Any, duration: float,
+             meta: dict[str, Any] | None, seed: int) -> RealtimeResult:
+        """One :func:`run_realtime` on the device, its log in ``runK`` of the log folder."""
         run_dir = None
         if self.log_dir is not None:
             run_dir = self.log_dir / f"run{len(self.results)}"
             run_dir.mkdir(parents=True, exist_ok=True)
         period = float(getattr(controller, "dt", plant.profile.control_period))
-        hello = getattr(link, "hello", None)
+        hello = getattr(self.actuator.link, "hello", None)
         if hello is not None and abs(period * hello.sample_rate_hz - 1.0) > 1e-6:
             raise ParameterError("control period", f"{period:g} s",
                                  f"the board's sample period 1/{hello.sample_rate_hz} s "
@@ -634,4 +670,4 @@ class DeviceRunner:
         self.results.append(result)
         if result.stop_reason is not None:
             raise SafeStateError(result)
-        return result.log
+        return result

@@ -40,7 +40,6 @@ from nseca.identify.friction import (
     trimmed_mean,
 )
 from nseca.mechanism import PulleyFriction, UnloadingFriction
-from nseca.sim.engine import simulate
 from nseca.sim.runlog import RunLog
 
 LEVELS = tuple(float(x) for x in range(2, 27, 2))
@@ -91,6 +90,9 @@ class PlantSetup(Protocol):
     def key(self) -> str: ...
 
     def plant(self) -> Plant: ...
+
+    def run(self, plant: Plant, controller: Any, duration: float, **options: Any
+            ) -> RunLog: ...  # simulated, or on the setup's device
 
     def nominal_model(self) -> ControllerModel: ...
 
@@ -148,8 +150,8 @@ def run_staircase(setup: PlantSetup, make_controller: Any, repeats: int = REPEAT
     logs = []
     for j in range(repeats):
         ctl = make_controller(f)
-        log = simulate(plant, ctl, float(t[-1]), initial_tension=PRELOAD,
-                       seed=int(setup.seed) + j)
+        log = setup.run(plant, ctl, float(t[-1]), initial_tension=PRELOAD,
+                        seed=int(setup.seed) + j, meta={"phase": "friction-staircase"})
         reps.append(_measure(log, windows, "meas_tension"))
         if j < keep_logs:
             logs.append(log)
@@ -185,8 +187,8 @@ def run_sliding_ramp(setup: PlantSetup, model: ControllerModel, repeats: int = 3
     for j in range(repeats):
         ctl = ForceController(model, table, setup.paper_gains, dt=dt, observer=False,
                               safety=setup.safety(), name="paper-uncompensated")
-        log = simulate(plant, ctl, float(t[-1]), initial_tension=1.0,
-                       seed=int(setup.seed) + seed_offset + j)
+        log = setup.run(plant, ctl, float(t[-1]), initial_tension=1.0,
+                        seed=int(setup.seed) + seed_offset + j, meta={"phase": "sliding-ramp"})
         est = np.asarray(log["ctrl_force_est"])
         ten = np.asarray(log["meas_tension"])
         rising = (tau > 0.0) & (tau <= t_up)

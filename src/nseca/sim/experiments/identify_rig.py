@@ -90,9 +90,9 @@ from nseca.sim.experiments.gains import PAPER_GAINS
 from nseca.sim.experiments.spec import Experiment, Metric, PaperRef, values
 from nseca.sim.runlog import RunLog
 
-__all__ = ["MODEL_PHASES", "PHASES", "PROTOCOL", "SCRIPT_TAIL", "Nominal", "RigProtocolResult",
-           "RigScript", "Segment", "plant_truth", "run_identify_rig", "run_phases",
-           "write_rig_logs"]
+__all__ = ["MODEL_PHASES", "PHASES", "PROTOCOL", "SCRIPT_TAIL", "Nominal", "RigPreload",
+           "RigProtocolResult", "RigScript", "Segment", "plant_truth", "preload_script",
+           "run_identify_rig", "run_phases", "write_rig_logs"]
 
 #: The protocol's phases, in the order they run.
 PHASES = ("free-run", "taut-ramps", "stick", "staircase")
@@ -108,8 +108,10 @@ MODEL_PHASES = PHASES[:3]
 #: for ``timeout`` s; hold the motor angle where the segment began (the position loop,
 #: paper Fig. 7b, starting bumplessly from the present current) for ``timeout`` s; set
 #: the current to ``value``; remember it (mark); move it to mark + ``value``·(current −
-#: mark) (a step relative to the mark); end (hold the present current).
-RAMP, HOLD, HOLD_ANGLE, SET, MARK, FRACTION, END = range(7)
+#: mark) (a step relative to the mark); end (hold the present current); move the motor
+#: at ``rate`` [rad/s] (the position loop tracking θ where the segment began + rate·t;
+#: θ_m increasing pays out) until the trigger (or the timeout).
+RAMP, HOLD, HOLD_ANGLE, SET, MARK, FRACTION, END, MOVE = range(8)
 #: Triggers of a ramp: none (timeout only); the speed in the ramp's direction ≥ threshold
 #: (|ω̂| for a zero rate) and |ω̂| ≤ threshold [rad/s]; T ≥ / ≤ threshold [N]; the motor
 #: moved by ≥ threshold [rad] in the ramp's direction (a positive current winds in,
@@ -118,7 +120,7 @@ RAMP, HOLD, HOLD_ANGLE, SET, MARK, FRACTION, END = range(7)
 #: extreme since the segment began (the pulley slides).
 NEVER, SPEED_ABOVE, SPEED_BELOW, TENSION_ABOVE, TENSION_BELOW, MOVED, SPRING_MOVED = range(7)
 _KINDS = {"ramp": RAMP, "hold": HOLD, "hold_angle": HOLD_ANGLE, "set": SET, "mark": MARK,
-          "fraction": FRACTION, "end": END}
+          "fraction": FRACTION, "end": END, "move": MOVE}
 _TRIGGERS = {None: NEVER, "speed_above": SPEED_ABOVE, "speed_below": SPEED_BELOW,
              "tension_above": TENSION_ABOVE, "tension_below": TENSION_BELOW,
              "moved": MOVED, "spring_moved": SPRING_MOVED}
@@ -162,7 +164,7 @@ def _begin(state, params, table, k, meas):
     state[SS.spring_min] = s
     state[SS.spring_max] = s
     j = int(state[SS.segment])
-    if j < table.shape[0] and table[j, ST.kind] == HOLD_ANGLE:
+    if j < table.shape[0] and (table[j, ST.kind] == HOLD_ANGLE or table[j, ST.kind] == MOVE):
         position_loop_reset(state, SS.pid, params, SP.pid, th, th, state[SS.current])
 
 
@@ -172,13 +174,16 @@ def _fired(state, params, table, j, k, meas):
     elapsed = (k - state[SS.seg_tick]) * params[SP.dt]
     if elapsed >= table[j, ST.timeout] - 1e-12:
         return True
-    if table[j, ST.kind] != RAMP:
+    if table[j, ST.kind] != RAMP and table[j, ST.kind] != MOVE:
         return False
     trig = table[j, ST.trigger]
     thr = table[j, ST.threshold]
     rate = table[j, ST.rate]
-    # direction of θ_m the ramp drives: a rising current winds in (θ_m decreasing)
+    # direction of θ_m the segment drives: a rising current winds in (θ_m decreasing); a
+    # move's rate is dθ_m/dt itself
     d = -1.0 if rate > 0.0 else (1.0 if rate < 0.0 else 0.0)
+    if table[j, ST.kind] == MOVE:
+        d = -d
     th = meas[M.motor_angle]
     s = meas[M.spring_deflection]
     tension = meas[M.tension]
@@ -249,6 +254,11 @@ def _script_kernel(t, k, meas, state, params, table, out):
             elif kind == HOLD_ANGLE:
                 state[SS.current] = position_loop_step(state, SS.pid, params, SP.pid,
                                                        state[SS.seg_theta], theta, 0.0)
+            elif kind == MOVE:
+                target = state[SS.seg_theta] + table[j, ST.rate] * (
+                    k - state[SS.seg_tick]) * params[SP.dt]
+                state[SS.current] = position_loop_step(state, SS.pid, params, SP.pid,
+                                                       target, theta, 0.0)
             break
         state[SS.segment] = j + 1
         _begin(state, params, table, k, meas)
@@ -282,7 +292,8 @@ register_loop(_script_kernel, _script_reset, _script_loop)
 @dataclass(frozen=True)
 class Segment:
     """One step of a :class:`RigScript`: ``kind`` (``ramp``, ``hold``, ``hold_angle``,
-    ``set``, ``mark``, ``fraction``, ``end``), ``rate`` [A/s] of a ramp, ``value`` (the
+    ``set``, ``mark``, ``fraction``, ``end``, ``move``), ``rate`` [A/s] of a ramp
+    ([rad/s] of a move), ``value`` (the
     current [A] of ``set``, the factor of ``fraction``), the ``trigger`` that ends a ramp
     (``speed_above``/``speed_below`` [rad/s], ``tension_above``/``tension_below`` [N],
     ``moved`` [rad], ``spring_moved`` [m], or None) with its ``threshold``, and
@@ -310,16 +321,17 @@ class Segment:
                 raise ParameterError(name, getattr(self, name), "finite", owner="Segment")
         if not self.timeout > 0:
             raise ParameterError("timeout", self.timeout, "> 0 s", owner="Segment")
-        if self.kind == "ramp" and self.trigger is None and math.isinf(self.timeout):
-            raise ParameterError("timeout", self.timeout, "finite for a ramp without a "
-                                 "trigger", owner="Segment")
+        if self.kind in ("ramp", "move") and self.trigger is None and \
+                math.isinf(self.timeout):
+            raise ParameterError("timeout", self.timeout, f"finite for a {self.kind} "
+                                 "without a trigger", owner="Segment")
         if self.kind in ("hold", "hold_angle") and math.isinf(self.timeout):
             raise ParameterError("timeout", self.timeout, "finite for a hold (its duration)",
                                  owner="Segment")
 
     @property
     def max_duration(self) -> float:
-        return self.timeout if self.kind in ("ramp", "hold", "hold_angle") else 0.0
+        return self.timeout if self.kind in ("ramp", "hold", "hold_angle", "move") else 0.0
 
     def row(self) -> np.ndarray:
         return SCRIPT_TABLE.pack({"kind": _KINDS[self.kind], "rate": self.rate,
@@ -360,7 +372,7 @@ class RigScript(CompiledController):
         table = np.array([s.row() for s in self.segments])
         kp, ki, kd = position_gains or (PAPER_GAINS.pos_kp, 0.0, 0.0)
         pid = pid_params(kp, ki, kd, dt=dt, output_limits=(-current_max, current_max),
-                         owner="RigScript")
+                         derivative_on="error", owner="RigScript")
         params = SCRIPT_PARAMS.pack({"current_max": current_max, "tension_max": tension_max,
                                      "window": window, "dt": dt, "pid": pid},
                                     owner="RigScript")
@@ -595,13 +607,86 @@ def staircase_script(nominal: Nominal) -> list[Segment]:
     return [*segs, Segment("end")]
 
 
-def _run_script(plant: Plant, nominal: Nominal, segments: list[Segment], phase: str,
-                seed: int, state: np.ndarray) -> RunLog:
+#: Tension [N] below which the cable counts as slack for a preload (the BSLS-1's reading
+#: of a slack cable is noise around 0 N, which a "below 0 N" trigger might never see).
+PRELOAD_FLOOR = 0.3
+#: Motor speeds [rad/s] of a preload: taking up slack, and approaching the tension.
+TAKE_UP_SPEED = 300.0
+APPROACH_SPEED = 60.0
+#: Seconds a preload holds its tension (position hold) before its run's controller starts.
+PRELOAD_HOLD = 0.3
+
+
+def preload_script(nominal: Nominal, tension: float, target: float) -> list[Segment]:
+    """A rig script that brings the cable from ``tension`` [N] (the BSLS-1's reading now)
+    to ``target`` [N] at a fixed end, as a rig's operator would before a run: the motor
+    position loop moves the motor at a set speed — a slack cable taken up at
+    ``TAKE_UP_SPEED`` until the tension sensor reads ``PRELOAD_FLOOR``, then
+    ``APPROACH_SPEED`` winding in until it reads ``target`` (or paying out until it
+    reads max(``target``, ``PRELOAD_FLOOR``)) — and holds the angle ``PRELOAD_HOLD`` s.
+    A speed, not a current, so that a slack cable does not let the motor run away and
+    hit the spring at speed. Timeouts from the nominal Eq. 18 (twice the angle, + 1 s)."""
+    for name, v in (("tension", tension), ("target", target)):
+        if not math.isfinite(v):
+            raise ParameterError(name, v, "a finite tension in N", owner="preload_script")
+    if not 0.0 <= target <= nominal.tension_guard:
+        raise ParameterError("target", target, f"in [0, {nominal.tension_guard:.4g}] N (the "
+                             "protocol's tension guard)", owner="preload_script")
+    m, kc = nominal.mechanism, nominal.profile.cable.stiffness
+
+    def length(f: float) -> float:  # cable taken in [m] from 0 N to f (Eq. 18, nominal)
+        f = max(f, 0.0)
+        return float(m.extension(m.xi_from_tension(f))) + f / kc
+
+    def timeout(gap_m: float, speed: float) -> float:
+        return 2.0 * abs(gap_m) / nominal.rn / speed + 1.0
+
+    segs = [Segment("set", value=0.0, label="preload")]
+    if target > tension:
+        if tension < PRELOAD_FLOOR:
+            segs.append(Segment("move", rate=-TAKE_UP_SPEED, trigger="tension_above",
+                                threshold=PRELOAD_FLOOR, label="taking up slack",
+                                timeout=timeout(2.0 * INITIAL_SLACK, TAKE_UP_SPEED)))
+        segs.append(Segment("move", rate=-APPROACH_SPEED, trigger="tension_above",
+                            threshold=target, label=f"winding in to {target:g} N",
+                            timeout=timeout(length(target) - length(tension),
+                                            APPROACH_SPEED)))
+    else:
+        segs.append(Segment("move", rate=APPROACH_SPEED, trigger="tension_below",
+                            threshold=max(target, PRELOAD_FLOOR),
+                            label=f"paying out to {target:g} N",
+                            timeout=timeout(length(tension) - length(target),
+                                            APPROACH_SPEED)))
+    return [*segs, Segment("hold_angle", timeout=PRELOAD_HOLD, label=f"hold {target:g} N"),
+            Segment("end")]
+
+
+@dataclass(frozen=True)
+class RigPreload:
+    """What :class:`~nseca.sim.realtime.DeviceRunner` calls to preload a rig at a fixed
+    end: ``preload(tension, target)`` is the :class:`RigScript` of
+    :func:`preload_script` with these nominal values."""
+
+    nominal: Nominal
+
+    def __call__(self, tension: float, target: float) -> RigScript:
+        # a P loop on the free motor is an undamped oscillator (ω_n = √(k_p·k_t/J) ≈
+        # 300 rad/s, ζ ≈ 0.01 from the viscous friction): the paper's k_d on the error
+        # damps it (ζ ≈ 0.7) without a lag at the move's constant speed
+        nom = self.nominal
+        return RigScript(preload_script(nom, tension, target), nom.profile.control_period,
+                         current_max=nom.profile.driver.current_limit,
+                         tension_max=nom.tension_guard,
+                         position_gains=(PAPER_GAINS.pos_kp, 0.0, PAPER_GAINS.pos_kd))
+
+
+def _run_script(run: Any, plant: Plant, nominal: Nominal, segments: list[Segment],
+                phase: str, seed: int, state: np.ndarray) -> RunLog:
     script = _script(nominal, segments)
     meta = {"protocol": "identify-rig", "phase": phase, "end_position": 0.0,
             "script": [s.to_dict() for s in segments]}
-    return simulate(plant, script, script.max_duration + 0.1, initial_state=state,
-                    seed=seed, meta=meta)
+    return run(plant, script, script.max_duration + 0.1, initial_state=state, seed=seed,
+               meta=meta)
 
 
 def _windows(log: RunLog, segments: list[Segment]) -> list[list[Any]]:
@@ -755,11 +840,17 @@ def run_phases(setup_or_plant: Any = None, *, seed: int | None = None,
     """Run the protocol's ``phases`` (module docstring) on the plant of a setup (its
     profile and mechanism are the nominal values) or on a :class:`Plant` (nominal values:
     ``nominal``, default the plant's own profile and mechanism); one log per phase. The
-    cable end is fixed at 0 (the rig's tension sensor), whatever the plant's load."""
+    cable end is fixed at 0 (the rig's tension sensor), whatever the plant's load. A
+    setup's runs go through :meth:`ExperimentSetup.run
+    <nseca.sim.experiments.setup.ExperimentSetup.run>`: on the device of its runner
+    (:class:`~nseca.sim.realtime.DeviceRunner`) when it has one."""
     from nseca.actuator.loads import FixedEnd
 
     plant, nom, seed0 = _nominal_and_plant(setup_or_plant, nominal)
     plant = plant.with_load(FixedEnd())
+    # a setup's runs go where its runner sends them (the simulation, or its device)
+    run = (simulate if isinstance(setup_or_plant, Plant)
+           else getattr(setup_or_plant, "run", simulate))
     seed0 = seed0 if seed is None else int(seed)
     for ph in phases:
         if ph not in PHASES:
@@ -771,14 +862,14 @@ def run_phases(setup_or_plant: Any = None, *, seed: int | None = None,
             continue
         s = seed0 + j
         if ph == "free-run":
-            logs.append(_run_script(plant, nom, free_run_script(nom), ph, s,
+            logs.append(_run_script(run, plant, nom, free_run_script(nom), ph, s,
                                     plant.initial_state(0.0)))
         elif ph == "taut-ramps":
-            logs.append(_run_script(plant, nom, taut_ramps_script(nom), ph, s,
+            logs.append(_run_script(run, plant, nom, taut_ramps_script(nom), ph, s,
                                     plant.initial_state(PRELOAD)))
         elif ph == "staircase":
             segs = staircase_script(nom)
-            log = _run_script(plant, nom, segs, ph, s, plant.initial_state(PRELOAD))
+            log = _run_script(run, plant, nom, segs, ph, s, plant.initial_state(PRELOAD))
             log.meta["windows"] = _windows(log, segs)
             logs.append(log)
         else:  # stick
@@ -789,10 +880,10 @@ def run_phases(setup_or_plant: Any = None, *, seed: int | None = None,
             ctl = MotorPositionController(g.pos_kp, g.pos_ki, g.pos_kd, dt=dt,
                                           current_limit=nom.profile.driver.current_limit,
                                           reference=ref, feedforward=ff,
-                                          start_from_measured_current=False)
+                                          start_from_measured_current=False, relative=True)
             meta = {"protocol": "identify-rig", "phase": ph, "end_position": 0.0}
-            logs.append(simulate(plant, ctl, (ref.size - 1) * dt, initial_state=y0, seed=s,
-                                 meta=meta))
+            logs.append(run(plant, ctl, (ref.size - 1) * dt, initial_state=y0, seed=s,
+                            meta=meta))
     return tuple(logs)
 
 

@@ -240,17 +240,40 @@ class ExperimentSetup:
                  else IDENTIFICATIONS.sliding(self))
         return self.model_for(controller, ident)
 
-    def model_for(self, controller: str, ident: Any) -> ControllerModel:
+    def identify_model(self, controller: str = "paper", repeats: int | None = None
+                       ) -> ControllerModel:
+        """The ``controller``'s model identified anew through :meth:`run` — on the device
+        of :attr:`runner` when it has one (nothing cached: a rig's next identification
+        may differ): for ``paper`` the friction staircase (``repeats``, default the
+        protocol's) and the sliding ramps, for ``improved`` the sliding ramps and the
+        ``identify-rig`` phases its constants come from
+        (:data:`~nseca.sim.experiments.identify_rig.MODEL_PHASES`). Every run is at the
+        fixed cable end; a device runner preloads the rig between them when it can
+        (:class:`~nseca.sim.realtime.DeviceRunner` ``preload``)."""
+        from nseca.sim.experiments import identification as idm
+
+        check_controller(controller)
+        if controller == "paper":
+            ident = idm.identify(self, idm.REPEATS if repeats is None else repeats)
+            return self.model_for(controller, ident)
+        from nseca.sim.experiments.identify_rig import MODEL_PHASES, run_identify_rig
+
+        ident = idm.identify_sliding(self)
+        rig = run_identify_rig(self, phases=MODEL_PHASES).identification
+        return self.model_for(controller, ident, rig=rig)
+
+    def model_for(self, controller: str, ident: Any, rig: Any = None) -> ControllerModel:
         """The ``controller``'s model from a friction identification ``ident`` of this
         plant (:class:`~nseca.sim.experiments.identification.Identification`, e.g. one
         with other repeats, or for ``improved`` its
-        :class:`~nseca.sim.experiments.identification.SlidingIdentification`) — what
-        :meth:`identified_model` builds from the cached one."""
+        :class:`~nseca.sim.experiments.identification.SlidingIdentification`) and, for
+        ``improved``, a rig identification ``rig`` (default :meth:`rig_identification`)
+        — what :meth:`identified_model` builds from the cached ones."""
         check_controller(controller)
         model = self.nominal_model().with_friction(*ident.model_friction(controller))
         if controller == "paper":
             return model
-        rig = self.rig_identification().values()
+        rig = (self.rig_identification() if rig is None else rig).values()
         changes = {field_: rig[name] for name, field_ in _RIG_MODEL_FIELDS.items()
                    if math.isfinite(rig.get(name, math.nan)) and rig[name] > 0}
         # the no-load speed the reference shaping plans with follows the identified
