@@ -29,6 +29,7 @@ from nseca.device import DeviceLink, HardwareActuator
 from nseca.device.link import open_port
 from nseca.errors import ParameterError
 from nseca.interface import SensorSample
+from nseca.sim.experiments import identify_rig as ir
 from nseca.sim.experiments.contraction import run_contraction
 from nseca.sim.experiments.setup import load_setup
 from nseca.sim.experiments.sine import run_sine
@@ -369,6 +370,61 @@ def test_a_host_silent_past_the_watchdog_ends_in_the_boards_safe_state(emulator,
         act.close()
     assert res.stop_reason.startswith(("device fault: watchdog", "device fault: latched"))
     emu.stats()
+
+
+#: Identified on the device vs the same identification in simulation (same plant, other
+#: sensor-noise draws, the host's latency): the motor's constants are fitted to tens of
+#: thousands of samples (their standard errors 0.2–1 %, docs: nseca.identify.rig), the
+#: cable stiffness to a few stuck segments (1–2 %), the pulley damping to the difference
+#: of two ramp rates (≈ 10 %).
+DEVICE_IDENT_REL = {"torque_constant": 0.02, "inertia": 0.03, "motor_coulomb": 0.02,
+                    "motor_viscous": 0.03, "gear_efficiency": 0.02, "cable_stiffness": 0.05,
+                    "pulley_damping": 0.15}
+
+
+def test_identification_on_the_device_gives_the_simulated_constants(emulator, setup):
+    """``nseca run --model device``'s path: the improved controller's model identified on
+    the emulated rig (sliding ramps, then identify-rig's motor and cable phases; the rig
+    preloaded between runs where a run starts elsewhere), then a step with it."""
+    emu = emulator(duration=300.0)
+    _warm(setup, "improved")
+    act = _device(emu, setup)
+    runner = DeviceRunner(act, safety=RENDER_SAFETY,
+                          preload=ir.RigPreload(ir.Nominal(setup.profile, setup.mechanism)))
+    dev = replace(setup, runner=runner)
+    try:
+        model = dev.identify_model("improved")
+        res = run_step(dev, "improved", model=model)
+    finally:
+        act.close()
+        emu.stats()
+    sim = setup.identified_model("improved")
+    for name, rel in DEVICE_IDENT_REL.items():
+        assert getattr(model, name) == pytest.approx(getattr(sim, name), rel=rel), name
+    f = np.array([4.0, 10.0, 20.0])
+    for branch in ("friction", "unloading_friction"):  # k1 of Eq. 20: tension error k1·T
+        a, b = getattr(model, branch), getattr(sim, branch)
+        np.testing.assert_allclose(a.k1(f), b.k1(f), atol=0.01, err_msg=branch)
+    phases = [r.log.meta.get("phase") for r in runner.results]
+    assert phases.count("sliding-ramp") == 6 and phases[-1] is None  # the step's own
+    # the stick phase starts at 8 N: the rig, slack after the taut ramps paid out, was
+    # preloaded; so was the step (0.6 N) after the stick phase's 20 N
+    assert phases[phases.index("stick") - 1] == "preload"
+    assert phases[-2] == "preload"
+    free = runner.results[phases.index("free-run")]
+    script = ir._script(ir.Nominal(setup.profile, setup.mechanism),
+                        ir.free_run_script(ir.Nominal(setup.profile, setup.mechanism)))
+    assert free.log.t[-1] < script.max_duration - 1.0  # ended on the script's end
+    m = res.metrics  # the improved controller's goals (issue 13) with the device's model
+    assert m["settling_time_s"] <= 1.2 * res.min_step_time_s
+    assert abs(m["steady_state_error_pct"]) <= 0.5
+
+
+def test_run_cli_refuses_a_device_model_for_a_moving_end():
+    proc = subprocess.run([*CLI, "run", "contraction", "--port", "/dev/null", "--model",
+                           "device"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode != 0
+    assert "--model" in proc.stderr and "fixed cable end" in proc.stderr
 
 
 def test_run_cli_not_armed_moves_nothing(emulator):
