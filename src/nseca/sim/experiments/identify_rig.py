@@ -48,6 +48,13 @@ gains, a friction feedforward from the nominal values). Thresholds, rates and le
 from the nominal values (profile and mechanism), never from the plant's true ones.
 The fits are :func:`nseca.identify.rig.identify_rig`.
 
+On a device (a setup whose runner is a :class:`~nseca.sim.realtime.DeviceRunner`) every
+phase runs through the runner, each starting where the last one left the rig; the stick
+phase's position reference is relative to the angle it starts at, and the runner
+preloads the rig to a phase's starting tension with :func:`preload_script` (``move``
+segments: the position loop at a set motor speed) where it is more than 1 N off —
+after the taut ramps, whose paying-out end leaves the cable slack, before ``stick``.
+
 Duration: ≈ 45–55 s of plant time for the paper's mechanisms (≈ 60 s for a soft
 1.5 N/mm spring; each phase ends when its script does); ≈ 0.3 s of wall time in a warm
 process, ≈ 5 s in a fresh one (the engine compiles its loop for each controller type).
