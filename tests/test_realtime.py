@@ -25,6 +25,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from nseca.control.model import ControllerModel
 from nseca.device import DeviceLink, HardwareActuator
 from nseca.device.link import open_port
 from nseca.errors import ParameterError
@@ -425,6 +426,33 @@ def test_run_cli_refuses_a_device_model_for_a_moving_end():
                            "device"], capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0
     assert "--model" in proc.stderr and "fixed cable end" in proc.stderr
+
+
+def test_run_cli_with_a_model_file_logs_the_result_and_the_model(emulator, setup, tmp_path):
+    """``--model FILE`` (what ``--model-out`` writes: e.g. identified on the device, for a
+    later run) drives the run; ``--log`` gets ``result.json`` with that model in it and
+    ``--model-out`` writes it back unchanged."""
+    model = setup.identified_model("improved")
+    src, out, log = tmp_path / "m.json", tmp_path / "out.json", tmp_path / "log"
+    src.write_text(json.dumps(model.to_dict()))
+    for attempt in range(2):
+        # a stall of this VM past the board's 20 ms watchdog ends a run in the safe state
+        # (the CLI keeps the default limits; the safe state is tested above): what this
+        # test checks is the files, so such a run is run once more
+        emu = emulator(duration=60.0)
+        proc = subprocess.run([*CLI, "run", "step", "--port", emu.path, "--arm",
+                               "--controller", "improved", "--model", str(src),
+                               "--model-out", str(out), "--log", str(log), "--json",
+                               "--force"], capture_output=True, text=True, timeout=180)
+        emu.stats()
+        if "watchdog" not in proc.stderr:
+            break
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads(proc.stdout)
+    assert d["model"]["source"] == f"file {src}"
+    assert json.loads((log / "result.json").read_text())["model"] == d["model"]
+    assert ControllerModel.from_dict(json.loads(out.read_text())) == model
+    assert abs(d["steady_state_error_pct"]) <= 0.5
 
 
 def test_run_cli_not_armed_moves_nothing(emulator):

@@ -49,7 +49,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="let the motor move (without it: connect, listen 1 s, report)")
     p.add_argument("--controller", choices=CONTROLLERS, default="paper",
                    help="controller configuration (default: paper)")
-    p.add_argument("--model", choices=MODELS, default="nominal",
+    p.add_argument("--model", type=_model_arg, default="nominal",
+                   metavar="nominal|twin|device|FILE.json",
                    help="what the controller knows of the plant: 'nominal' (the profile's "
                         "datasheet values, no friction compensation; default), 'twin' "
                         "(identified on the simulated twin of the profile: friction and, "
@@ -58,7 +59,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "and, for improved, identify-rig's motor and cable phases, about "
                         "80 s; for paper the friction staircase too, about 6 min; the rig "
                         "is preloaded between runs; not for contraction, whose rig moves "
-                        "the end from the first armed command)")
+                        "the end from the first armed command), or a model file that "
+                        "--model-out wrote (e.g. identified on the device for a later "
+                        "contraction)")
+    p.add_argument("--model-out", metavar="FILE.json",
+                   help="write the controller's model (after an identification: before "
+                        "the experiment runs) to this JSON file, for a later --model FILE")
     add_plant(p)
     add_seed(p, "seed of the twin's identification (with --model twin)")
     p.add_argument("--log", metavar="DIR", help="write every device sample (samples.csv per "
@@ -98,6 +104,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.log is not None:
         check_output(args.log, flag="--log", kind="dir", force=args.force)
+    if args.model_out is not None:
+        check_output(args.model_out, flag="--model-out", kind="file", force=args.force)
     if args.osim and not args.design:
         raise ParameterError("--osim", args.osim, "given with --design (the design names the "
                              "muscle of the model)")
@@ -110,7 +118,11 @@ def run(args: argparse.Namespace) -> int:
     setup = load_setup(args.profile, args.design, seed=args.seed, osim=args.osim)
     model = setup.nominal_model() if args.model == "nominal" else None
     if args.model == "twin":  # identified on the twin, before the port is touched
-        setup.identified_model(args.controller)
+        model = setup.identified_model(args.controller)
+    elif args.model not in MODELS:
+        model = _load_model(args.model, setup)
+    if model is not None and args.model_out is not None:
+        _write_model(model, args.model_out)
     log_dir = None
     if args.log is not None:
         log_dir = Path(args.log)
@@ -146,6 +158,8 @@ def run(args: argparse.Namespace) -> int:
                 model = device.identify_model(args.controller)
                 print(f"\nidentified on the device in {len(runner.results)} runs",
                       file=sys.stderr)
+                if args.model_out is not None:
+                    _write_model(model, args.model_out)
                 stage[0] = args.name
             result = entry.run(device, args.controller, model=model)
         except SafeStateError as exc:
@@ -160,12 +174,14 @@ def run(args: argparse.Namespace) -> int:
         finally:
             print(file=sys.stderr)
         d = {**result.to_dict(), "armed": True, "stop_reason": None, **_link_loop(runner)}
-        if args.model == "device":
-            d["model"] = {"source": "identified on the device", **model.to_dict()}
+        d["model"] = {"source": _SOURCES.get(args.model, f"file {args.model}"),
+                      **model.to_dict()}
         if log_dir is not None:
+            from nseca.io.atomic import atomic_write
             from nseca.io.jsonout import dumps
 
-            (log_dir / "result.json").write_text(dumps(d) + "\n", encoding="utf-8")
+            with atomic_write(log_dir / "result.json") as f:
+                f.write(dumps(d) + "\n")
         if args.json:
             print_json(d)
         else:
@@ -176,6 +192,57 @@ def run(args: argparse.Namespace) -> int:
         return 130
     finally:
         actuator.close()
+
+
+_SOURCES = {"nominal": "the profile's datasheet values", "twin": "identified on the "
+            "simulated twin", "device": "identified on the device"}
+
+
+def _model_arg(text: str) -> str:
+    """``--model``: one of MODELS, or the path of a model file (FILE.json)."""
+    if text in MODELS or text.endswith(".json"):
+        return text
+    raise argparse.ArgumentTypeError(f"{text!r}: one of {', '.join(MODELS)} or a FILE.json "
+                                     "that --model-out wrote")
+
+
+def _load_model(path: str, setup):
+    """The controller's model in ``path`` (a :meth:`ControllerModel.to_dict` JSON), for
+    this run's design: its mechanism must be the design's."""
+    import json
+
+    from nseca.control.model import ControllerModel
+
+    try:
+        d = json.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ParameterError("--model", path, f"a readable model file ({exc.strerror})"
+                             ) from None
+    except ValueError as exc:
+        raise ParameterError("--model", path, f"a JSON model file ({exc})") from None
+    if isinstance(d, dict) and isinstance(d.get("model"), dict):
+        d = {k: v for k, v in d["model"].items() if k != "source"}  # a run's result.json
+    try:
+        model = ControllerModel.from_dict(d)
+    except ParameterError as exc:
+        raise ParameterError("--model", path, f"a model file ({exc})") from None
+    mine, theirs = setup.nominal_model().mechanism, model.mechanism
+    for name in ("k", "a", "b", "c"):
+        a, b = getattr(mine, name), getattr(theirs, name)
+        if abs(a - b) > 1e-9 * max(abs(a), abs(b)):
+            raise ParameterError("--model", path, f"a model of this run's design: its "
+                                 f"mechanism's {name} = {b:.6g} is the design's {a:.6g} "
+                                 "(identify with the same --design)")
+    return model
+
+
+def _write_model(model, path: str) -> None:
+    from nseca.io.atomic import atomic_write
+    from nseca.io.jsonout import dumps
+
+    with atomic_write(path) as f:
+        f.write(dumps(model.to_dict()) + "\n")
+    print(f"model written to {path}", file=sys.stderr)
 
 
 def _link_loop(runner) -> dict:

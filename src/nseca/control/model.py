@@ -35,9 +35,15 @@ import numpy as np
 
 from nseca.errors import ParameterError
 from nseca.mechanism import PulleyFriction, TriangularSpringMechanism, UnloadingFriction
+from nseca.mechanism._checks import fields_from_dict
 
 #: Points of the tabulated friction branches (uniform in spring-side tension).
 BRANCH_POINTS = 2049
+#: The model's numeric fields (:meth:`ControllerModel.to_dict`).
+_SCALAR_FIELDS = ("cable_stiffness", "gear_ratio", "wheel_radius", "torque_constant",
+                  "inertia", "current_limit", "motor_coulomb", "motor_viscous",
+                  "gear_efficiency", "max_motor_speed", "motor_friction_speed",
+                  "pulley_damping")
 
 if TYPE_CHECKING:  # the control layer reads a profile's nominal values, nothing more
     from nseca.hardware.profile import HardwareProfile
@@ -252,10 +258,15 @@ class ControllerModel:
             self.gear_ratio * self.torque_constant)
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field, JSON-ready; :meth:`from_dict` reads it back. The unloading branch
+        says its form: ``"unloading_form"`` ``"signed"`` (an :class:`UnloadingFriction`),
+        ``"eq20"`` (a :class:`PulleyFriction`) or None."""
+        unload = self.unloading_friction
         return {"mechanism": self.mechanism.to_dict(),
                 "friction": None if self.friction is None else self.friction.to_dict(),
-                "unloading_friction": (None if self.unloading_friction is None
-                                       else self.unloading_friction.to_dict()),
+                "unloading_friction": None if unload is None else unload.to_dict(),
+                "unloading_form": (None if unload is None else "signed"
+                                   if isinstance(unload, UnloadingFriction) else "eq20"),
                 "cable_stiffness": self.cable_stiffness, "gear_ratio": self.gear_ratio,
                 "wheel_radius": self.wheel_radius, "torque_constant": self.torque_constant,
                 "inertia": self.inertia, "current_limit": self.current_limit,
@@ -264,3 +275,31 @@ class ControllerModel:
                 "max_motor_speed": self.max_motor_speed,
                 "motor_friction_speed": self.motor_friction_speed,
                 "pulley_damping": self.pulley_damping, "notes": list(self.notes)}
+
+    @classmethod
+    def from_dict(cls, d: Any) -> ControllerModel:
+        """The model of a :meth:`to_dict` mapping (e.g. a file ``nseca run --model-out``
+        wrote); a missing, unknown or wrong field raises
+        :class:`~nseca.errors.ParameterError` naming it."""
+        scalars = _SCALAR_FIELDS
+        f = fields_from_dict("ControllerModel", d, ("mechanism", "friction"),
+                             ("unloading_friction", "unloading_form", "notes", *scalars))
+        for name in scalars:
+            v = f.get(name)
+            if name in f and (isinstance(v, bool) or not isinstance(v, (int, float))):
+                raise ParameterError(name, v, "a number", owner="ControllerModel")
+        form = f.pop("unloading_form", None)
+        unload = f.get("unloading_friction")
+        if unload is not None:
+            kinds = {"signed": UnloadingFriction, "eq20": PulleyFriction}
+            if form not in kinds:
+                raise ParameterError("unloading_form", form, "'signed' or 'eq20' with an "
+                                     "unloading_friction", owner="ControllerModel")
+            f["unloading_friction"] = kinds[form].from_dict(unload)
+        notes = f.pop("notes", ())
+        if not (isinstance(notes, (list, tuple)) and all(isinstance(n, str) for n in notes)):
+            raise ParameterError("notes", notes, "a list of strings", owner="ControllerModel")
+        fric = f.pop("friction")
+        return cls(mechanism=TriangularSpringMechanism.from_dict(f.pop("mechanism")),
+                   friction=None if fric is None else PulleyFriction.from_dict(fric),
+                   notes=tuple(notes), **f)

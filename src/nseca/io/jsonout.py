@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
@@ -29,3 +30,8 @@ def to_jsonable(obj: Any) -> Any:
     if isinstance(obj, np.bool_):
         return bool(obj)
     return obj
+
+
+def dumps(obj: Any) -> str:
+    """``obj`` as indented strict JSON text (:func:`to_jsonable`)."""
+    return json.dumps(to_jsonable(obj), indent=2, allow_nan=False)
