@@ -435,7 +435,7 @@ def test_run_cli_with_a_model_file_logs_the_result_and_the_model(emulator, setup
     model = setup.identified_model("improved")
     src, out, log = tmp_path / "m.json", tmp_path / "out.json", tmp_path / "log"
     src.write_text(json.dumps(model.to_dict()))
-    for attempt in range(2):
+    for _ in range(2):
         # a stall of this VM past the board's 20 ms watchdog ends a run in the safe state
         # (the CLI keeps the default limits; the safe state is tested above): what this
         # test checks is the files, so such a run is run once more
