@@ -421,6 +421,32 @@ def test_identification_on_the_device_gives_the_simulated_constants(emulator, se
     assert abs(m["steady_state_error_pct"]) <= 0.5
 
 
+def test_paper_identification_on_the_device_gives_the_simulated_friction(emulator, setup):
+    """The paper controller's path of ``--model device``: the friction staircase (one
+    repeat here; the protocol's ten take ≈ 6 min) and the sliding ramps on the emulated
+    rig, each staircase starting from its 0.6 N preload: the loading branch's Eq. 20 fit
+    agrees with the same identification in simulation."""
+    from nseca.sim.experiments import identification as idm
+
+    emu = emulator(duration=200.0)
+    _warm(setup, "paper")
+    act = _device(emu, setup)
+    runner = DeviceRunner(act, safety=RENDER_SAFETY,
+                          preload=ir.RigPreload(ir.Nominal(setup.profile, setup.mechanism)))
+    try:
+        model = replace(setup, runner=runner).identify_model("paper", repeats=1)
+    finally:
+        act.close()
+        emu.stats()
+    sim = setup.model_for("paper", idm.identify(setup, 1))
+    f = np.array([4.0, 10.0, 20.0])
+    # k1 of Eq. 20 (tension error k1·T): one staircase on each side, other noise draws
+    np.testing.assert_allclose(model.friction.k1(f), sim.friction.k1(f), atol=0.015)
+    phases = [r.log.meta.get("phase") for r in runner.results]
+    assert phases.count("friction-staircase") == 1 and phases.count("sliding-ramp") == 6
+    assert all(r.stop_reason is None for r in runner.results)
+
+
 def test_run_cli_refuses_a_device_model_for_a_moving_end():
     proc = subprocess.run([*CLI, "run", "contraction", "--port", "/dev/null", "--model",
                            "device"], capture_output=True, text=True, timeout=60)
