@@ -96,6 +96,27 @@ def test_move_segment_tracks_its_speed(setup, nominal):
     assert np.all(np.abs(lag) < 1.5)  # a P loop lags by the current it needs / k_p
 
 
+@pytest.mark.parametrize("rate", [100.0, -100.0])
+def test_move_triggers_see_its_direction(setup, nominal, rate):
+    # a move's rate is dθ_m/dt itself (θ_m increasing pays out): ``moved`` counts motion
+    # in that direction and ends the move after 20 rad, ≈ 0.2 s plus the loop's lag;
+    # ``speed_above`` sees the speed in that direction
+    plant = setup.plant()
+    for trig, thr in (("moved", 20.0), ("speed_above", 50.0)):
+        ctl = ir._script(nominal, [Segment("move", rate=rate, trigger=trig, threshold=thr,
+                                           timeout=2.0), Segment("hold", timeout=0.5),
+                                   Segment("end")])
+        log = simulate(plant, ctl, 2.0, initial_state=plant.initial_state(2.0), seed=2)
+        seg = np.asarray(log["ctrl_segment"])
+        t_end = float(log.t[np.argmax(seg >= 1)])
+        theta = np.asarray(log["theta"])
+        k = int(np.argmax(seg >= 1))
+        assert 0.0 < t_end < 1.0, (trig, rate)  # triggered, not timed out
+        assert np.sign(theta[k] - theta[0]) == np.sign(rate)
+        if trig == "moved":
+            assert abs(theta[k] - theta[0]) == pytest.approx(20.0, abs=2.0)
+
+
 def test_bad_preload_targets(nominal):
     with pytest.raises(ParameterError, match="target"):
         ir.preload_script(nominal, 1.0, -1.0)

@@ -235,6 +235,15 @@ def test_contraction_on_the_emulator_matches_the_simulation(emulator, setup, tmp
     assert min(spread) - 0.2 <= dev.metrics["rmse_n"] <= max(spread) + 0.2, (
         dev.metrics["rmse_n"], spread, steps)
     _assert_lossless(tmp_path / "run0" / "samples.csv", res)
+    # the log has the rig's end reading of every sample: the run's x_end is made of them
+    text = (tmp_path / "run0" / "samples.csv").read_text().splitlines()
+    rows = list(csv.DictReader(line for line in text if not line.startswith("#")))
+    logged = {int(r["seq"]): float(r["end_m"]) for r in rows
+              if int(r["device_time_us"]) >= res.t0_device_us}
+    seqs = np.asarray(res.log["dev_seq"])
+    x_end = np.asarray(res.log["x_end"])
+    ok = np.isfinite(seqs)
+    assert np.array_equal([logged[int(q)] for q in seqs[ok]], x_end[ok])
 
 
 def test_a_moving_end_experiment_needs_a_rig_that_moves_it(emulator, setup):

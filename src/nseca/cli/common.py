@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from collections.abc import Iterable, Iterator
 from typing import Any, TypeVar
 
-from nseca.io.jsonout import to_jsonable
+from nseca.io.jsonout import dumps, to_jsonable
 
 __all__ = ["fmt_number", "print_json", "progress", "to_jsonable"]
 
@@ -23,8 +22,7 @@ def fmt_number(v: object) -> str:
 
 def print_json(obj: Any) -> None:
     """Print ``obj`` as indented strict JSON on stdout."""
-    json.dump(to_jsonable(obj), sys.stdout, indent=2, allow_nan=False)
-    sys.stdout.write("\n")
+    sys.stdout.write(dumps(obj) + "\n")
 
 
 def progress(items: Iterable[T], *, total: int | None = None, desc: str = "",

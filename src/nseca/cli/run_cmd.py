@@ -112,7 +112,8 @@ def run(args: argparse.Namespace) -> int:
     if not 9600 <= args.baud <= 100_000_000:
         raise ParameterError("--baud", args.baud, "in [9600, 100000000]")
     if args.model == "device" and args.name not in FIXED_END_EXPERIMENTS:
-        raise ParameterError("--model", "device", f"'nominal' or 'twin' for {args.name}: "
+        raise ParameterError("--model", "device", f"'nominal', 'twin' or a FILE.json for "
+                             f"{args.name}: "
                              "the identification runs at a fixed cable end, and this "
                              "experiment's rig moves the end from the first armed command")
     setup = load_setup(args.profile, args.design, seed=args.seed, osim=args.osim)
@@ -136,6 +137,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"connected: {hello.name} firmware 0x{hello.firmware_id:08X}, protocol "
               f"{hello.major}.{hello.minor}, {hello.sample_rate_hz} Hz", file=sys.stderr)
         if not args.arm:
+            if args.model == "device":
+                print("--model device identifies only when armed: nothing identified",
+                      file=sys.stderr)
             _listen(actuator)
             print(f"not armed: nothing was commanded (add --arm to run {args.name}); link: "
                   f"{link.stats.samples} samples in 1 s, {link.stats.lost} lost, "
@@ -222,6 +226,8 @@ def _load_model(path: str, setup):
         raise ParameterError("--model", path, f"a JSON model file ({exc})") from None
     if isinstance(d, dict) and isinstance(d.get("model"), dict):
         d = {k: v for k, v in d["model"].items() if k != "source"}  # a run's result.json
+    if isinstance(d, dict):
+        d = {k: v for k, v in d.items() if k != "nseca_version"}
     try:
         model = ControllerModel.from_dict(d)
     except ParameterError as exc:
@@ -231,17 +237,27 @@ def _load_model(path: str, setup):
         a, b = getattr(mine, name), getattr(theirs, name)
         if abs(a - b) > 1e-9 * max(abs(a), abs(b)):
             raise ParameterError("--model", path, f"a model of this run's design: its "
-                                 f"mechanism's {name} = {b:.6g} is the design's {a:.6g} "
+                                 f"mechanism's {name} = {b:.6g} ≠ the design's {a:.6g} "
                                  "(identify with the same --design)")
+    nominal = setup.nominal_model()
+    for name in ("gear_ratio", "wheel_radius", "current_limit"):  # the profile's, as given
+        a, b = getattr(nominal, name), getattr(model, name)
+        if abs(a - b) > 1e-9 * max(abs(a), abs(b)):
+            raise ParameterError("--model", path, f"a model of this run's profile: its "
+                                 f"{name} = {b:.6g} ≠ the profile's {a:.6g} (identify with "
+                                 "the same --profile)")
     return model
 
 
 def _write_model(model, path: str) -> None:
+    """``model`` as JSON in ``path``, atomically; its first key ``nseca_version`` marks it
+    as nseca's (:mod:`nseca.io.outguard`: the next run may replace it)."""
+    from nseca import __version__
     from nseca.io.atomic import atomic_write
     from nseca.io.jsonout import dumps
 
     with atomic_write(path) as f:
-        f.write(dumps(model.to_dict()) + "\n")
+        f.write(dumps({"nseca_version": __version__, **model.to_dict()}) + "\n")
     print(f"model written to {path}", file=sys.stderr)
 
 

@@ -281,17 +281,20 @@ class ControllerModel:
         """The model of a :meth:`to_dict` mapping (e.g. a file ``nseca run --model-out``
         wrote); a missing, unknown or wrong field raises
         :class:`~nseca.errors.ParameterError` naming it."""
-        scalars = _SCALAR_FIELDS
-        f = fields_from_dict("ControllerModel", d, ("mechanism", "friction"),
-                             ("unloading_friction", "unloading_form", "notes", *scalars))
-        for name in scalars:
-            v = f.get(name)
-            if name in f and (isinstance(v, bool) or not isinstance(v, (int, float))):
+        f = fields_from_dict("ControllerModel", d,
+                             ("mechanism", "friction", "unloading_friction", *_SCALAR_FIELDS),
+                             ("unloading_form", "notes"))
+        for name in _SCALAR_FIELDS:  # required: a default would stand in silently
+            v = f[name]
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise ParameterError(name, v, "a number", owner="ControllerModel")
         form = f.pop("unloading_form", None)
-        unload = f.get("unloading_friction")
+        unload = f["unloading_friction"]
+        kinds = {"signed": UnloadingFriction, "eq20": PulleyFriction}
+        if unload is None and form is not None:
+            raise ParameterError("unloading_form", form, "null without an unloading_friction",
+                                 owner="ControllerModel")
         if unload is not None:
-            kinds = {"signed": UnloadingFriction, "eq20": PulleyFriction}
             if form not in kinds:
                 raise ParameterError("unloading_form", form, "'signed' or 'eq20' with an "
                                      "unloading_friction", owner="ControllerModel")

@@ -68,7 +68,7 @@ from nseca.sim.engine import _diag_names
 from nseca.sim.runlog import RunLog
 
 SAMPLE_COLUMNS = ("host_time_s", "seq", "device_time_us", "spring_m", "encoder",
-                  "current_a", "tension_n", "command_seq", "status")
+                  "current_a", "tension_n", "command_seq", "status", "end_m")
 
 FAULT_NAMES = {1: "watchdog", 2: "spring sensor stuck", 3: "spring sensor unplugged",
                4: "motor seized", 5: "over-current", 6: "bad frames at the board"}
@@ -180,7 +180,8 @@ class SampleLog:
 
     def write(self, s: Any, host_time: float) -> None:
         self._f.write(f"{host_time!r},{s.seq},{s.time_us},{s.spring_m!r},{s.encoder},"
-                      f"{s.current_a!r},{s.tension_n!r},{s.command_seq},{s.status}\n")
+                      f"{s.current_a!r},{s.tension_n!r},{s.command_seq},{s.status},"
+                      f"{s.end_m!r}\n")
         self.rows += 1
 
     def tick(self, now: float) -> None:
@@ -577,7 +578,8 @@ class DeviceRunner:
     identify_rig.RigPreload`), a rig that is not there is first preloaded by a run of
     its own (``meta["phase"] = "preload"``); without one, or for a moving end (whose rig
     starts its motion at the first armed command), preload the rig by hand (``nseca
-    emulate --initial-tension`` or ``--motion``). Every run's :class:`RealtimeResult`
+    emulate --initial-tension`` or ``--motion``); a tension sensor that reads no value
+    (NaN, or no sample yet) is refused, never preloaded. Every run's :class:`RealtimeResult`
     (a preload's too) is kept in :attr:`results`; a run that ended in the safe state
     raises :class:`SafeStateError`.
     """
@@ -642,7 +644,8 @@ class DeviceRunner:
             tension = math.nan if s is None else float(s.tension_n)
             off = not abs(tension - initial_tension) <= self.preload_tolerance
         if off:
-            how = ("the preload run ended there" if self.preload is not None and not moving
+            how = ("the tension sensor reads no value" if not math.isfinite(tension) else
+                   "the preload run ended there" if self.preload is not None and not moving
                    else "preload the rig (nseca emulate --initial-tension "
                    f"{initial_tension:.3g}{' or --motion' if moving else ''})")
             raise ParameterError(

@@ -300,13 +300,12 @@ register_loop(_script_kernel, _script_reset, _script_loop)
 class Segment:
     """One step of a :class:`RigScript`: ``kind`` (``ramp``, ``hold``, ``hold_angle``,
     ``set``, ``mark``, ``fraction``, ``end``, ``move``), ``rate`` [A/s] of a ramp
-    ([rad/s] of a move), ``value`` (the
-    current [A] of ``set``, the factor of ``fraction``), the ``trigger`` that ends a ramp
-    (``speed_above``/``speed_below`` [rad/s], ``tension_above``/``tension_below`` [N],
-    ``moved`` [rad], ``spring_moved`` [m], or None) with its ``threshold``, and
-    ``timeout`` [s] (a hold's
-    duration; a ramp that does not trigger ends there). ``label``: what the segment is for
-    (kept in the log's meta)."""
+    ([rad/s] of a move), ``value`` (the current [A] of ``set``, the factor of
+    ``fraction``), the ``trigger`` that ends a ramp or a move (``speed_above``/
+    ``speed_below`` [rad/s], ``tension_above``/``tension_below`` [N], ``moved`` [rad],
+    ``spring_moved`` [m], or None) with its ``threshold``, and ``timeout`` [s] (a hold's
+    duration; a ramp or move that does not trigger ends there). ``label``: what the
+    segment is for (kept in the log's meta)."""
 
     kind: str
     rate: float = 0.0
@@ -354,14 +353,15 @@ class Segment:
 
 
 class RigScript(CompiledController):
-    """Open-loop current commands as a rig script: the :class:`Segment` list run in order,
-    each ending on its sensor trigger or its timeout; after the last one the current is
-    held (when the tension exceeds ``tension_max`` it is set to 0 A). The speed is
-    estimated from the encoder over ``window`` ticks; ``hold_angle`` runs the position
-    loop with ``position_gains`` (k_p, k_i, k_d; default the paper configuration's k_p
-    alone: a proportional hold stops the motor without pulling it back, so a held level
-    is approached monotonically and stays on its friction branch). Logs
-    ``ctrl_segment``, ``ctrl_speed`` and ``ctrl_done``."""
+    """Current commands as a rig script: the :class:`Segment` list run in order, each
+    ending on its sensor trigger or its timeout; after the last one the current is held
+    (when the tension exceeds ``tension_max`` it is set to 0 A). The speed is estimated
+    from the encoder over ``window`` ticks. ``hold_angle`` and ``move`` run the position
+    loop with ``position_gains`` (k_p, k_i, k_d, the derivative on the error; default
+    the paper configuration's k_p alone: a proportional hold stops the motor without
+    pulling it back, so a held level is approached monotonically and stays on its
+    friction branch); the other segments are open-loop currents. Logs ``ctrl_segment``,
+    ``ctrl_speed`` and ``ctrl_done``."""
 
     def __init__(self, segments: list[Segment], dt: float, *, current_max: float,
                  tension_max: float, window: int = 10,
@@ -495,6 +495,13 @@ class Nominal:
     def tension_guard(self) -> float:
         return float(min(1.5 * self.top_tension + 2.0, 0.8 * self.mechanism.peak_tension,
                          0.9 * self.profile.tension_sensor.range))
+
+    def cable_taken(self, tension: float) -> float:
+        """Cable [m] the motor winds in from 0 N to ``tension`` [N] at a fixed end (Eq. 18
+        with the nominal mechanism and cable): Δl(ξ(T)) + T/k_c (0 for T ≤ 0)."""
+        f = max(float(tension), 0.0)
+        m = self.mechanism
+        return float(m.extension(m.xi_from_tension(f))) + f / self.profile.cable.stiffness
 
     def holding_current(self, tension: float) -> float:
         """Frictionless holding current [A] of ``tension``: F·r/(k_gear·k_t)."""
@@ -639,11 +646,7 @@ def preload_script(nominal: Nominal, tension: float, target: float) -> list[Segm
     if not 0.0 <= target <= nominal.tension_guard:
         raise ParameterError("target", target, f"in [0, {nominal.tension_guard:.4g}] N (the "
                              "protocol's tension guard)", owner="preload_script")
-    m, kc = nominal.mechanism, nominal.profile.cable.stiffness
-
-    def length(f: float) -> float:  # cable taken in [m] from 0 N to f (Eq. 18, nominal)
-        f = max(f, 0.0)
-        return float(m.extension(m.xi_from_tension(f))) + f / kc
+    length = nominal.cable_taken
 
     def timeout(gap_m: float, speed: float) -> float:
         return 2.0 * abs(gap_m) / nominal.rn / speed + 1.0
@@ -722,14 +725,12 @@ def stick_reference(nominal: Nominal, theta0: float, dt: float
     band, away from the loading edge). The feedforward is 80 % of the way from the middle
     of the motor's nominal stick band to its edge in the direction of motion (the
     position loop then needs to supply little more than the tracking)."""
-    m = nominal.mechanism
     rn = nominal.rn
-    kc = nominal.profile.cable.stiffness
     lv1 = min(STICK_START, 0.4 * nominal.top_tension)
     lv2 = min(STICK_LEVEL, 0.85 * nominal.top_tension)
 
     def theta_of(tension: float) -> float:  # Eq. 18 with the nominal cable, end at 0
-        return -(float(m.extension(m.xi_from_tension(tension))) + tension / kc) / rn
+        return -nominal.cable_taken(tension) / rn
 
     d_theta = theta_of(lv2) - theta_of(lv1)
     n_settle = round(0.3 / dt)

@@ -236,9 +236,17 @@ class ExperimentSetup:
         (:meth:`rig_identification`: k_t, J, motor friction, η, k_c; nominal where the
         rig's logs cannot identify one)."""
         check_controller(controller)
-        ident = (IDENTIFICATIONS.get(self) if controller == "paper"
-                 else IDENTIFICATIONS.sliding(self))
+        twin = self.twin()
+        ident = (IDENTIFICATIONS.get(twin) if controller == "paper"
+                 else IDENTIFICATIONS.sliding(twin))
         return self.model_for(controller, ident)
+
+    def twin(self) -> ExperimentSetup:
+        """This setup without its runner: its runs simulated on its plant. The cached
+        identifications (:meth:`identified_model`, :meth:`rig_identification`) run on it,
+        so a device runner never fills the twin's cache; :meth:`identify_model` is the
+        identification through the runner."""
+        return self if self.runner is None else replace(self, runner=None)
 
     def identify_model(self, controller: str = "paper", repeats: int | None = None
                        ) -> ControllerModel:
@@ -297,7 +305,8 @@ class ExperimentSetup:
         if key not in _RIG_CACHE:
             from nseca.sim.experiments.identify_rig import MODEL_PHASES, run_identify_rig
 
-            _RIG_CACHE[key] = run_identify_rig(self, phases=MODEL_PHASES).identification
+            _RIG_CACHE[key] = run_identify_rig(self.twin(),
+                                               phases=MODEL_PHASES).identification
         return _RIG_CACHE[key]
 
     def forget_identifications(self) -> None:
