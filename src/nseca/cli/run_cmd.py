@@ -226,8 +226,6 @@ def _load_model(path: str, setup):
         raise ParameterError("--model", path, f"a JSON model file ({exc})") from None
     if isinstance(d, dict) and isinstance(d.get("model"), dict):
         d = {k: v for k, v in d["model"].items() if k != "source"}  # a run's result.json
-    if isinstance(d, dict):
-        d = {k: v for k, v in d.items() if k != "nseca_version"}
     try:
         model = ControllerModel.from_dict(d)
     except ParameterError as exc:
