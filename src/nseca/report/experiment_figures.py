@@ -10,7 +10,6 @@ a figure answers). Use :func:`figures_for` for the figures of a result and
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -18,7 +17,7 @@ from types import MappingProxyType
 from typing import Any
 
 from nseca.io.atomic import atomic_write
-from nseca.io.jsonout import to_jsonable
+from nseca.io.jsonout import dumps
 from nseca.report import fig_control, fig_emulation
 from nseca.report.figures import FigureFiles
 from nseca.sim.experiments.registry import REGISTRY
@@ -77,6 +76,6 @@ def write_experiment_figure(result: Any, directory: str | Path) -> list[Path]:
         paths.append(p)
     p = directory / f"{stem}.json"
     with atomic_write(p) as fh:
-        json.dump(to_jsonable(result), fh, indent=2, allow_nan=False)
+        fh.write(dumps(result))
     paths.append(p)
     return paths

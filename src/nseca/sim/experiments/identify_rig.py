@@ -918,10 +918,8 @@ def run_identify_rig(setup_or_plant: Any = None, *, seed: int | None = None,
 def write_rig_logs(result: RigProtocolResult, directory: str | Path) -> list[Path]:
     """The protocol's logs as RunLog CSV files ``identify-rig_<phase>.csv`` and the result
     as ``identify-rig.json`` in ``directory`` (each file atomically)."""
-    import json
-
     from nseca.io.atomic import atomic_write
-    from nseca.io.jsonout import to_jsonable
+    from nseca.io.jsonout import dumps
 
     directory = Path(directory)
     paths = []
@@ -931,7 +929,7 @@ def write_rig_logs(result: RigProtocolResult, directory: str | Path) -> list[Pat
         paths.append(p)
     p = directory / "identify-rig.json"
     with atomic_write(p) as fh:
-        json.dump(to_jsonable(result.to_dict()), fh, indent=2, allow_nan=False)
+        fh.write(dumps(result.to_dict()))
     paths.append(p)
     return paths
 
