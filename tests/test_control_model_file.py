@@ -108,3 +108,13 @@ def test_run_refuses_a_malformed_model_file(tmp_path):
     assert proc.returncode != 0 and "--model" in proc.stderr and "JSON" in proc.stderr
     proc = _run_cli("--model", "identified")
     assert proc.returncode != 0 and "FILE.json" in proc.stderr
+
+
+def test_run_refuses_another_controller_s_model_file(tmp_path):
+    # a paper model has no identified motor and cable constants for the improved one
+    out = tmp_path / "paper.json"
+    _run_cli("--controller", "paper", "--model-out", str(out))
+    assert json.loads(out.read_text())["controller"] == "paper"
+    proc = _run_cli("--controller", "improved", "--model", str(out))
+    assert proc.returncode != 0
+    assert "--model" in proc.stderr and "identified for 'paper'" in proc.stderr

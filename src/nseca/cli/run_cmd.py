@@ -121,9 +121,9 @@ def run(args: argparse.Namespace) -> int:
     if args.model == "twin":  # identified on the twin, before the port is touched
         model = setup.identified_model(args.controller)
     elif args.model not in MODELS:
-        model = _load_model(args.model, setup)
+        model = _load_model(args.model, setup, args.controller)
     if model is not None and args.model_out is not None:
-        _write_model(model, args.model_out)
+        _write_model(model, args.model_out, args.controller)
     log_dir = None
     if args.log is not None:
         log_dir = Path(args.log)
@@ -163,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"\nidentified on the device in {len(runner.results)} runs",
                       file=sys.stderr)
                 if args.model_out is not None:
-                    _write_model(model, args.model_out)
+                    _write_model(model, args.model_out, args.controller)
                 stage[0] = args.name
             result = entry.run(device, args.controller, model=model)
         except SafeStateError as exc:
@@ -210,9 +210,10 @@ def _model_arg(text: str) -> str:
                                      "that --model-out wrote")
 
 
-def _load_model(path: str, setup):
+def _load_model(path: str, setup, controller: str):
     """The controller's model in ``path`` (a :meth:`ControllerModel.to_dict` JSON), for
-    this run's design: its mechanism must be the design's."""
+    this run's design, profile and controller (a paper model has no identified motor and
+    cable constants for the improved controller)."""
     import json
 
     from nseca.control.model import ControllerModel
@@ -225,7 +226,12 @@ def _load_model(path: str, setup):
     except ValueError as exc:
         raise ParameterError("--model", path, f"a JSON model file ({exc})") from None
     if isinstance(d, dict) and isinstance(d.get("model"), dict):
-        d = {k: v for k, v in d["model"].items() if k != "source"}  # a run's result.json
+        d = {"controller": d.get("controller"),  # a run's result.json
+             **{k: v for k, v in d["model"].items() if k != "source"}}
+    whose = d.get("controller") if isinstance(d, dict) else None
+    if whose is not None and whose != controller:
+        raise ParameterError("--model", path, f"a model for --controller {controller}: this "
+                             f"one was identified for {whose!r}")
     try:
         model = ControllerModel.from_dict(d)
     except ParameterError as exc:
@@ -247,15 +253,17 @@ def _load_model(path: str, setup):
     return model
 
 
-def _write_model(model, path: str) -> None:
+def _write_model(model, path: str, controller: str) -> None:
     """``model`` as JSON in ``path``, atomically; its first key ``nseca_version`` marks it
-    as nseca's (:mod:`nseca.io.outguard`: the next run may replace it)."""
+    as nseca's (:mod:`nseca.io.outguard`: the next run may replace it), ``controller``
+    says whose model it is."""
     from nseca import __version__
     from nseca.io.atomic import atomic_write
     from nseca.io.jsonout import dumps
 
     with atomic_write(path) as f:
-        f.write(dumps({"nseca_version": __version__, **model.to_dict()}) + "\n")
+        f.write(dumps({"nseca_version": __version__, "controller": controller,
+                       **model.to_dict()}) + "\n")
     print(f"model written to {path}", file=sys.stderr)
 
 

@@ -279,12 +279,14 @@ class ControllerModel:
     @classmethod
     def from_dict(cls, d: Any) -> ControllerModel:
         """The model of a :meth:`to_dict` mapping (e.g. a file ``nseca run --model-out``
-        wrote: its ``nseca_version`` is ignored); a missing, unknown or wrong field raises
+        wrote: its ``nseca_version`` and ``controller`` are ignored); a missing, unknown or
+        wrong field raises
         :class:`~nseca.errors.ParameterError` naming it."""
         f = fields_from_dict("ControllerModel", d,
                              ("mechanism", "friction", "unloading_friction", *_SCALAR_FIELDS),
-                             ("unloading_form", "notes", "nseca_version"))
-        f.pop("nseca_version", None)  # the mark of a file nseca wrote (--model-out)
+                             ("unloading_form", "notes", "nseca_version", "controller"))
+        f.pop("nseca_version", None)  # a file nseca wrote (--model-out): its mark and
+        f.pop("controller", None)  # whose model it is
         for name in _SCALAR_FIELDS:  # required: a default would stand in silently
             v = f[name]
             if isinstance(v, bool) or not isinstance(v, (int, float)):
