@@ -102,20 +102,23 @@ class _Board(threading.Thread):
                 data = b""
             except OSError:
                 return
-            if data:
-                for t, p in self.received.feed(data):
-                    m = decode_message(t, p)
-                    if isinstance(m, MotorCommandMsg):
-                        self.commands.append(m)
-                if self.hello is not None:
-                    os.write(self.master, encode_message(self.hello))
-                else:
-                    out = self.dev.receive(data, now)
-                    if out:
-                        os.write(self.master, out)
-            if now >= next_tick:
-                os.write(self.master, self.dev.tick(now, 0.004, 1000, 0.05, 5.0))
-                next_tick += 1000
+            try:  # the test may close the pty while this thread still writes
+                if data:
+                    for t, p in self.received.feed(data):
+                        m = decode_message(t, p)
+                        if isinstance(m, MotorCommandMsg):
+                            self.commands.append(m)
+                    if self.hello is not None:
+                        os.write(self.master, encode_message(self.hello))
+                    else:
+                        out = self.dev.receive(data, now)
+                        if out:
+                            os.write(self.master, out)
+                if now >= next_tick:
+                    os.write(self.master, self.dev.tick(now, 0.004, 1000, 0.05, 5.0))
+                    next_tick += 1000
+            except OSError:
+                return
             time.sleep(0.0002)
 
 
