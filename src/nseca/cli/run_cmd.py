@@ -236,20 +236,20 @@ def _load_model(path: str, setup, controller: str):
         model = ControllerModel.from_dict(d)
     except ParameterError as exc:
         raise ParameterError("--model", path, f"a model file ({exc})") from None
-    mine, theirs = setup.nominal_model().mechanism, model.mechanism
-    for name in ("k", "a", "b", "c"):
-        a, b = getattr(mine, name), getattr(theirs, name)
-        if abs(a - b) > 1e-9 * max(abs(a), abs(b)):
-            raise ParameterError("--model", path, f"a model of this run's design: its "
-                                 f"mechanism's {name} = {b:.6g} ≠ the design's {a:.6g} "
-                                 "(identify with the same --design)")
     nominal = setup.nominal_model()
-    for name in ("gear_ratio", "wheel_radius", "current_limit"):  # the profile's, as given
-        a, b = getattr(nominal, name), getattr(model, name)
-        if abs(a - b) > 1e-9 * max(abs(a), abs(b)):
-            raise ParameterError("--model", path, f"a model of this run's profile: its "
-                                 f"{name} = {b:.6g} ≠ the profile's {a:.6g} (identify with "
-                                 "the same --profile)")
+    # what no identification changes: the design's mechanism, the profile's reducer,
+    # wheel and driver limit
+    for mine, theirs, names, whose, flag, of in (
+            (nominal.mechanism, model.mechanism, ("k", "a", "b", "c"), "design", "--design",
+             "mechanism's "),
+            (nominal, model, ("gear_ratio", "wheel_radius", "current_limit"), "profile",
+             "--profile", "")):
+        for name in names:
+            a, b = getattr(mine, name), getattr(theirs, name)
+            if abs(a - b) > 1e-9 * max(abs(a), abs(b)):
+                raise ParameterError("--model", path, f"a model of this run's {whose}: its "
+                                     f"{of}{name} = {b:.6g} ≠ the {whose}'s {a:.6g} "
+                                     f"(identify with the same {flag})")
     return model
 
 

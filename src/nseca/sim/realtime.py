@@ -64,7 +64,7 @@ from nseca.pacing import (
     request_realtime,
     sleep_until,
 )
-from nseca.sim.engine import _diag_names
+from nseca.sim.engine import _diag_names, _end_spec
 from nseca.sim.runlog import RunLog
 
 SAMPLE_COLUMNS = ("host_time_s", "seq", "device_time_us", "spring_m", "encoder",
@@ -265,8 +265,7 @@ def run_realtime(actuator: Any, controller: Any, duration: float, *, period: flo
     names, get_diag = _diag_getter(controller)
     # a compiled controller may end its run (CompiledController.end_spec: a rig script
     # ends SCRIPT_TAIL after its last segment), as the simulation's loop ends it
-    spec = getattr(controller, "end_spec", None)
-    end_out, end_delay = (spec() if callable(spec) else (-1.0, 0.0))
+    end_out, end_delay = _end_spec(controller)
     end_col = 11 + int(end_out) - COMMAND.size if end_out >= 0 and get_diag else -1
     end_k = -1
     rows = np.full((n_ticks + 1, 11 + len(names)), np.nan)
@@ -640,8 +639,7 @@ class DeviceRunner:
             self._run(plant, pre, float(pre.max_duration) + 0.1,
                       {"phase": "preload", "preload_n": initial_tension}, seed)
             link.poll()
-            s = link.latest
-            tension = math.nan if s is None else float(s.tension_n)
+            tension = math.nan if link.latest is None else float(link.latest.tension_n)
             off = not abs(tension - initial_tension) <= self.preload_tolerance
         if off:
             how = ("the tension sensor reads no value" if not math.isfinite(tension) else

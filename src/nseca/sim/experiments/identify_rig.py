@@ -508,10 +508,11 @@ class Nominal:
         return tension * self.rn / self.kt
 
 
-def _script(nominal: Nominal, segments: list[Segment]) -> RigScript:
+def _script(nominal: Nominal, segments: list[Segment],
+            position_gains: tuple[float, float, float] | None = None) -> RigScript:
     return RigScript(segments, nominal.profile.control_period,
                      current_max=nominal.profile.driver.current_limit,
-                     tension_max=nominal.tension_guard)
+                     tension_max=nominal.tension_guard, position_gains=position_gains)
 
 
 def free_run_script(nominal: Nominal) -> list[Segment]:
@@ -683,11 +684,8 @@ class RigPreload:
         # a P loop on the free motor is an undamped oscillator (ω_n = √(k_p·k_t/J) ≈
         # 300 rad/s, ζ ≈ 0.01 from the viscous friction): the paper's k_d on the error
         # damps it (ζ ≈ 0.7) without a lag at the move's constant speed
-        nom = self.nominal
-        return RigScript(preload_script(nom, tension, target), nom.profile.control_period,
-                         current_max=nom.profile.driver.current_limit,
-                         tension_max=nom.tension_guard,
-                         position_gains=(PAPER_GAINS.pos_kp, 0.0, PAPER_GAINS.pos_kd))
+        return _script(self.nominal, preload_script(self.nominal, tension, target),
+                       position_gains=(PAPER_GAINS.pos_kp, 0.0, PAPER_GAINS.pos_kd))
 
 
 def _run_script(run: Any, plant: Plant, nominal: Nominal, segments: list[Segment],
